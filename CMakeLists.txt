@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.16)
+project(shoal VERSION 0.1.0 LANGUAGES C CXX)
+
+option(SHOAL_ENABLE_TESTS "Build the GoogleTest suite" ON)
+option(SHOAL_ENABLE_PERF "Build the Google Benchmark micro-benchmarks" ON)
+set(SHOAL_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(Kokkos 3.4 REQUIRED)
+find_package(KokkosKernels REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+if(SHOAL_SANITIZE)
+  add_compile_options(-fsanitize=${SHOAL_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SHOAL_SANITIZE})
+endif()
+
+# Version and commit baked in at configure time; summary.json reports both.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE SHOAL_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT SHOAL_GIT_COMMIT)
+  set(SHOAL_GIT_COMMIT "unknown")
+endif()
+configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.hpp @ONLY)
+
+file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/dem/*.cpp
+     ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp
+     ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
+add_library(shoal_core ${SHOAL_CORE_SOURCES})
+target_include_directories(shoal_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}
+                                             ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Kokkos::kokkoskernels Eigen3::Eigen
+                                        HDF5::HDF5 tomlplusplus::tomlplusplus
+                                        nlohmann_json::nlohmann_json)
+
+add_executable(shoal src/app/main.cpp)
+target_link_libraries(shoal PRIVATE shoal_core CLI11::CLI11)
+
+if(SHOAL_ENABLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SHOAL_ENABLE_PERF)
+  add_subdirectory(perf)
+endif()

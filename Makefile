@@ -1,0 +1,61 @@
+# shoal — the two commands a user needs:
+#   make demo   install what is missing, build, run the default scene
+#   make test   install what is missing, build, run the whole CTest suite
+#
+# Bring your own Kokkos 4.x (CUDA/HIP): make test KOKKOS_ROOT=/path/to/kokkos
+# (the dependency script then leaves Kokkos alone).
+
+SHOAL_DEPS_PREFIX ?= /opt/shoal-deps/kokkos-3.4.01-openmp
+KOKKOS_ROOT ?=
+BUILD_DIR ?= build
+BUILD_TYPE ?= Release
+SANITIZE ?=
+JOBS ?= $(shell nproc)
+DEMO_SCENE ?= cases/demo/settling_box.toml
+CTEST_ARGS ?=
+PYTHON ?= $(shell test -x /usr/bin/python3 && echo /usr/bin/python3 || echo python3)
+
+ifeq ($(strip $(KOKKOS_ROOT)),)
+  KOKKOS_PREFIX := $(SHOAL_DEPS_PREFIX)
+  DEPS_ENV :=
+else
+  KOKKOS_PREFIX := $(KOKKOS_ROOT)
+  DEPS_ENV := SHOAL_SKIP_KOKKOS=1
+endif
+
+export OMP_PROC_BIND ?= spread
+export OMP_PLACES ?= threads
+
+.PHONY: all deps configure build test demo bench sanitize clean
+
+all: build
+
+deps:
+	@$(DEPS_ENV) SHOAL_DEPS_PREFIX=$(SHOAL_DEPS_PREFIX) bash scripts/install-deps.sh
+
+$(BUILD_DIR)/CMakeCache.txt:
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
+	  -DCMAKE_PREFIX_PATH=$(KOKKOS_PREFIX) -DSHOAL_SANITIZE=$(SANITIZE)
+
+configure: deps $(BUILD_DIR)/CMakeCache.txt
+
+build: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+
+demo: build
+	$(BUILD_DIR)/shoal run $(DEMO_SCENE) --out results/demo
+	@$(PYTHON) tools/plot_timeseries.py results/demo && echo "shoal demo: plots in results/demo/*.png"
+	@echo "shoal demo: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
+
+bench: build
+	bash perf/run_benchmarks.sh $(BUILD_DIR)
+
+# Address + undefined-behaviour sanitizer build of the whole suite.
+sanitize:
+	$(MAKE) test BUILD_DIR=build-sanitize BUILD_TYPE=RelWithDebInfo SANITIZE=address,undefined
+
+clean:
+	rm -rf $(BUILD_DIR) build-sanitize

@@ -1,0 +1,127 @@
+// Soft-sphere contact laws for grain–grain and grain–wall pairs.
+//
+// Both laws share one tangential model: a spring with history xi (the
+// accumulated tangential displacement), rotated into the current tangent
+// plane every step with its length kept, a tangential dashpot, and a Coulomb
+// cap mu*|F_n| under which the spring is shortened so that the elastic force
+// equals the cap (sliding). Normal damping has the form c_n = gamma*sqrt(m* S_n)
+// with S_n = dF_n/d(delta); for Hertz this makes the coefficient of
+// restitution independent of impact speed (Tsuji et al. 1992), and gamma is
+// chosen on the host (dem/restitution.hpp) so that the realised restitution
+// equals the input one.
+#pragma once
+
+#include "../vec3.hpp"
+
+namespace shoal::contact {
+
+enum class Model : int { hertz_mindlin = 0, linear = 1 };
+
+/// Parameters of one material pair (grain–grain or grain–wall), SI units.
+struct PairLaw {
+  Model model = Model::hertz_mindlin;
+  double effective_modulus = 0;   ///< E* (Hertz)
+  double effective_shear = 0;     ///< G* (Mindlin)
+  double damping_gamma = 0;       ///< c = gamma*sqrt(m* S) for normal and tangential
+  double friction = 0;            ///< Coulomb coefficient mu
+  double rolling_friction = 0;    ///< mu_r: rolling torque mu_r R* F_n (0: off)
+  double linear_normal_stiffness = 0;      ///< k_n (linear)
+  double linear_tangential_stiffness = 0;  ///< k_t (linear)
+
+  /// Elastic normal force magnitude and its stiffness S_n = dF/d(delta).
+  KOKKOS_INLINE_FUNCTION void normal_elastic(double delta, double r_eff, double& force,
+                                             double& stiffness) const {
+    if (model == Model::hertz_mindlin) {
+      const double a = shoal::sqrt(r_eff * delta);  // contact radius
+      force = (4.0 / 3.0) * effective_modulus * a * delta;
+      stiffness = 2.0 * effective_modulus * a;
+    } else {
+      force = linear_normal_stiffness * delta;
+      stiffness = linear_normal_stiffness;
+    }
+  }
+
+  KOKKOS_INLINE_FUNCTION double tangential_stiffness(double delta, double r_eff) const {
+    return model == Model::hertz_mindlin ? 8.0 * effective_shear * shoal::sqrt(r_eff * delta)
+                                         : linear_tangential_stiffness;
+  }
+};
+
+/// Output of one contact evaluation.
+struct ContactForce {
+  Vec3 force;          ///< force on grain i (normal + tangential)
+  Vec3 tangential;     ///< tangential part, on i, acting at the contact point
+  Vec3 rolling_torque; ///< rolling-resistance torque on i (zero when off)
+  double normal = 0;   ///< normal force magnitude (>= 0)
+};
+
+/// Force on grain i from a contact with overlap delta > 0.
+///
+/// n      unit normal from i towards its partner
+/// v_rel  velocity of i's contact point relative to the partner's
+/// w_rel  angular velocity of i relative to the partner (rolling resistance)
+/// xi     tangential spring, updated in place (the contact history)
+KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double delta,
+                                                     double r_eff, double m_eff, const Vec3& n,
+                                                     const Vec3& v_rel, const Vec3& w_rel,
+                                                     Vec3& xi, double dt) {
+  ContactForce out;
+  double f_elastic = 0, s_n = 0;
+  law.normal_elastic(delta, r_eff, f_elastic, s_n);
+  const double vn = dot(v_rel, n);  // > 0 while approaching
+  const double c_n = law.damping_gamma * shoal::sqrt(m_eff * s_n);
+  // No attraction: a damped contact releases when the total force reaches zero.
+  const double fn = shoal::max(0.0, f_elastic + c_n * vn);
+  out.normal = fn;
+
+  // Tangential spring: keep it in the current tangent plane with its length.
+  const Vec3 vt = v_rel - vn * n;
+  const double xi_len2 = norm2(xi);
+  Vec3 xi_t = xi - dot(xi, n) * n;
+  const double xi_t_len2 = norm2(xi_t);
+  if (xi_t_len2 > 0) xi_t *= shoal::sqrt(xi_len2 / xi_t_len2);
+  xi_t += dt * vt;
+
+  const double k_t = law.tangential_stiffness(delta, r_eff);
+  const double c_t = law.damping_gamma * shoal::sqrt(m_eff * k_t);
+  Vec3 ft = -k_t * xi_t - c_t * vt;
+  const double ft_len = norm(ft);
+  const double cap = law.friction * fn;
+  if (ft_len > cap) {
+    // Sliding: force on the Coulomb cone, spring shortened to match its elastic part.
+    ft = (ft_len > 0 ? cap / ft_len : 0.0) * ft;
+    xi_t = (k_t > 0 ? -1.0 / k_t : 0.0) * (ft + c_t * vt);
+  }
+  xi = xi_t;
+  out.tangential = ft;
+  out.force = ft - fn * n;
+
+  if (law.rolling_friction > 0) {
+    const double w_len = norm(w_rel);
+    if (w_len > 0) out.rolling_torque = (-law.rolling_friction * r_eff * fn / w_len) * w_rel;
+  }
+  return out;
+}
+
+/// Contact duration of an elastic Hertz impact (Johnson 1985), used for the time step.
+KOKKOS_INLINE_FUNCTION double hertz_contact_time(double m_eff, double r_eff, double e_star,
+                                                 double impact_speed) {
+  return 2.868 * shoal::pow(m_eff * m_eff / (r_eff * e_star * e_star * impact_speed), 0.2);
+}
+
+/// Largest overlap of an elastic Hertz impact.
+KOKKOS_INLINE_FUNCTION double hertz_max_overlap(double m_eff, double r_eff, double e_star,
+                                                double impact_speed) {
+  return shoal::pow(15.0 * m_eff * impact_speed * impact_speed /
+                        (16.0 * e_star * shoal::sqrt(r_eff)),
+                    0.4);
+}
+
+/// Half period of the damped linear oscillator (linear spring–dashpot contact time).
+KOKKOS_INLINE_FUNCTION double linear_contact_time(double m_eff, double k_n, double gamma) {
+  // c = gamma*sqrt(m k): omega^2 = k/m - (c/2m)^2 = (k/m)(1 - gamma^2/4)
+  const double w2 = (k_n / m_eff) * (1.0 - 0.25 * gamma * gamma);
+  return pi / shoal::sqrt(shoal::max(w2, 1e-300));
+}
+
+}  // namespace shoal::contact

@@ -1,0 +1,52 @@
+// Rigid axis-aligned walls as seen by a grain: half-space planes and finite
+// two-sided plates (gates), with a schedule that removes or moves them.
+#pragma once
+
+#include "contact_law.hpp"
+
+namespace shoal::contact {
+
+struct Wall {
+  int kind = 0;      ///< 0: plane (half-space), 1: plate (finite rectangle, two-sided)
+  int axis = 0;      ///< normal axis
+  int side = 1;      ///< plane: grains on the +axis (1) or -axis (-1) side
+  double position = 0;
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  ///< plate extent in the other two axes
+  double open_time = 1e300;  ///< gate: removed or set moving at this time
+  int open_mode = 0;         ///< 0: removed, 1: moves with open_velocity
+  double open_velocity[3] = {0, 0, 0};
+  PairLaw law;
+
+  KOKKOS_INLINE_FUNCTION bool active(double time) const { return !(open_mode == 0 && time >= open_time); }
+
+  KOKKOS_INLINE_FUNCTION Vec3 velocity(double time) const {
+    if (open_mode == 1 && time >= open_time) return {open_velocity[0], open_velocity[1], open_velocity[2]};
+    return {};
+  }
+
+  /// Overlap with a sphere (centre c, radius r): returns delta > 0 on contact and
+  /// the unit normal n pointing from the sphere to the wall.
+  KOKKOS_INLINE_FUNCTION double overlap(const Vec3& c, double r, double time, Vec3& n) const {
+    const double moved = (open_mode == 1 && time > open_time) ? time - open_time : 0.0;
+    const double shift[3] = {moved * open_velocity[0], moved * open_velocity[1], moved * open_velocity[2]};
+    const double pos = position + shift[axis];
+    if (kind == 0) {
+      const double h = side * (c[axis] - pos);
+      const double delta = r - h;
+      n = Vec3{};
+      (axis == 0 ? n.x : (axis == 1 ? n.y : n.z)) = -static_cast<double>(side);
+      return delta;
+    }
+    // Plate: nearest point of the rectangle.
+    double q[3];
+    for (int a = 0; a < 3; ++a)
+      q[a] = a == axis ? pos : shoal::clamp(c[a], lo[a] + shift[a], hi[a] + shift[a]);
+    const Vec3 d{c.x - q[0], c.y - q[1], c.z - q[2]};
+    const double dist = norm(d);
+    if (dist >= r || dist <= 0) return -1.0;
+    n = (-1.0 / dist) * d;
+    return r - dist;
+  }
+};
+
+}  // namespace shoal::contact

@@ -1,0 +1,31 @@
+// Progress of a long run: a rewritten status line on a terminal, plain
+// periodic log lines otherwise (CI logs, nohup, files).
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+namespace shoal::core {
+
+class Progress {
+ public:
+  /// mode: "auto" (line on a terminal, log lines otherwise), "always", "never".
+  Progress(std::string mode, double t_end, std::FILE* stream = stderr);
+  /// Reports simulated time t after `steps` steps; cheap to call every step.
+  void update(double t, long long steps);
+  /// Ends the status line.
+  void finish(double t, long long steps, const std::string& reason);
+
+ private:
+  using clock = std::chrono::steady_clock;
+  void emit(double t, long long steps, bool final_line);
+  std::FILE* stream_;
+  bool enabled_ = true, terminal_ = false;
+  double t_end_;
+  clock::time_point start_, last_;
+  double interval_s_;
+  long long steps_at_start_ = -1;
+};
+
+}  // namespace shoal::core

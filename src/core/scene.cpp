@@ -1,0 +1,221 @@
+#include "core/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "dem/pair_laws.hpp"
+#include "io/hdf5_io.hpp"
+
+namespace shoal::core {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+int axis_index(Section& s, const std::string& key) {
+  const std::string a = s.string(key, std::nullopt, {"x", "y", "z"});
+  return a == "x" ? 0 : (a == "y" ? 1 : 2);
+}
+
+void read_wall_material(Section& s, WallSpec& w, const WallSpec& defaults) {
+  w.youngs_modulus = s.real("youngs_modulus", defaults.youngs_modulus, Range::positive());
+  w.poisson_ratio = s.real("poisson_ratio", defaults.poisson_ratio, Range{-1.0, 0.5, true, true});
+  w.restitution = s.real("restitution", defaults.restitution, Range::left_open(0, 1));
+  w.friction = s.real("friction", defaults.friction, Range::non_negative());
+}
+
+/// Smallest diameter in a packing file (the time step depends on it).
+double smallest_diameter_in_file(Section& particles, const std::string& path) {
+  io::ParticleFrame frame;
+  try {
+    frame = io::read_particle_frame(path);
+  } catch (const std::exception& e) {
+    particles.fail("from", std::string("cannot read packing file: ") + e.what());
+  }
+  for (const auto& f : frame.reals)
+    if (f.name == "radius") {
+      if (f.data.empty()) particles.fail("from", "packing file " + path + " holds no particles");
+      return 2.0 * *std::min_element(f.data.begin(), f.data.end());
+    }
+  particles.fail("from", "packing file " + path + " has no /radius dataset");
+}
+
+Scene build(SceneReader& reader, const std::string& file) {
+  Scene sc;
+  sc.file = file;
+  Section root = reader.root();
+
+  Section scene = root.table("scene");
+  sc.name = scene.string("name", std::filesystem::path(file).stem().string());
+  scene.string("description", std::string());
+  if (scene.has("reference_diameter")) {
+    sc.reference_diameter = scene.real("reference_diameter", std::nullopt, Range::positive());
+    reader.set_reference_diameter(*sc.reference_diameter);
+  }
+
+  // [domain]
+  Section domain = root.table("domain");
+  sc.lo = domain.vec3("lo", std::nullopt, true);
+  sc.hi = domain.vec3("hi", std::nullopt, true);
+  for (int a = 0; a < 3; ++a)
+    if (!(sc.hi[static_cast<std::size_t>(a)] > sc.lo[static_cast<std::size_t>(a)]))
+      domain.fail("hi", "the domain box has no volume: hi must exceed lo in every axis (axis " +
+                            std::string(1, "xyz"[a]) + ")");
+  sc.periodic = domain.bool3("periodic", {false, false, false});
+  sc.gravity = domain.vec3("gravity", std::array<double, 3>{0, -9.81, 0});
+  sc.domain_walls = domain.boolean("walls", true);
+
+  // [particles]
+  Section particles = root.table("particles");
+  ParticleSpec& p = sc.particles;
+  p.generator = particles.string("generator", std::string("lattice"), {"lattice", "file"});
+  Section material = particles.table("material");
+  p.material.density = material.real("density", 2500.0, Range::positive());
+  p.material.youngs_modulus = material.real("youngs_modulus", std::nullopt, Range::positive());
+  p.material.poisson_ratio = material.real("poisson_ratio", 0.23, Range{-1.0, 0.5, true, true});
+  p.velocity = particles.vec3("velocity", std::array<double, 3>{0, 0, 0});
+  p.velocity_noise = particles.real("velocity_noise", 0.0, Range::non_negative());
+  p.seed = static_cast<std::uint64_t>(particles.integer("seed", 1, Range::non_negative()));
+  double d_min = 0;
+  if (p.generator == "file") {
+    std::string from = particles.string("from", std::nullopt);
+    std::filesystem::path fp(from);
+    if (fp.is_relative()) fp = std::filesystem::path(file).parent_path() / fp;
+    p.from = fp.string();
+    d_min = smallest_diameter_in_file(particles, p.from);
+  } else {
+    p.diameter = particles.length("diameter", std::nullopt, Range::positive());
+    p.diameter_std = particles.real("diameter_std", 0.0, Range::closed(0, 0.3));
+    p.diameter_truncation = particles.real("diameter_truncation", 2.0, Range::positive());
+    if (p.min_diameter() <= 0)
+      particles.fail("diameter_truncation", "diameter_std * diameter_truncation must be below 1");
+    p.region_lo = particles.vec3("region_lo", sc.lo, true);
+    p.region_hi = particles.vec3("region_hi", sc.hi, true);
+    for (int a = 0; a < 3; ++a) {
+      const auto ua = static_cast<std::size_t>(a);
+      if (!(p.region_hi[ua] > p.region_lo[ua]))
+        particles.fail("region_hi", "the particle region has no volume (axis " +
+                                        std::string(1, "xyz"[a]) + ")");
+      if (p.region_lo[ua] < sc.lo[ua] || p.region_hi[ua] > sc.hi[ua])
+        particles.fail("region_hi", "the particle region must lie inside the domain");
+    }
+    p.spacing_factor = particles.real("spacing_factor", 1.05, Range::closed(1.0, 10.0));
+    p.jitter = particles.real("jitter", 0.02, Range::closed(0.0, 0.5));
+    p.count = particles.integer("count", std::nullopt, Range::non_negative());
+    d_min = p.min_diameter();
+  }
+
+  // [contact]
+  Section contact = root.table("contact");
+  ContactSpec& c = sc.contact;
+  c.model = contact.string("model", std::string("hertz_mindlin"), {"hertz_mindlin", "linear"});
+  c.damping = contact.string("damping", std::string("exact"), {"exact", "mfix", "tsuji"});
+  c.restitution = contact.real("restitution", 0.2, Range::left_open(0, 1));
+  c.friction = contact.real("friction", 0.5, Range::non_negative());
+  c.rolling_friction = contact.real("rolling_friction", 0.0, Range::non_negative());
+  if (c.model == "linear") {
+    c.linear_normal_stiffness = contact.real("normal_stiffness", std::nullopt, Range::positive());
+    c.linear_stiffness_ratio = contact.real("stiffness_ratio", 2.0 / 7.0, Range::positive());
+  }
+
+  // [walls]: defaults for the domain walls and for every [[wall]]
+  Section walls = root.table("walls");
+  WallSpec grain_defaults;
+  grain_defaults.youngs_modulus = p.material.youngs_modulus;
+  grain_defaults.poisson_ratio = p.material.poisson_ratio;
+  grain_defaults.restitution = c.restitution;
+  grain_defaults.friction = c.friction;
+  read_wall_material(walls, sc.wall_defaults, grain_defaults);
+
+  if (sc.domain_walls) {
+    static const char* face_names[3][2] = {{"x_lo", "x_hi"}, {"y_lo", "y_hi"}, {"z_lo", "z_hi"}};
+    for (int a = 0; a < 3; ++a) {
+      if (sc.periodic[static_cast<std::size_t>(a)]) continue;
+      for (int s = 0; s < 2; ++s) {
+        WallSpec w = sc.wall_defaults;
+        w.name = face_names[a][s];
+        w.kind = "plane";
+        w.axis = a;
+        w.side = s == 0 ? 1 : -1;
+        w.position = s == 0 ? sc.lo[static_cast<std::size_t>(a)] : sc.hi[static_cast<std::size_t>(a)];
+        sc.walls.push_back(w);
+      }
+    }
+  }
+  for (Section& ws : root.tables("wall")) {
+    WallSpec w;
+    w.name = ws.string("name", std::nullopt);
+    for (const auto& other : sc.walls)
+      if (other.name == w.name) ws.fail("name", "a wall named '" + w.name + "' already exists");
+    w.kind = ws.string("kind", std::string("plane"), {"plane", "plate"});
+    w.axis = axis_index(ws, "axis");
+    w.position = ws.length("position", std::nullopt);
+    if (w.kind == "plane") {
+      w.side = static_cast<int>(ws.integer("side", 1, Range::closed(-1, 1)));
+      if (w.side == 0) ws.fail("side", "expected 1 (grains on the +axis side) or -1");
+    } else {
+      w.lo = ws.vec3("lo", sc.lo, true);
+      w.hi = ws.vec3("hi", sc.hi, true);
+    }
+    read_wall_material(ws, w, sc.wall_defaults);
+    w.open_time = ws.real("open_time", kInf, Range::non_negative());
+    if (ws.has("open_time")) {
+      w.open_mode = ws.string("open_mode", std::string("remove"), {"remove", "move"});
+      if (w.open_mode == "move") w.open_velocity = ws.vec3("open_velocity", std::nullopt);
+    }
+    sc.walls.push_back(w);
+  }
+
+  // [time]
+  Section time = root.table("time");
+  TimeSpec& t = sc.time;
+  t.t_end = time.real("t_end", std::nullopt, Range::positive());
+  t.dt_factor = time.real("dt_factor", 50.0, Range::closed(dem::kMinStepsPerContact, 1e6));
+  t.impact_velocity = time.real("impact_velocity", 1.0, Range::positive());
+  t.force_dt = time.boolean("force_dt", false);
+  t.integrator = time.string("integrator", std::string("velocity_verlet"), {"velocity_verlet", "euler"});
+  t.stop_kinetic_energy = time.real("stop_kinetic_energy", 0.0, Range::non_negative());
+  t.stop_check_after = time.real("stop_check_after", 0.0, Range::non_negative());
+  if (time.has("dt")) {
+    t.dt = time.real("dt", std::nullopt, Range::positive());
+    t.dt_given = true;
+  }
+  if (const std::string why = dem::resolve_time_step(sc, d_min); !why.empty()) time.fail("dt", why);
+  if (!t.dt_given) time.real("dt", t.dt, Range::positive());  // record the derived step
+
+  // [neighbors]
+  Section nb = root.table("neighbors");
+  const double d_ref = p.generator == "file" ? d_min : p.max_diameter();
+  sc.neighbors.skin = nb.length("skin", 0.1 * d_ref, Range::positive());
+  sc.neighbors.sort_interval = nb.integer("sort_interval", 20, Range::non_negative());
+  sc.neighbors.force_list = nb.string("force_list", std::string("auto"), {"auto", "half", "full"});
+
+  // [output]
+  Section out = root.table("output");
+  sc.output.interval = out.real("interval", t.t_end / 20, Range::non_negative());
+  sc.output.log_interval = out.real("log_interval", t.t_end / 200, Range::positive());
+  sc.output.particles = out.boolean("particles", true);
+  sc.output.progress = out.string("progress", std::string("auto"), {"auto", "always", "never"});
+
+  reader.reject_unknown_keys();
+  sc.resolved_toml = reader.resolved_toml();
+  return sc;
+}
+
+}  // namespace
+
+Scene load_scene(const std::string& file, const std::vector<std::string>& overrides) {
+  SceneReader reader = SceneReader::from_file(file);
+  for (const auto& o : overrides) reader.apply_override(o);
+  return build(reader, file);
+}
+
+Scene load_scene_text(const std::string& text, const std::string& label,
+                      const std::vector<std::string>& overrides) {
+  SceneReader reader = SceneReader::from_string(text, label);
+  for (const auto& o : overrides) reader.apply_override(o);
+  return build(reader, label);
+}
+
+}  // namespace shoal::core

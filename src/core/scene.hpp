@@ -1,0 +1,121 @@
+// A validated scene: every value in SI units, defaults applied, derived
+// values (DEM time step and the contact time it came from) computed.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/scene_reader.hpp"
+
+namespace shoal::core {
+
+struct GrainMaterial {
+  double density = 2500;
+  double youngs_modulus = 1e7;
+  double poisson_ratio = 0.23;
+};
+
+struct ParticleSpec {
+  std::string generator = "lattice";  // "lattice" | "file"
+  std::string from;                   // packing file for generator = "file"
+  std::int64_t count = 0;
+  std::array<double, 3> region_lo{}, region_hi{};
+  double diameter = 0;           // mean diameter [m]
+  double diameter_std = 0;       // relative standard deviation of the diameter
+  double diameter_truncation = 2;  // truncation of the normal PSD, in standard deviations
+  double spacing_factor = 1.05;  // lattice pitch / largest diameter
+  double jitter = 0.02;          // random lattice offset, as a fraction of the mean diameter
+  std::array<double, 3> velocity{};
+  double velocity_noise = 0;  // standard deviation of a random velocity component [m/s]
+  std::uint64_t seed = 1;
+  GrainMaterial material;
+  double min_diameter() const { return diameter * (1 - diameter_truncation * diameter_std); }
+  double max_diameter() const { return diameter * (1 + diameter_truncation * diameter_std); }
+};
+
+struct ContactSpec {
+  std::string model = "hertz_mindlin";  // "hertz_mindlin" | "linear"
+  std::string damping = "exact";        // "exact" | "mfix" | "tsuji"
+  double restitution = 0.2;
+  double friction = 0.5;
+  double rolling_friction = 0.0;
+  double linear_normal_stiffness = 0;  // [N/m], linear model
+  double linear_stiffness_ratio = 2.0 / 7.0;
+};
+
+struct WallSpec {
+  std::string name;
+  std::string kind = "plane";  // "plane" (half-space) | "plate" (finite, two-sided rectangle)
+  int axis = 0;                // 0, 1, 2
+  int side = 1;                // plane: grains live on the +axis (1) or -axis (-1) side
+  double position = 0;
+  std::array<double, 3> lo{}, hi{};  // plate extent in the two other axes
+  double youngs_modulus = 0, poisson_ratio = 0, restitution = 0, friction = 0;
+  double open_time = std::numeric_limits<double>::infinity();  // gate schedule
+  std::string open_mode = "remove";                            // "remove" | "move"
+  std::array<double, 3> open_velocity{};
+  bool is_gate() const { return open_time < std::numeric_limits<double>::infinity(); }
+};
+
+struct TimeSpec {
+  double t_end = 0;
+  double dt = 0;  // resolved DEM step
+  bool dt_given = false;
+  double dt_factor = 50;
+  double impact_velocity = 1.0;
+  bool force_dt = false;
+  std::string integrator = "velocity_verlet";  // "velocity_verlet" | "euler"
+  double stop_kinetic_energy = 0;              // stop when total KE [J] falls below (0: off)
+  double stop_check_after = 0;                 // ... but not before this time
+  // Derived
+  double contact_time = 0;        // shortest contact time of any pair at impact_velocity
+  std::string contact_time_pair;  // which pair set it
+  double stability_limit = 0;     // largest dt accepted without force_dt
+};
+
+struct NeighborSpec {
+  double skin = 0;                 // [m]
+  std::int64_t sort_interval = 20;  // reorder particles by cell every this many rebuilds (0: never)
+  std::string force_list = "auto";  // "auto" | "half" | "full"
+};
+
+struct OutputSpec {
+  double interval = 0;      // between particle frames [s] (0: first and last only)
+  double log_interval = 0;  // between timeseries rows [s]
+  bool particles = true;
+  std::string progress = "auto";  // "auto" | "always" | "never"
+};
+
+struct Scene {
+  std::string file;
+  std::string name;
+  std::optional<double> reference_diameter;
+  std::array<double, 3> lo{}, hi{};
+  std::array<bool, 3> periodic{};
+  std::array<double, 3> gravity{0, -9.81, 0};
+  bool domain_walls = true;
+  ParticleSpec particles;
+  ContactSpec contact;
+  WallSpec wall_defaults;
+  std::vector<WallSpec> walls;  // domain walls (non-periodic faces) first, then [[wall]] entries
+  TimeSpec time;
+  NeighborSpec neighbors;
+  OutputSpec output;
+  std::string resolved_toml;  // scene.resolved.toml content
+
+  double domain_volume() const {
+    return (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+  }
+};
+
+/// Reads, validates and resolves a scene. Throws SceneError (exit status 2).
+Scene load_scene(const std::string& file, const std::vector<std::string>& overrides = {});
+/// The same from scene text (tests), `label` standing for the file name.
+Scene load_scene_text(const std::string& text, const std::string& label,
+                      const std::vector<std::string>& overrides = {});
+
+}  // namespace shoal::core

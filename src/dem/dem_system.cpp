@@ -1,0 +1,539 @@
+#include "dem/dem_system.hpp"
+
+#include <Kokkos_Timer.hpp>
+#include <algorithm>
+#include <cmath>
+
+#include "dem/pair_laws.hpp"
+#include "kernels/kokkos_compat.hpp"
+
+namespace shoal::dem {
+
+namespace {
+
+/// Force of the pair (i, j) on i and the torques on both; false when apart (spring cleared).
+struct PairResult {
+  Vec3 force_i, torque_i, torque_j;
+  double delta = 0, normal = 0;
+};
+
+KOKKOS_INLINE_FUNCTION bool pair_contact(const contact::PairLaw& law, const Box& box, const Vec3& xi,
+                                         const Vec3& xj, double ri, double rj, double mi, double mj,
+                                         const Vec3& vi, const Vec3& vj, const Vec3& wi, const Vec3& wj,
+                                         Vec3& spring, double dt, PairResult& out) {
+  const Vec3 d = box.separation(xi, xj);
+  const double dist2 = norm2(d);
+  const double reach = ri + rj;
+  if (dist2 >= reach * reach || dist2 <= 0) {
+    spring = Vec3{};
+    return false;
+  }
+  const double dist = shoal::sqrt(dist2);
+  const Vec3 n = (1.0 / dist) * d;
+  const double delta = reach - dist;
+  const double r_eff = ri * rj / (ri + rj);
+  const double m_eff = mi * mj / (mi + mj);
+  const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
+  const contact::ContactForce c =
+      contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt);
+  out.force_i = c.force;
+  out.torque_i = cross(ri * n, c.tangential) + c.rolling_torque;
+  out.torque_j = cross(rj * n, c.tangential) - c.rolling_torque;
+  out.delta = delta;
+  out.normal = c.normal;
+  return true;
+}
+
+template <class View>
+KOKKOS_INLINE_FUNCTION Vec3 load(const View& v, int i) {
+  return {v(i, 0), v(i, 1), v(i, 2)};
+}
+
+double elapsed_and_reset(Kokkos::Timer& t) {
+  const double s = t.seconds();
+  t.reset();
+  return s;
+}
+
+}  // namespace
+
+template <class ExecSpace>
+DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& initial,
+                                ExecSpace space)
+    : space_(space), scene_(scene) {
+  for (int a = 0; a < 3; ++a) {
+    const auto ua = static_cast<std::size_t>(a);
+    box_.lo[a] = scene.lo[ua];
+    box_.length[a] = scene.hi[ua] - scene.lo[ua];
+    box_.periodic[a] = scene.periodic[ua] ? 1 : 0;
+    gravity_[a] = scene.gravity[ua];
+  }
+  dt_ = scene.time.dt;
+  euler_ = scene.time.integrator == "euler";
+  const auto& mat = scene.particles.material;
+  grain_law_ = make_pair_law(scene.contact, mat, mat.youngs_modulus, mat.poisson_ratio,
+                             scene.contact.restitution, scene.contact.friction);
+
+  // Walls
+  for (const auto& w : scene.walls) {
+    contact::Wall cw;
+    cw.kind = w.kind == "plate" ? 1 : 0;
+    cw.axis = w.axis;
+    cw.side = w.side;
+    cw.position = w.position;
+    for (std::size_t a = 0; a < 3; ++a) {
+      cw.lo[a] = w.lo[a];
+      cw.hi[a] = w.hi[a];
+      cw.open_velocity[a] = w.open_velocity[a];
+    }
+    cw.open_time = std::isfinite(w.open_time) ? w.open_time : 1e300;
+    cw.open_mode = w.open_mode == "move" ? 1 : 0;
+    cw.law = make_pair_law(scene.contact, mat, w.youngs_modulus, w.poisson_ratio, w.restitution,
+                           w.friction);
+    host_walls_.push_back(cw);
+    wall_names_.push_back(w.name);
+  }
+  walls_ = Kokkos::View<contact::Wall*, memory_space>("shoal::dem::walls", host_walls_.size());
+  {
+    auto h = Kokkos::create_mirror_view(walls_);
+    for (std::size_t k = 0; k < host_walls_.size(); ++k) h(k) = host_walls_[k];
+    Kokkos::deep_copy(space_, walls_, h);
+  }
+  wall_force_ = Kokkos::View<double* [3], memory_space>("shoal::dem::wall_force", host_walls_.size());
+
+  // Particles
+  const std::size_t n = initial.size();
+  particles_.allocate(n);
+  {
+    auto hx = Kokkos::create_mirror_view(particles_.x);
+    auto hv = Kokkos::create_mirror_view(particles_.v);
+    auto hw = Kokkos::create_mirror_view(particles_.w);
+    auto hr = Kokkos::create_mirror_view(particles_.radius);
+    auto hm = Kokkos::create_mirror_view(particles_.mass);
+    auto hi = Kokkos::create_mirror_view(particles_.inertia);
+    auto hid = Kokkos::create_mirror_view(particles_.id);
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        hx(i, c) = initial.position[3 * i + static_cast<std::size_t>(c)];
+        hv(i, c) = initial.velocity[3 * i + static_cast<std::size_t>(c)];
+        hw(i, c) = initial.angular_velocity[3 * i + static_cast<std::size_t>(c)];
+      }
+      const double r = initial.radius[i];
+      hr(i) = r;
+      hm(i) = mat.density * 4.0 / 3.0 * M_PI * r * r * r;
+      hi(i) = 0.4 * hm(i) * r * r;
+      hid(i) = initial.id[i];
+      max_radius_ = std::max(max_radius_, r);
+    }
+    Kokkos::deep_copy(space_, particles_.x, hx);
+    Kokkos::deep_copy(space_, particles_.v, hv);
+    Kokkos::deep_copy(space_, particles_.w, hw);
+    Kokkos::deep_copy(space_, particles_.radius, hr);
+    Kokkos::deep_copy(space_, particles_.mass, hm);
+    Kokkos::deep_copy(space_, particles_.inertia, hi);
+    Kokkos::deep_copy(space_, particles_.id, hid);
+  }
+  if (max_radius_ <= 0) max_radius_ = 0.5 * std::max(scene.particles.max_diameter(), 1e-12);
+  x_at_build_ = Kokkos::View<double* [3], memory_space>("shoal::dem::position_at_build", n);
+  wall_history_ = Kokkos::View<double** [3], memory_space>("shoal::dem::wall_history", n,
+                                                           host_walls_.size());
+
+  const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+  const std::string& choice = scene.neighbors.force_list;
+  list_.half = choice == "half" || (choice == "auto" && host_memory);
+  list_.skin = scene.neighbors.skin;
+
+  rebuild(scene.neighbors.sort_interval > 0);
+  rebuilds_ = 0;
+  reorders_ = 0;
+  compute_forces();
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new) {
+  list_.bin(space_, particles_, box_, 2 * max_radius_ + list_.skin);
+  const int n = static_cast<int>(particles_.n);
+  auto perm = list_.cell_particles;
+  auto permute_vectors = [&](Kokkos::View<double* [3], memory_space>& v) {
+    Kokkos::View<double* [3], memory_space> out(v.label(), n);
+    Kokkos::parallel_for(
+        "shoal::dem::reorder_vector", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int k) {
+          for (int c = 0; c < 3; ++c) out(k, c) = v(perm(k), c);
+        });
+    v = out;
+  };
+  auto permute_scalars = [&](auto& v) {
+    std::remove_reference_t<decltype(v)> out(v.label(), n);
+    Kokkos::parallel_for(
+        "shoal::dem::reorder_scalar", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+        KOKKOS_LAMBDA(int k) { out(k) = v(perm(k)); });
+    v = out;
+  };
+  auto& p = particles_;
+  permute_vectors(p.x);
+  permute_vectors(p.v);
+  permute_vectors(p.w);
+  permute_vectors(p.f);
+  permute_vectors(p.t);
+  permute_scalars(p.radius);
+  permute_scalars(p.mass);
+  permute_scalars(p.inertia);
+  permute_scalars(p.id);
+  {
+    const int nw = static_cast<int>(wall_history_.extent(1));
+    auto h = wall_history_;
+    Kokkos::View<double** [3], memory_space> out(h.label(), n, nw);
+    Kokkos::parallel_for(
+        "shoal::dem::reorder_wall_history", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+        KOKKOS_LAMBDA(int k) {
+          for (int w = 0; w < nw; ++w)
+            for (int c = 0; c < 3; ++c) out(k, w, c) = h(perm(k), w, c);
+        });
+    wall_history_ = out;
+  }
+  old_of_new = Kokkos::View<int*, memory_space>("shoal::dem::old_of_new", n);
+  Kokkos::deep_copy(space_, old_of_new, perm);
+  ++reorders_;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::rebuild(bool reorder) {
+  const int n = static_cast<int>(particles_.n);
+  auto x = particles_.x;
+  const Box b = box_;
+  Kokkos::parallel_for(
+      "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
+      });
+  Kokkos::View<int*, memory_space> old_of_new;
+  if (reorder) reorder_by_cell(old_of_new);
+  list_.build(space_, particles_, box_, max_radius_, old_of_new);
+  Kokkos::deep_copy(space_, x_at_build_, particles_.x);
+  ++rebuilds_;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::compute_forces() {
+  const int n = static_cast<int>(particles_.n);
+  auto p = particles_;
+  auto walls = walls_;
+  auto wall_hist = wall_history_;
+  auto wall_force = wall_force_;
+  const int nw = static_cast<int>(walls_.extent(0));
+  const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  const double dt = dt_;
+  const double time = time_;
+  Kokkos::deep_copy(space_, wall_force_, 0.0);
+
+  // Body forces and walls: each grain writes only its own force, so this pass
+  // also initialises f and t for the contact pass.
+  Kokkos::parallel_for(
+      "shoal::dem::walls_and_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        const double m = p.mass(i), r = p.radius(i);
+        Vec3 f{m * g0, m * g1, m * g2};
+        Vec3 tq{};
+        const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+        for (int k = 0; k < nw; ++k) {
+          const contact::Wall& wall = walls(k);
+          Vec3 spring{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)};
+          Vec3 nrm;
+          const double delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
+          if (delta > 0) {
+            const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
+            const contact::ContactForce c =
+                contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
+            f += c.force;
+            tq += cross(r * nrm, c.tangential) + c.rolling_torque;
+            Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
+            Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
+            Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
+          } else {
+            spring = Vec3{};
+          }
+          wall_hist(i, k, 0) = spring.x;
+          wall_hist(i, k, 1) = spring.y;
+          wall_hist(i, k, 2) = spring.z;
+        }
+        p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
+        p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
+      });
+
+  auto offsets = list_.offsets;
+  auto nbr = list_.neighbors;
+  auto hist = list_.history;
+  const contact::PairLaw law = grain_law_;
+  const Box box = box_;
+  if (list_.half) {
+    // Half list: Newton's third law through a ScatterView (duplicated per thread on CPUs).
+    // Re-made only when reordering replaced f and t (an atomic ScatterView wraps them).
+    if (scatter_source_ != p.f.data()) {
+      scatter_f_ = vector_scatter(p.f);
+      scatter_t_ = vector_scatter(p.t);
+      scatter_source_ = p.f.data();
+    }
+    // reset_except keeps the wall and gravity forces already in f and t.
+    scatter_f_.reset_except(p.f);
+    scatter_t_.reset_except(p.t);
+    auto f_scatter = scatter_f_;
+    auto t_scatter = scatter_t_;
+    Kokkos::parallel_for(
+        "shoal::dem::contacts_half", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+          auto fa = f_scatter.access();
+          auto ta = t_scatter.access();
+          const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+          const double ri = p.radius(i), mi = p.mass(i);
+          Vec3 fi{}, ti{};
+          for (int k = offsets(i); k < offsets(i + 1); ++k) {
+            const int j = nbr(k);
+            Vec3 spring{hist(k, 0), hist(k, 1), hist(k, 2)};
+            PairResult r;
+            if (pair_contact(law, box, xi, load(p.x, j), ri, p.radius(j), mi, p.mass(j), vi,
+                             load(p.v, j), wi, load(p.w, j), spring, dt, r)) {
+              fi += r.force_i;
+              ti += r.torque_i;
+              fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
+              ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
+            }
+            hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
+          }
+          fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
+          ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
+        });
+    Kokkos::Experimental::contribute(p.f, f_scatter);
+    Kokkos::Experimental::contribute(p.t, t_scatter);
+  } else {
+    // Full list: every grain sums its own contacts; no atomics.
+    Kokkos::parallel_for(
+        "shoal::dem::contacts_full", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+          const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+          const double ri = p.radius(i), mi = p.mass(i);
+          Vec3 fi{}, ti{};
+          for (int k = offsets(i); k < offsets(i + 1); ++k) {
+            const int j = nbr(k);
+            Vec3 spring{hist(k, 0), hist(k, 1), hist(k, 2)};
+            PairResult r;
+            if (pair_contact(law, box, xi, load(p.x, j), ri, p.radius(j), mi, p.mass(j), vi,
+                             load(p.v, j), wi, load(p.w, j), spring, dt, r)) {
+              fi += r.force_i;
+              ti += r.torque_i;
+            }
+            hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
+          }
+          p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
+          p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+        });
+  }
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::kick(double fraction) {
+  const int n = static_cast<int>(particles_.n);
+  auto p = particles_;
+  const double h = fraction * dt_;
+  Kokkos::parallel_for(
+      "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        const double a = h / p.mass(i), b = h / p.inertia(i);
+        for (int c = 0; c < 3; ++c) {
+          p.v(i, c) += a * p.f(i, c);
+          p.w(i, c) += b * p.t(i, c);
+        }
+      });
+}
+
+template <class ExecSpace>
+double DemSystem<ExecSpace>::kick_drift() {
+  const int n = static_cast<int>(particles_.n);
+  auto p = particles_;
+  auto x0 = x_at_build_;
+  const double h = (euler_ ? 1.0 : 0.5) * dt_;
+  const double dt = dt_;
+  double max_disp2 = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        const double a = h / p.mass(i), b = h / p.inertia(i);
+        double d2 = 0;
+        for (int c = 0; c < 3; ++c) {
+          p.v(i, c) += a * p.f(i, c);
+          p.w(i, c) += b * p.t(i, c);
+          p.x(i, c) += dt * p.v(i, c);
+          const double d = p.x(i, c) - x0(i, c);
+          d2 += d * d;
+        }
+        if (d2 > m) m = d2;
+      },
+      Kokkos::Max<double>(max_disp2));
+  return max_disp2;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::step() {
+  Kokkos::Timer timer;
+  const double max_disp2 = kick_drift();
+  times_.integrate += elapsed_and_reset(timer);
+  time_ += dt_;
+  const double half_skin = 0.5 * list_.skin;
+  if (max_disp2 > half_skin * half_skin) {
+    const auto interval = scene_.neighbors.sort_interval;
+    rebuild(interval > 0 && rebuilds_ % interval == 0);
+    shoal::fence(space_, "shoal::dem::rebuild");
+    times_.neighbor += elapsed_and_reset(timer);
+  }
+  compute_forces();
+  shoal::fence(space_, "shoal::dem::forces");
+  times_.contact += elapsed_and_reset(timer);
+  if (!euler_) kick(0.5);
+  shoal::fence(space_, "shoal::dem::kick");
+  times_.integrate += elapsed_and_reset(timer);
+  ++steps_;
+}
+
+template <class ExecSpace>
+Diagnostics DemSystem<ExecSpace>::diagnostics() {
+  Diagnostics d;
+  const int n = static_cast<int>(particles_.n);
+  auto p = particles_;
+  const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  Kokkos::parallel_reduce(
+      "shoal::dem::kinetic_translational", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& s) {
+        s += 0.5 * p.mass(i) * (p.v(i, 0) * p.v(i, 0) + p.v(i, 1) * p.v(i, 1) + p.v(i, 2) * p.v(i, 2));
+      },
+      d.kinetic_translational);
+  Kokkos::parallel_reduce(
+      "shoal::dem::kinetic_rotational", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& s) {
+        s += 0.5 * p.inertia(i) * (p.w(i, 0) * p.w(i, 0) + p.w(i, 1) * p.w(i, 1) + p.w(i, 2) * p.w(i, 2));
+      },
+      d.kinetic_rotational);
+  Kokkos::parallel_reduce(
+      "shoal::dem::potential_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& s) { s -= p.mass(i) * (g0 * p.x(i, 0) + g1 * p.x(i, 1) + g2 * p.x(i, 2)); },
+      d.potential_gravity);
+  double max_speed2 = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::max_speed", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        const double s2 = p.v(i, 0) * p.v(i, 0) + p.v(i, 1) * p.v(i, 1) + p.v(i, 2) * p.v(i, 2);
+        if (s2 > m) m = s2;
+      },
+      Kokkos::Max<double>(max_speed2));
+  d.max_speed = std::sqrt(max_speed2);
+
+  // Pair contacts: count, elastic energy, largest relative overlap.
+  auto offsets = list_.offsets;
+  auto nbr = list_.neighbors;
+  const Box box = box_;
+  const contact::PairLaw law = grain_law_;
+  const double pair_weight = list_.half ? 1.0 : 0.5;
+  std::int64_t contacts = 0;
+  double elastic = 0, max_ratio = 0;
+  auto pair_energy = KOKKOS_LAMBDA(const contact::PairLaw& l, double delta, double r_eff) {
+    double force, stiffness;
+    l.normal_elastic(delta, r_eff, force, stiffness);
+    // Hertz: U = (2/5) F delta; linear: U = (1/2) F delta.
+    return (l.model == contact::Model::hertz_mindlin ? 0.4 : 0.5) * force * delta;
+  };
+  Kokkos::parallel_reduce(
+      "shoal::dem::pair_diagnostics", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, std::int64_t& count, double& energy) {
+        for (int k = offsets(i); k < offsets(i + 1); ++k) {
+          const int j = nbr(k);
+          const Vec3 dx = box.separation(load(p.x, i), load(p.x, j));
+          const double delta = p.radius(i) + p.radius(j) - norm(dx);
+          if (delta > 0) {
+            ++count;
+            energy += pair_weight * pair_energy(law, delta, p.radius(i) * p.radius(j) / (p.radius(i) + p.radius(j)));
+          }
+        }
+      },
+      contacts, elastic);
+  Kokkos::parallel_reduce(
+      "shoal::dem::max_overlap", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        for (int k = offsets(i); k < offsets(i + 1); ++k) {
+          const int j = nbr(k);
+          const Vec3 dx = box.separation(load(p.x, i), load(p.x, j));
+          const double delta = p.radius(i) + p.radius(j) - norm(dx);
+          const double ratio = delta / shoal::min(p.radius(i), p.radius(j));
+          if (ratio > m) m = ratio;
+        }
+      },
+      Kokkos::Max<double>(max_ratio));
+  // Walls: elastic energy and overlap.
+  auto walls = walls_;
+  const int nw = static_cast<int>(walls_.extent(0));
+  const double time = time_;
+  double wall_elastic = 0, wall_ratio = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::wall_energy", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& energy) {
+        for (int k = 0; k < nw; ++k) {
+          Vec3 nrm;
+          const double delta = walls(k).active(time) ? walls(k).overlap(load(p.x, i), p.radius(i), time, nrm) : -1.0;
+          if (delta > 0) energy += pair_energy(walls(k).law, delta, p.radius(i));
+        }
+      },
+      wall_elastic);
+  Kokkos::parallel_reduce(
+      "shoal::dem::wall_overlap", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        for (int k = 0; k < nw; ++k) {
+          Vec3 nrm;
+          const double delta = walls(k).active(time) ? walls(k).overlap(load(p.x, i), p.radius(i), time, nrm) : -1.0;
+          if (delta / p.radius(i) > m) m = delta / p.radius(i);
+        }
+      },
+      Kokkos::Max<double>(wall_ratio));
+  d.contacts = list_.half ? contacts : contacts / 2;
+  d.potential_elastic = elastic + wall_elastic;
+  d.coordination = n > 0 ? 2.0 * static_cast<double>(d.contacts) / n : 0.0;
+  d.max_overlap_ratio = std::max(max_ratio, wall_ratio);
+
+  auto hf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), wall_force_);
+  d.wall_force.resize(hf.extent(0));
+  for (std::size_t k = 0; k < hf.extent(0); ++k) d.wall_force[k] = {hf(k, 0), hf(k, 1), hf(k, 2)};
+  return d;
+}
+
+template <class ExecSpace>
+HostParticles DemSystem<ExecSpace>::to_host() const {
+  HostParticles h;
+  const std::size_t n = particles_.n;
+  h.resize(n);
+  auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.x);
+  auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.v);
+  auto hw = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.w);
+  auto hr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.radius);
+  auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      h.position[3 * i + c] = hx(i, c);
+      h.velocity[3 * i + c] = hv(i, c);
+      h.angular_velocity[3 * i + c] = hw(i, c);
+    }
+    h.radius[i] = hr(i);
+    h.id[i] = hid(i);
+  }
+  return h;
+}
+
+template <class ExecSpace>
+double DemSystem<ExecSpace>::bytes_per_particle() const {
+  const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
+  double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
+  bytes += static_cast<double>(x_at_build_.span() * sizeof(double));
+  bytes += static_cast<double>(wall_history_.span() * sizeof(double));
+  bytes += static_cast<double>(list_.bytes());
+  if (list_.half) {
+    // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).
+    const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+    if (host_memory) bytes += 2.0 * 3 * sizeof(double) * n * ExecSpace().concurrency();
+  }
+  return bytes / n;
+}
+
+#define SHOAL_INSTANTIATE_DEM(SPACE) template class DemSystem<SPACE>;
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM)
+
+}  // namespace shoal::dem

@@ -1,0 +1,107 @@
+// The DEM engine: particles, walls, neighbour list, contact forces and the
+// time integrator, on one Kokkos execution space.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Kokkos_Core.hpp>
+#include <Kokkos_ScatterView.hpp>
+
+#include "core/scene.hpp"
+#include "dem/box.hpp"
+#include "dem/neighbor_list.hpp"
+#include "dem/particle_set.hpp"
+#include "kernels/contact/wall.hpp"
+
+namespace shoal::dem {
+
+/// Reductions over the whole system, taken at log times.
+struct Diagnostics {
+  double kinetic_translational = 0;  // [J]
+  double kinetic_rotational = 0;     // [J]
+  double potential_gravity = 0;      // [J], relative to the origin
+  double potential_elastic = 0;      // [J], normal springs of grain and wall contacts
+  double coordination = 0;           // mean contacts per grain (walls excluded)
+  double max_overlap_ratio = 0;      // largest overlap / smaller radius
+  std::int64_t contacts = 0;
+  double max_speed = 0;
+  std::vector<std::array<double, 3>> wall_force;  // total force on each wall [N]
+  double kinetic() const { return kinetic_translational + kinetic_rotational; }
+  double total_energy() const {
+    return kinetic_translational + kinetic_rotational + potential_gravity + potential_elastic;
+  }
+};
+
+/// Wall time spent in each phase [s] (kernels are fenced around the timers).
+struct PhaseTimes {
+  double neighbor = 0, contact = 0, integrate = 0;
+};
+
+template <class ExecSpace>
+class DemSystem {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+
+  DemSystem(const core::Scene& scene, const HostParticles& initial, ExecSpace space = ExecSpace());
+
+  /// Advances one DEM step of scene.time.dt.
+  void step();
+  /// Evaluates forces at the current state (done once by the constructor).
+  void compute_forces();
+  /// Rebuilds the neighbour list now, optionally reordering grains by cell.
+  void rebuild(bool reorder);
+
+  Diagnostics diagnostics();
+  HostParticles to_host() const;
+
+  double time() const { return time_; }
+  std::int64_t steps() const { return steps_; }
+  int rebuilds() const { return rebuilds_; }
+  int reorders() const { return reorders_; }
+  bool half_list() const { return list_.half; }
+  std::size_t size() const { return particles_.n; }
+  const std::vector<std::string>& wall_names() const { return wall_names_; }
+  const PhaseTimes& phase_times() const { return times_; }
+  /// Device memory of the DEM state, neighbour list and histories, per grain.
+  double bytes_per_particle() const;
+
+  ParticleSet<memory_space>& particles() { return particles_; }
+  NeighborList<ExecSpace>& neighbor_list() { return list_; }
+  Kokkos::View<double** [3], memory_space> wall_history() const { return wall_history_; }
+
+ private:
+  void kick(double fraction);
+  double kick_drift();  // returns the largest squared displacement since the last build
+  void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
+
+  ExecSpace space_;
+  core::Scene scene_;
+  Box box_;
+  ParticleSet<memory_space> particles_;
+  NeighborList<ExecSpace> list_;
+  Kokkos::View<double* [3], memory_space> x_at_build_;
+  Kokkos::View<contact::Wall*, memory_space> walls_;
+  std::vector<contact::Wall> host_walls_;
+  std::vector<std::string> wall_names_;
+  Kokkos::View<double** [3], memory_space> wall_history_;
+  Kokkos::View<double* [3], memory_space> wall_force_;
+  using vector_scatter = Kokkos::Experimental::ScatterView<
+      double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
+  vector_scatter scatter_f_, scatter_t_;
+  const double* scatter_source_ = nullptr;  // p.f these were made for  // kept between steps: their per-thread copies are large
+  contact::PairLaw grain_law_;
+  double max_radius_ = 0;
+  double gravity_[3] = {0, 0, 0};
+  double dt_ = 0;
+  double time_ = 0;
+  std::int64_t steps_ = 0;
+  int rebuilds_ = 0;
+  int reorders_ = 0;
+  bool euler_ = false;
+  PhaseTimes times_;
+};
+
+}  // namespace shoal::dem

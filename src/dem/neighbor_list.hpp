@@ -1,0 +1,221 @@
+// Verlet neighbour list built from a cell grid, stored as CSR, carrying the
+// tangential-spring history of every listed pair across rebuilds and reorders.
+//
+// Half lists hold a pair once, in the row of the grain with the smaller global
+// id; because ids travel with grains, a pair keeps its row through every
+// reorder and its history is found again by a search of that row. Full lists
+// hold each pair in both rows; the two springs stay exact negatives of each
+// other because the kernel evaluates them with mirrored operands.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include <Kokkos_Core.hpp>
+
+#include "dem/box.hpp"
+#include "dem/particle_set.hpp"
+
+namespace shoal::dem {
+
+template <class ExecSpace>
+class NeighborList {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+  using int_view = Kokkos::View<int*, memory_space>;
+  using history_view = Kokkos::View<double* [3], memory_space>;
+
+  bool half = true;
+  double skin = 0;
+  int_view offsets;    // n + 1
+  int_view neighbors;  // offsets(n) entries
+  history_view history;
+  int entries = 0;
+
+  // Cell grid (rebuilt with the list).
+  int cells[3] = {1, 1, 1};
+  double cell_width[3] = {1, 1, 1};
+  int_view cell_of, cell_start, cell_fill, cell_particles;
+
+  /// Sorts grains into cells of width >= cutoff (particles must lie in or near the box).
+  void bin(const ExecSpace& space, const ParticleSet<memory_space>& p, const Box& box,
+           double cutoff) {
+    const int n = static_cast<int>(p.n);
+    for (int a = 0; a < 3; ++a) {
+      cells[a] = static_cast<int>(box.length[a] / cutoff);
+      if (cells[a] < 1) cells[a] = 1;
+      if (cells[a] > 1024) cells[a] = 1024;  // bounds memory for sparse, huge boxes
+      cell_width[a] = box.length[a] / cells[a];
+      if (box.periodic[a] && box.length[a] < 2 * cutoff)
+        throw std::runtime_error(std::string("shoal::dem: periodic axis ") + "xyz"[a] +
+                                 " is shorter than twice the neighbour cutoff; enlarge the domain");
+    }
+    const int ncell = cells[0] * cells[1] * cells[2];
+    if (static_cast<int>(cell_start.extent(0)) != ncell + 1) {
+      cell_start = int_view("shoal::dem::cell_start", ncell + 1);
+      cell_fill = int_view("shoal::dem::cell_fill", ncell);
+    }
+    if (static_cast<int>(cell_of.extent(0)) != n) {
+      cell_of = int_view("shoal::dem::cell_of", n);
+      cell_particles = int_view("shoal::dem::cell_particles", n);
+    }
+    Kokkos::deep_copy(space, cell_fill, 0);
+    auto x = p.x;
+    auto cell_of_ = cell_of;
+    auto fill = cell_fill;
+    const int c0 = cells[0], c1 = cells[1], c2 = cells[2];
+    const double w0 = cell_width[0], w1 = cell_width[1], w2 = cell_width[2];
+    const Box b = box;
+    Kokkos::parallel_for(
+        "shoal::dem::bin_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+          const int ix = shoal::clamp(static_cast<int>(shoal::floor((x(i, 0) - b.lo[0]) / w0)), 0, c0 - 1);
+          const int iy = shoal::clamp(static_cast<int>(shoal::floor((x(i, 1) - b.lo[1]) / w1)), 0, c1 - 1);
+          const int iz = shoal::clamp(static_cast<int>(shoal::floor((x(i, 2) - b.lo[2]) / w2)), 0, c2 - 1);
+          const int c = (iz * c1 + iy) * c0 + ix;
+          cell_of_(i) = c;
+          Kokkos::atomic_fetch_add(&fill(c), 1);
+        });
+    auto start = cell_start;
+    Kokkos::parallel_scan(
+        "shoal::dem::bin_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, ncell + 1),
+        KOKKOS_LAMBDA(int c, int& sum, bool final) {
+          const int count = c < ncell ? fill(c) : 0;
+          if (final) start(c) = sum;
+          sum += count;
+        });
+    Kokkos::deep_copy(space, cell_fill, 0);
+    auto cp = cell_particles;
+    Kokkos::parallel_for(
+        "shoal::dem::bin_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+          const int c = cell_of_(i);
+          cp(start(c) + Kokkos::atomic_fetch_add(&fill(c), 1)) = i;
+        });
+    // Atomics fill cells in a racy order; sorting each (short) cell makes the
+    // list, and so every force sum, independent of thread timing.
+    Kokkos::parallel_for(
+        "shoal::dem::bin_sort", Kokkos::RangePolicy<ExecSpace>(space, 0, ncell), KOKKOS_LAMBDA(int c) {
+          for (int a = start(c) + 1; a < start(c + 1); ++a) {
+            const int key = cp(a);
+            int b2 = a - 1;
+            while (b2 >= start(c) && cp(b2) > key) {
+              cp(b2 + 1) = cp(b2);
+              --b2;
+            }
+            cp(b2 + 1) = key;
+          }
+        });
+  }
+
+  /// Builds the list for cutoff r_i + r_j + skin. `old_of_new` maps each grain's
+  /// current index to its index in the previous list (empty: unchanged order);
+  /// histories of pairs present in both lists are carried over.
+  void build(const ExecSpace& space, const ParticleSet<memory_space>& p, const Box& box,
+             double max_radius, const int_view& old_of_new) {
+    const int n = static_cast<int>(p.n);
+    const double cutoff = 2 * max_radius + skin;
+    bin(space, p, box, cutoff);
+
+    int_view counts("shoal::dem::neighbor_counts", n + 1);
+    auto x = p.x;
+    auto r = p.radius;
+    auto id = p.id;
+    auto cell_of_ = cell_of;
+    auto start = cell_start;
+    auto cp = cell_particles;
+    const int c0 = cells[0], c1 = cells[1], c2 = cells[2];
+    const Box b = box;
+    const bool half_list = half;
+    const double skin_ = skin;
+
+    // Visits every candidate j of grain i once (deduplicating short periodic axes).
+    auto for_each_candidate = [=] KOKKOS_FUNCTION(int i, auto&& visit) {
+      const int c = cell_of_(i);
+      const int ix = c % c0, iy = (c / c0) % c1, iz = c / (c0 * c1);
+      const int cc[3] = {ix, iy, iz};
+      const int nc[3] = {c0, c1, c2};
+      int lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        if (b.periodic[a]) {
+          lo[a] = nc[a] == 1 ? 0 : (nc[a] == 2 ? 0 : -1);
+          hi[a] = nc[a] == 1 ? 0 : 1;
+        } else {
+          lo[a] = cc[a] > 0 ? -1 : 0;
+          hi[a] = cc[a] < nc[a] - 1 ? 1 : 0;
+        }
+      }
+      const Vec3 xi{x(i, 0), x(i, 1), x(i, 2)};
+      for (int dz = lo[2]; dz <= hi[2]; ++dz)
+        for (int dy = lo[1]; dy <= hi[1]; ++dy)
+          for (int dx = lo[0]; dx <= hi[0]; ++dx) {
+            const int jx = (ix + dx + c0) % c0, jy = (iy + dy + c1) % c1, jz = (iz + dz + c2) % c2;
+            const int cj = (jz * c1 + jy) * c0 + jx;
+            for (int s = start(cj); s < start(cj + 1); ++s) {
+              const int j = cp(s);
+              if (j == i || (half_list && !(id(i) < id(j)))) continue;
+              const Vec3 d = b.separation(xi, Vec3{x(j, 0), x(j, 1), x(j, 2)});
+              const double reach = r(i) + r(j) + skin_;
+              if (norm2(d) < reach * reach) visit(j);
+            }
+          }
+    };
+
+    Kokkos::parallel_for(
+        "shoal::dem::neighbor_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+          int count = 0;
+          for_each_candidate(i, [&](int) { ++count; });
+          counts(i) = count;
+        });
+    int_view new_offsets("shoal::dem::neighbor_offsets", n + 1);
+    int total = 0;
+    Kokkos::parallel_scan(
+        "shoal::dem::neighbor_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
+        KOKKOS_LAMBDA(int i, int& sum, bool final) {
+          const int count = i < n ? counts(i) : 0;
+          if (final) new_offsets(i) = sum;
+          sum += count;
+        },
+        total);
+    int_view new_neighbors("shoal::dem::neighbors", total);
+    Kokkos::parallel_for(
+        "shoal::dem::neighbor_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+          int k = new_offsets(i);
+          for_each_candidate(i, [&](int j) { new_neighbors(k++) = j; });
+        });
+
+    // Carry the springs of pairs that were already listed.
+    history_view new_history("shoal::dem::contact_history", total);
+    if (entries > 0 && static_cast<int>(offsets.extent(0)) > 0) {
+      auto old_offsets = offsets;
+      auto old_neighbors = neighbors;
+      auto old_history = history;
+      auto map = old_of_new;
+      const bool remap = old_of_new.extent(0) == static_cast<std::size_t>(n);
+      const int old_n = static_cast<int>(old_offsets.extent(0)) - 1;
+      Kokkos::parallel_for(
+          "shoal::dem::history_transfer", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+          KOKKOS_LAMBDA(int i) {
+            const int oi = remap ? map(i) : i;
+            if (oi >= old_n) return;
+            for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) {
+              const int oj = remap ? map(new_neighbors(k)) : new_neighbors(k);
+              for (int q = old_offsets(oi); q < old_offsets(oi + 1); ++q)
+                if (old_neighbors(q) == oj) {
+                  for (int c = 0; c < 3; ++c) new_history(k, c) = old_history(q, c);
+                  break;
+                }
+            }
+          });
+    }
+    offsets = new_offsets;
+    neighbors = new_neighbors;
+    history = new_history;
+    entries = total;
+  }
+
+  std::size_t bytes() const {
+    return offsets.extent(0) * sizeof(int) + neighbors.extent(0) * (sizeof(int) + 3 * sizeof(double)) +
+           cell_of.extent(0) * 2 * sizeof(int) + cell_start.extent(0) * 2 * sizeof(int);
+  }
+};
+
+}  // namespace shoal::dem

@@ -1,0 +1,250 @@
+#include "sim/run.hpp"
+
+#include <Kokkos_Timer.hpp>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "core/progress.hpp"
+#include "dem/dem_system.hpp"
+#include "dem/packing.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_io.hpp"
+#include "io/xdmf.hpp"
+#include "kernels/kokkos_compat.hpp"
+#include "shoal/version.hpp"
+
+namespace shoal::sim {
+
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+using ExecSpace = Kokkos::DefaultExecutionSpace;
+
+io::ParticleFrame make_frame(const dem::HostParticles& h, double time, std::int64_t step,
+                             const std::string& scene_name) {
+  io::ParticleFrame f;
+  f.time = time;
+  f.step = step;
+  f.n = h.size();
+  f.reals.push_back({"position", 3, h.position});
+  f.reals.push_back({"velocity", 3, h.velocity});
+  f.reals.push_back({"angular_velocity", 3, h.angular_velocity});
+  f.reals.push_back({"radius", 1, h.radius});
+  std::vector<double> speed(h.size());
+  for (std::size_t i = 0; i < h.size(); ++i)
+    speed[i] = std::sqrt(h.velocity[3 * i] * h.velocity[3 * i] + h.velocity[3 * i + 1] * h.velocity[3 * i + 1] +
+                         h.velocity[3 * i + 2] * h.velocity[3 * i + 2]);
+  f.reals.push_back({"speed", 1, std::move(speed)});
+  f.ints.push_back({"id", 1, h.id});
+  f.attributes["scene"] = scene_name;
+  f.attributes["shoal_version"] = shoal::version_string;
+  return f;
+}
+
+std::string csv_header(const std::vector<std::string>& walls) {
+  std::string s =
+      "time_s,step,kinetic_translational_J,kinetic_rotational_J,potential_gravity_J,"
+      "potential_elastic_J,total_energy_J,coordination,contacts,max_overlap_ratio,max_speed_m_per_s,"
+      "neighbor_rebuilds";
+  for (const auto& w : walls) s += ",wall_" + w + "_fx_N,wall_" + w + "_fy_N,wall_" + w + "_fz_N";
+  return s + "\n";
+}
+
+std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int rebuilds) {
+  std::ostringstream s;
+  s << std::setprecision(10) << t << ',' << step << ',' << d.kinetic_translational << ','
+    << d.kinetic_rotational << ',' << d.potential_gravity << ',' << d.potential_elastic << ','
+    << d.total_energy() << ',' << d.coordination << ',' << d.contacts << ',' << d.max_overlap_ratio
+    << ',' << d.max_speed << ',' << rebuilds;
+  for (const auto& f : d.wall_force) s << ',' << f[0] << ',' << f[1] << ',' << f[2];
+  s << '\n';
+  return s.str();
+}
+
+nlohmann::json diagnostics_json(const dem::Diagnostics& d, const std::vector<std::string>& walls) {
+  nlohmann::json j;
+  j["kinetic_energy_J"] = d.kinetic();
+  j["kinetic_translational_J"] = d.kinetic_translational;
+  j["kinetic_rotational_J"] = d.kinetic_rotational;
+  j["potential_gravity_J"] = d.potential_gravity;
+  j["potential_elastic_J"] = d.potential_elastic;
+  j["total_energy_J"] = d.total_energy();
+  j["coordination"] = d.coordination;
+  j["contacts"] = d.contacts;
+  j["max_overlap_ratio"] = d.max_overlap_ratio;
+  j["max_speed_m_per_s"] = d.max_speed;
+  nlohmann::json wf = nlohmann::json::object();
+  for (std::size_t k = 0; k < walls.size() && k < d.wall_force.size(); ++k)
+    wf[walls[k]] = {d.wall_force[k][0], d.wall_force[k][1], d.wall_force[k][2]};
+  j["wall_force_N"] = wf;
+  return j;
+}
+
+}  // namespace
+
+nlohmann::json runtime_info() {
+  nlohmann::json j;
+  j["shoal_version"] = shoal::version_string;
+  j["git_commit"] = shoal::git_commit;
+  j["kokkos_version"] = shoal::kokkos_version_string();
+  j["backends"] = shoal::enabled_backends();
+  j["default_backend"] = ExecSpace::name();
+  j["threads"] = ExecSpace().concurrency();
+  j["host_threads"] = Kokkos::DefaultHostExecutionSpace().concurrency();
+  const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, ExecSpace::memory_space>::accessible;
+  j["device"] = host ? "host (CPU)" : std::string(ExecSpace::memory_space::name());
+  return j;
+}
+
+nlohmann::json describe_scene(const core::Scene& scene) {
+  nlohmann::json j;
+  const auto& p = scene.particles;
+  std::size_t n = static_cast<std::size_t>(p.count);
+  if (p.generator == "file") n = dem::read_packing(p.from).size();
+  j["scene"] = scene.name;
+  j["n_particles"] = n;
+  j["dt_s"] = scene.time.dt;
+  j["dt_source"] = scene.time.dt_given ? "time.dt" : "contact_time / time.dt_factor";
+  j["contact_time_s"] = scene.time.contact_time;
+  j["contact_time_pair"] = scene.time.contact_time_pair;
+  j["contact_time_impact_velocity_m_per_s"] = scene.time.impact_velocity;
+  j["stability_limit_dt_s"] = scene.time.stability_limit;
+  j["steps_estimate"] = static_cast<long long>(std::ceil(scene.time.t_end / scene.time.dt));
+  // ~7 listed neighbours per grain in a dense bed (half list), 24 B each with history.
+  const double per_particle = dem::ParticleSet<Kokkos::HostSpace>::bytes_per_particle() + 24 +
+                              24.0 * static_cast<double>(scene.walls.size()) + 7 * 28 + 12;
+  j["memory_estimate_bytes"] = per_particle * static_cast<double>(n);
+  nlohmann::json physics = nlohmann::json::object();
+  physics["contact"] = scene.contact.model + " (damping " + scene.contact.damping + ")";
+  physics["gravity"] = scene.gravity;
+  physics["rolling_resistance"] = scene.contact.rolling_friction > 0;
+  physics["fluid"] = false;
+  physics["periodic"] = scene.periodic;
+  nlohmann::json walls = nlohmann::json::array();
+  for (const auto& w : scene.walls) {
+    nlohmann::json wj = {{"name", w.name}, {"kind", w.kind}, {"axis", std::string(1, "xyz"[w.axis])},
+                         {"position_m", w.position}, {"friction", w.friction}};
+    if (w.is_gate()) wj["gate"] = {{"open_time_s", w.open_time}, {"mode", w.open_mode}};
+    walls.push_back(wj);
+  }
+  physics["walls"] = walls;
+  j["physics"] = physics;
+  j["integrator"] = scene.time.integrator;
+  return j;
+}
+
+nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
+  namespace fs = std::filesystem;
+  const fs::path out(options.out_dir);
+  fs::create_directories(out);
+  io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
+
+  Kokkos::Timer setup_timer;
+  const dem::HostParticles initial = dem::make_initial_particles(scene);
+  dem::DemSystem<ExecSpace> system(scene, initial);
+  const double setup_s = setup_timer.seconds();
+
+  const auto& walls = system.wall_names();
+  std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
+  if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
+  csv << csv_header(walls);
+
+  io::XdmfParticleSeries xdmf((out / "particles.xmf").string());
+  int frames = 0;
+  double output_s = 0;
+  auto write_frame = [&]() {
+    Kokkos::Timer t;
+    char name[64];
+    std::snprintf(name, sizeof name, "particles_%06d.h5", frames++);
+    const io::ParticleFrame frame = make_frame(system.to_host(), system.time(), system.steps(), scene.name);
+    io::write_particle_frame((out / name).string(), frame);
+    xdmf.add(name, frame);
+    xdmf.write();
+    output_s += t.seconds();
+  };
+  auto log_row = [&]() {
+    Kokkos::Timer t;
+    const dem::Diagnostics d = system.diagnostics();
+    csv << csv_row(system.time(), system.steps(), d, system.rebuilds());
+    csv.flush();
+    output_s += t.seconds();
+    return d;
+  };
+
+  const auto& ts = scene.time;
+  const double dt = ts.dt;
+  const std::int64_t total_steps = static_cast<std::int64_t>(std::ceil(ts.t_end / dt - 1e-9));
+  const std::int64_t log_every = std::max<std::int64_t>(1, std::llround(scene.output.log_interval / dt));
+  const std::int64_t frame_every =
+      scene.output.interval > 0 ? std::max<std::int64_t>(1, std::llround(scene.output.interval / dt)) : 0;
+
+  if (scene.output.particles) write_frame();
+  dem::Diagnostics last = log_row();
+
+  g_stop_signal = 0;
+  auto previous_int = std::signal(SIGINT, on_stop_signal);
+  auto previous_term = std::signal(SIGTERM, on_stop_signal);
+  core::Progress progress(options.quiet ? "never" : scene.output.progress, ts.t_end);
+  std::string stopped_by = "t_end";
+  Kokkos::Timer run_timer;
+  for (std::int64_t s = 1; s <= total_steps; ++s) {
+    system.step();
+    const bool log_now = s % log_every == 0 || s == total_steps;
+    if (log_now) {
+      last = log_row();
+      if (ts.stop_kinetic_energy > 0 && system.time() >= ts.stop_check_after &&
+          last.kinetic() < ts.stop_kinetic_energy) {
+        stopped_by = "kinetic_energy";
+      }
+    }
+    if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) write_frame();
+    progress.update(system.time(), system.steps());
+    if (g_stop_signal) stopped_by = "interrupted";
+    if (stopped_by != "t_end") break;
+  }
+  const double run_s = run_timer.seconds();
+  std::signal(SIGINT, previous_int);
+  std::signal(SIGTERM, previous_term);
+  if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
+  if (scene.output.particles) write_frame();
+  progress.finish(system.time(), system.steps(), stopped_by);
+
+  const double stepping_s = std::max(run_s - output_s, 1e-12);
+  nlohmann::json j = runtime_info();
+  j["scene"] = scene.name;
+  j["scene_file"] = scene.file;
+  j["backend"] = ExecSpace::name();
+  j["n_particles"] = system.size();
+  j["steps"] = system.steps();
+  j["dt_s"] = dt;
+  j["contact_time_s"] = ts.contact_time;
+  j["simulated_time_s"] = system.time();
+  j["wall_time_s"] = setup_s + run_s;
+  j["setup_time_s"] = setup_s;
+  j["stepping_time_s"] = stepping_s;
+  j["output_time_s"] = output_s;
+  j["particle_steps_per_second"] =
+      static_cast<double>(system.size()) * static_cast<double>(system.steps()) / stepping_s;
+  j["time_split_s"] = {{"neighbor", system.phase_times().neighbor},
+                       {"contact", system.phase_times().contact},
+                       {"integrate", system.phase_times().integrate}};
+  j["bytes_per_particle"] = system.bytes_per_particle();
+  j["neighbor_rebuilds"] = system.rebuilds();
+  j["particle_reorders"] = system.reorders();
+  j["force_list"] = system.half_list() ? "half" : "full";
+  j["stopped_by"] = stopped_by;
+  j["frames"] = frames;
+  j["final"] = diagnostics_json(last, walls);
+  io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
+  return j;
+}
+
+}  // namespace shoal::sim

@@ -1,0 +1,27 @@
+// `shoal run`: drives a scene from t = 0 to its end and writes the results
+// contract (scene.resolved.toml, summary.json, timeseries.csv, particle frames).
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/scene.hpp"
+
+namespace shoal::sim {
+
+struct RunOptions {
+  std::string out_dir = "results";
+  bool quiet = false;
+};
+
+/// Runs the scene on Kokkos' default execution space; returns summary.json's content.
+nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options);
+
+/// Estimates printed by `shoal check`: particle count, memory, derived steps.
+nlohmann::json describe_scene(const core::Scene& scene);
+
+/// Version, Kokkos version, backends, threads, device.
+nlohmann::json runtime_info();
+
+}  // namespace shoal::sim

@@ -1,0 +1,67 @@
+# Each test source is compiled once per enabled Kokkos backend; tests that need
+# no Kokkos at all (io, parser) are compiled once. CTest labels come from the folder.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SHOAL_TEST_BACKENDS "")
+if(Kokkos_ENABLE_SERIAL)
+  list(APPEND SHOAL_TEST_BACKENDS "serial:Kokkos::Serial")
+endif()
+if(Kokkos_ENABLE_OPENMP)
+  list(APPEND SHOAL_TEST_BACKENDS "openmp:Kokkos::OpenMP")
+endif()
+if(Kokkos_ENABLE_CUDA)
+  list(APPEND SHOAL_TEST_BACKENDS "cuda:Kokkos::Cuda")
+endif()
+if(Kokkos_ENABLE_HIP)
+  list(APPEND SHOAL_TEST_BACKENDS "hip:Kokkos::HIP")
+endif()
+
+set(SHOAL_TEST_ENV "OMP_PROC_BIND=spread;OMP_PLACES=threads;SHOAL_BUILD_DIR=${CMAKE_BINARY_DIR};SHOAL_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+
+foreach(category unit verification regression)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${category}/*.cpp)
+  set(backend_sources "")
+  set(plain_sources "")
+  foreach(src ${sources})
+    get_filename_component(base ${src} NAME)
+    if(base MATCHES "^host_")
+      list(APPEND plain_sources ${src})
+    else()
+      list(APPEND backend_sources ${src})
+    endif()
+  endforeach()
+  if(plain_sources)
+    add_executable(${category}_host ${plain_sources} ${CMAKE_CURRENT_SOURCE_DIR}/harness/main.cpp)
+    target_link_libraries(${category}_host PRIVATE shoal_core GTest::gtest)
+    target_include_directories(${category}_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${category}_host PRIVATE SHOAL_TEST_EXEC_SPACE=Kokkos::DefaultHostExecutionSpace)
+    gtest_discover_tests(${category}_host TEST_PREFIX "${category}.host." DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${category} ENVIRONMENT "${SHOAL_TEST_ENV}")
+  endif()
+  if(backend_sources)
+    foreach(pair ${SHOAL_TEST_BACKENDS})
+      string(REPLACE ":" ";" parts ${pair})
+      list(GET parts 0 tag)
+      list(GET parts 1 space)
+      set(target ${category}_${tag})
+      add_executable(${target} ${backend_sources} ${CMAKE_CURRENT_SOURCE_DIR}/harness/main.cpp)
+      target_link_libraries(${target} PRIVATE shoal_core GTest::gtest)
+      target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+      target_compile_definitions(${target} PRIVATE SHOAL_TEST_EXEC_SPACE=${space})
+      gtest_discover_tests(${target} TEST_PREFIX "${category}.${tag}." DISCOVERY_TIMEOUT 60
+                           PROPERTIES LABELS ${category} ENVIRONMENT "${SHOAL_TEST_ENV}")
+    endforeach()
+  endif()
+endforeach()
+
+# CLI and results contract, through the real binary.
+# Debian's python3 carries numpy/h5py (a pyenv python on PATH may not).
+if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME regression.cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_cli.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.cli PROPERTIES LABELS regression ENVIRONMENT "${SHOAL_TEST_ENV}")
