@@ -4,7 +4,8 @@
 // accumulated tangential displacement), rotated into the current tangent
 // plane every step with its length kept, a tangential dashpot, and a Coulomb
 // cap mu*|F_n| under which the spring is shortened so that the elastic force
-// equals the cap (sliding). Normal damping has the form c_n = gamma*sqrt(m* S_n)
+// equals the cap (sliding); the dashpot acts only while the spring sticks.
+// Normal damping has the form c_n = gamma*sqrt(m* S_n)
 // with S_n = dF_n/d(delta); for Hertz this makes the coefficient of
 // restitution independent of impact speed (Tsuji et al. 1992), and gamma is
 // chosen on the host (dem/restitution.hpp) so that the realised restitution
@@ -27,6 +28,7 @@ struct PairLaw {
   double rolling_friction = 0;    ///< mu_r: rolling torque mu_r R* F_n (0: off)
   double linear_normal_stiffness = 0;      ///< k_n (linear)
   double linear_tangential_stiffness = 0;  ///< k_t (linear)
+  int allow_attraction = 0;  ///< 1: the dashpot may pull at the end of a contact (MFiX)
 
   /// Elastic normal force magnitude and its stiffness S_n = dF/d(delta).
   KOKKOS_INLINE_FUNCTION void normal_elastic(double delta, double r_eff, double& force,
@@ -52,7 +54,7 @@ struct ContactForce {
   Vec3 force;          ///< force on grain i (normal + tangential)
   Vec3 tangential;     ///< tangential part, on i, acting at the contact point
   Vec3 rolling_torque; ///< rolling-resistance torque on i (zero when off)
-  double normal = 0;   ///< normal force magnitude (>= 0)
+  double normal = 0;   ///< normal force (repulsive > 0; < 0 only with allow_attraction)
 };
 
 /// Force on grain i from a contact with overlap delta > 0.
@@ -70,8 +72,9 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   law.normal_elastic(delta, r_eff, f_elastic, s_n);
   const double vn = dot(v_rel, n);  // > 0 while approaching
   const double c_n = law.damping_gamma * shoal::sqrt(m_eff * s_n);
-  // No attraction: a damped contact releases when the total force reaches zero.
-  const double fn = shoal::max(0.0, f_elastic + c_n * vn);
+  // By default no attraction: a damped contact releases when the total force reaches zero.
+  const double fn_raw = f_elastic + c_n * vn;
+  const double fn = law.allow_attraction ? fn_raw : shoal::max(0.0, fn_raw);
   out.normal = fn;
 
   // Tangential spring: keep it in the current tangent plane with its length.
@@ -84,13 +87,20 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
 
   const double k_t = law.tangential_stiffness(delta, r_eff);
   const double c_t = law.damping_gamma * shoal::sqrt(m_eff * k_t);
-  Vec3 ft = -k_t * xi_t - c_t * vt;
-  const double ft_len = norm(ft);
-  const double cap = law.friction * fn;
-  if (ft_len > cap) {
-    // Sliding: force on the Coulomb cone, spring shortened to match its elastic part.
-    ft = (ft_len > 0 ? cap / ft_len : 0.0) * ft;
-    xi_t = (k_t > 0 ? -1.0 / k_t : 0.0) * (ft + c_t * vt);
+  const double cap = law.friction * shoal::fabs(fn);
+  Vec3 ft = -k_t * xi_t;
+  const double spring_len = norm(ft);
+  if (spring_len > cap) {
+    // Gross sliding: the spring is shortened onto the Coulomb cone and Coulomb
+    // friction alone dissipates (a dashpot term here could push the grain
+    // forward once k_t grows with the overlap).
+    const double scale = spring_len > 0 ? cap / spring_len : 0.0;
+    xi_t *= scale;
+    ft *= scale;
+  } else {
+    ft -= c_t * vt;
+    const double ft_len = norm(ft);
+    if (ft_len > cap) ft *= cap / ft_len;
   }
   xi = xi_t;
   out.tangential = ft;

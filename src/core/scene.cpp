@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "dem/packing.hpp"
 #include "dem/pair_laws.hpp"
 #include "io/hdf5_io.hpp"
 
@@ -103,6 +104,11 @@ Scene build(SceneReader& reader, const std::string& file) {
     p.spacing_factor = particles.real("spacing_factor", 1.05, Range::closed(1.0, 10.0));
     p.jitter = particles.real("jitter", 0.02, Range::closed(0.0, 0.5));
     p.count = particles.integer("count", std::nullopt, Range::non_negative());
+    if (const long capacity = dem::lattice_capacity(p); p.count > capacity)
+      particles.fail("count", std::to_string(p.count) + " grains do not fit the region: its lattice of pitch " +
+                                  std::to_string(p.spacing_factor * p.max_diameter()) + " m holds at most " +
+                                  std::to_string(capacity) +
+                                  " (enlarge particles.region_lo/hi or lower particles.spacing_factor)");
     d_min = p.min_diameter();
   }
 

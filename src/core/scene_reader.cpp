@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include <algorithm>
 
 namespace shoal::core {
 
@@ -60,6 +61,34 @@ std::string Range::describe() const {
 
 // ---------------------------------------------------------------- Section
 
+namespace {
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+}  // namespace
+
+std::string Section::typo_hint(const std::string& key) const {
+  std::string hint;
+  for (const auto& [k, v] : *table_) {
+    const std::string other(k.str());
+    if (other != key && edit_distance(other, key) <= 2)
+      hint += (hint.empty() ? "; a typo? unknown key at " : "; and at ") +
+              reader_->location(&v, join(path_, other));
+  }
+  return hint;
+}
+
 Section::Section(SceneReader* reader, toml::table* table, std::string path)
     : reader_(reader), table_(table), path_(std::move(path)) {}
 
@@ -80,7 +109,8 @@ double Section::real(const std::string& key, std::optional<double> fallback, Ran
   mark(key);
   const toml::node* n = node(key);
   if (!n) {
-    if (!fallback) fail(key, "missing required number (expected " + range.describe() + ")");
+    if (!fallback)
+      fail(key, "missing required number (expected " + range.describe() + ")" + typo_hint(key));
     table_->insert_or_assign(key, *fallback);
     return *fallback;
   }
@@ -91,22 +121,31 @@ double Section::real(const std::string& key, std::optional<double> fallback, Ran
   return *x;
 }
 
+bool Section::length_in_diameters(const std::string& text, double& metres, std::string& why) const {
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  std::string unit(end ? end : "");
+  unit.erase(0, unit.find_first_not_of(' '));
+  if (end == text.c_str() || unit != "d") {
+    why = "expected a length in metres or a string \"<number> d\" (grain diameters), got the string \"" +
+          text + "\"";
+    return false;
+  }
+  if (!reader_->reference_diameter()) {
+    why = "a length in grain diameters (\"" + text + "\") needs scene.reference_diameter to be set";
+    return false;
+  }
+  metres = value * *reader_->reference_diameter();
+  return true;
+}
+
 double Section::length(const std::string& key, std::optional<double> fallback, Range range) {
   const toml::node* n = node(key);
   if (n && n->is_string()) {
     mark(key);
-    const std::string text = n->as_string()->get();
-    char* end = nullptr;
-    const double value = std::strtod(text.c_str(), &end);
-    std::string unit(end ? end : "");
-    unit.erase(0, unit.find_first_not_of(' '));
-    if (end == text.c_str() || unit != "d")
-      fail(key, "expected a length in metres or a string \"<number> d\" (grain diameters), got " +
-                    describe_node(*n));
-    if (!reader_->reference_diameter())
-      fail(key, "a length in grain diameters (\"" + text +
-                    "\") needs scene.reference_diameter to be set");
-    const double metres = value * *reader_->reference_diameter();
+    double metres = 0;
+    std::string why;
+    if (!length_in_diameters(n->as_string()->get(), metres, why)) fail(key, why);
     if (!std::isfinite(metres) || !range.contains(metres))
       fail(key, "expected a length " + range.describe() + " m, got " + format_number(metres) + " m");
     return metres;
@@ -119,7 +158,8 @@ std::int64_t Section::integer(const std::string& key, std::optional<std::int64_t
   mark(key);
   const toml::node* n = node(key);
   if (!n) {
-    if (!fallback) fail(key, "missing required integer (expected " + range.describe() + ")");
+    if (!fallback)
+      fail(key, "missing required integer (expected " + range.describe() + ")" + typo_hint(key));
     table_->insert_or_assign(key, *fallback);
     return *fallback;
   }
@@ -134,7 +174,7 @@ bool Section::boolean(const std::string& key, std::optional<bool> fallback) {
   mark(key);
   const toml::node* n = node(key);
   if (!n) {
-    if (!fallback) fail(key, "missing required boolean (true or false)");
+    if (!fallback) fail(key, "missing required boolean (true or false)" + typo_hint(key));
     table_->insert_or_assign(key, *fallback);
     return *fallback;
   }
@@ -151,7 +191,8 @@ std::string Section::string(const std::string& key, std::optional<std::string> f
   const toml::node* n = node(key);
   if (!n) {
     if (!fallback)
-      fail(key, "missing required string" + (choices.empty() ? "" : " (one of " + choices + ")"));
+      fail(key, "missing required string" + (choices.empty() ? "" : " (one of " + choices + ")") +
+                    typo_hint(key));
     table_->insert_or_assign(key, *fallback);
     return *fallback;
   }
@@ -174,7 +215,7 @@ std::array<double, 3> Section::vec3(const std::string& key,
   mark(key);
   const toml::node* n = node(key);
   if (!n) {
-    if (!fallback) fail(key, "missing required array of 3 numbers");
+    if (!fallback) fail(key, "missing required array of 3 numbers" + typo_hint(key));
     toml::array a;
     for (double x : *fallback) a.push_back(x);
     table_->insert_or_assign(key, std::move(a));
@@ -189,17 +230,11 @@ std::array<double, 3> Section::vec3(const std::string& key,
     const toml::node& e = *a->get(static_cast<std::size_t>(c));
     std::optional<double> x = as_number(e);
     if (!x && is_length && e.is_string()) {
-      // Reuse the scalar length parser on a temporary one-key table.
-      toml::table tmp;
-      tmp.insert("component", e.as_string()->get());
-      SceneReader* r = reader_;
-      Section probe(r, &tmp, join(path_, key));
-      try {
-        x = probe.length("component", std::nullopt, Range::any());
-      } catch (const SceneError&) {
-        fail(key, "component " + std::to_string(c) + ": expected a length in metres or \"<number> d\", got " +
-                      describe_node(e));
-      }
+      double metres = 0;
+      std::string why;
+      if (!length_in_diameters(e.as_string()->get(), metres, why))
+        fail(key, "component " + std::to_string(c) + ": " + why);
+      x = metres;
     }
     if (!x) fail(key, "component " + std::to_string(c) + ": expected a number, got " + describe_node(e));
     if (!std::isfinite(*x) || !range.contains(*x))
@@ -282,10 +317,21 @@ SceneReader SceneReader::from_string(const std::string& text, const std::string&
 
 Section SceneReader::root() { return Section(this, table_.get(), ""); }
 
+bool SceneReader::is_override(const std::string& path) const {
+  // The key itself, or a table that exists only because --set created it.
+  for (const auto& o : overridden_)
+    if (o == path || (o.size() > path.size() && o.compare(0, path.size(), path) == 0 && o[path.size()] == '.'))
+      return o == path || created_.count(path) > 0;
+  return false;
+}
+
 std::string SceneReader::location(const toml::node* node, const std::string& path) const {
   std::string where = file_;
   if (is_override(path)) {
-    where += " (--set " + path + ")";
+    std::string full = path;
+    for (const auto& o : overridden_)
+      if (o.compare(0, path.size(), path) == 0) full = o;
+    where += " (--set " + full + ")";
   } else if (node && node->source().begin.line > 0) {
     where += ":" + std::to_string(node->source().begin.line);
   }
@@ -317,7 +363,11 @@ void SceneReader::apply_override(const std::string& assignment) {
     if (seg.empty()) throw SceneError("shoal::scene: --set '" + assignment + "': empty key segment");
     std::optional<std::size_t> index;
     if (const auto br = seg.find('['); br != std::string::npos && seg.back() == ']') {
-      index = std::stoul(seg.substr(br + 1, seg.size() - br - 2));
+      const std::string digits = seg.substr(br + 1, seg.size() - br - 2);
+      if (digits.empty() || digits.size() > 6 || digits.find_first_not_of("0123456789") != std::string::npos)
+        throw SceneError("shoal::scene: --set '" + assignment + "': '" + seg +
+                         "': expected an index such as wall[0]");
+      index = std::stoul(digits);
       seg = seg.substr(0, br);
     }
     normalized += (normalized.empty() ? "" : ".") + seg;
@@ -331,6 +381,7 @@ void SceneReader::apply_override(const std::string& assignment) {
     if (!next) {
       t->insert(seg, toml::table{});
       next = t->get(seg);
+      created_.insert(normalized);
     }
     if (index) {
       auto a = next->as_array();

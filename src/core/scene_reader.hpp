@@ -77,6 +77,10 @@ class Section {
  private:
   const toml::node* node(const std::string& key) const;
   void mark(const std::string& key);
+  /// Metres from "<number> d", or a reason why the text is not such a length.
+  bool length_in_diameters(const std::string& text, double& metres, std::string& why) const;
+  /// " (did you mean ...?)" for unread keys of this table that look like `key`.
+  std::string typo_hint(const std::string& key) const;
   SceneReader* reader_;
   toml::table* table_;
   std::string path_;
@@ -105,7 +109,7 @@ class SceneReader {
   // Used by Section.
   std::string location(const toml::node* node, const std::string& path) const;
   void consumed(const std::string& path) { consumed_.insert(path); }
-  bool is_override(const std::string& path) const { return overridden_.count(path) > 0; }
+  bool is_override(const std::string& path) const;
 
  private:
   SceneReader(std::string file, toml::table table);
@@ -114,6 +118,7 @@ class SceneReader {
   std::unique_ptr<toml::table> table_;
   std::set<std::string> consumed_;
   std::set<std::string> overridden_;
+  std::set<std::string> created_;  // tables that only --set made
   std::optional<double> reference_diameter_;
 };
 

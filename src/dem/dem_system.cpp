@@ -418,7 +418,7 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
         if (s2 > m) m = s2;
       },
       Kokkos::Max<double>(max_speed2));
-  d.max_speed = std::sqrt(max_speed2);
+  d.max_speed = std::sqrt(std::max(0.0, max_speed2));  // 0 grains: the Max identity is -inf
 
   // Pair contacts: count, elastic energy, largest relative overlap.
   auto offsets = list_.offsets;
@@ -488,7 +488,7 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
   d.contacts = list_.half ? contacts : contacts / 2;
   d.potential_elastic = elastic + wall_elastic;
   d.coordination = n > 0 ? 2.0 * static_cast<double>(d.contacts) / n : 0.0;
-  d.max_overlap_ratio = std::max(max_ratio, wall_ratio);
+  d.max_overlap_ratio = std::max({0.0, max_ratio, wall_ratio});  // 0 when nothing touches
 
   auto hf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), wall_force_);
   d.wall_force.resize(hf.extent(0));

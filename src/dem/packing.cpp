@@ -21,19 +21,28 @@ double sample_truncated_normal(std::mt19937_64& rng, double mean, double relativ
   return mean * (1.0 + relative_std * z);
 }
 
+namespace {
+std::array<long, 3> lattice_sites(const core::ParticleSpec& p) {
+  const double pitch = p.spacing_factor * p.max_diameter();
+  std::array<long, 3> sites{};
+  for (std::size_t a = 0; a < 3; ++a)
+    sites[a] = std::max(0L, static_cast<long>(std::floor((p.region_hi[a] - p.region_lo[a]) / pitch)));
+  return sites;
+}
+}  // namespace
+
+long lattice_capacity(const core::ParticleSpec& spec) {
+  const auto s = lattice_sites(spec);
+  return s[0] * s[1] * s[2];
+}
+
 HostParticles generate_lattice(const core::Scene& scene) {
   const auto& p = scene.particles;
   const double d_max = p.max_diameter();
   const double pitch = p.spacing_factor * d_max;
-  std::array<long, 3> sites{};
-  for (std::size_t a = 0; a < 3; ++a)
-    sites[a] = static_cast<long>(std::floor((p.region_hi[a] - p.region_lo[a]) / pitch));
-  const long capacity = std::max(0L, sites[0]) * std::max(0L, sites[1]) * std::max(0L, sites[2]);
-  if (p.count > capacity)
-    throw core::SceneError("shoal::scene: " + scene.file + ": key 'particles.count': " +
-                           std::to_string(p.count) + " grains do not fit the region: its lattice of pitch " +
-                           std::to_string(pitch) + " m holds at most " + std::to_string(capacity) +
-                           " (enlarge particles.region_lo/hi or lower spacing_factor)");
+  const std::array<long, 3> sites = lattice_sites(p);
+  if (p.count > lattice_capacity(p))
+    throw std::invalid_argument("shoal::dem: particles.count exceeds the lattice capacity");  // validated by load_scene
 
   // Fill the layers nearest the floor first: order axes so the one most
   // aligned with gravity varies slowest, starting from the side gravity points to.

@@ -13,6 +13,9 @@ namespace shoal::dem {
 double sample_truncated_normal(std::mt19937_64& rng, double mean, double relative_std,
                                double truncation);
 
+/// Number of lattice sites the particle region holds (particles.count may not exceed it).
+long lattice_capacity(const core::ParticleSpec& spec);
+
 /// Grains on a lattice of pitch spacing_factor * largest diameter filling the
 /// region from its lowest layer (against gravity) up, each offset by a random
 /// jitter too small to make contacts. Throws SceneError when `count` grains do

@@ -18,6 +18,7 @@ contact::PairLaw make_pair_law(const core::ContactSpec& spec, const core::GrainM
   const double g1 = e1 / (2 * (1 + n1)), g2 = e2 / (2 * (1 + n2));
   law.effective_shear = 1.0 / ((2 - n1) / g1 + (2 - n2) / g2);
   law.damping_gamma = damping_gamma(spec.damping, law.model, restitution);
+  law.allow_attraction = spec.damping == "mfix" ? 1 : 0;  // as MFiX: the dashpot may pull
   law.friction = friction;
   law.rolling_friction = spec.rolling_friction;
   law.linear_normal_stiffness = spec.linear_normal_stiffness;

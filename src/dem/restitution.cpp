@@ -9,7 +9,7 @@ namespace {
 
 // Scaled normal impact: y'' = -f(y) - gamma sqrt(m S(y)) y', y(0) = 0, y'(0) = 1,
 // with the same no-attraction rule as the kernel (total force clipped at zero).
-double acceleration(contact::Model model, double gamma, double y, double v) {
+double acceleration(contact::Model model, double gamma, bool attract, double y, double v) {
   if (y <= 0) return 0.0;
   double f, s;
   if (model == contact::Model::hertz_mindlin) {
@@ -20,23 +20,23 @@ double acceleration(contact::Model model, double gamma, double y, double v) {
     s = 1.0;
   }
   const double total = f + gamma * std::sqrt(s) * v;
-  return -std::max(0.0, total);
+  return attract ? -total : -std::max(0.0, total);
 }
 
 }  // namespace
 
-double realised_restitution(contact::Model model, double gamma) {
+double realised_restitution(contact::Model model, double gamma, bool allow_attraction) {
   // RK4 at a fixed small step; the contact lasts about 3.2 scaled time units.
   const double h = 2e-4;
   double y = 0, v = 1;
   for (int step = 0; step < 10000000; ++step) {
-    const double k1y = v, k1v = acceleration(model, gamma, y, v);
-    const double k2y = v + 0.5 * h * k1v, k2v = acceleration(model, gamma, y + 0.5 * h * k1y, k2y);
-    const double k3y = v + 0.5 * h * k2v, k3v = acceleration(model, gamma, y + 0.5 * h * k2y, k3y);
-    const double k4y = v + h * k3v, k4v = acceleration(model, gamma, y + h * k3y, k4y);
+    const double k1y = v, k1v = acceleration(model, gamma, allow_attraction, y, v);
+    const double k2y = v + 0.5 * h * k1v, k2v = acceleration(model, gamma, allow_attraction, y + 0.5 * h * k1y, k2y);
+    const double k3y = v + 0.5 * h * k2v, k3v = acceleration(model, gamma, allow_attraction, y + 0.5 * h * k2y, k3y);
+    const double k4y = v + h * k3v, k4v = acceleration(model, gamma, allow_attraction, y + h * k3y, k4y);
     const double y_next = y + h / 6 * (k1y + 2 * k2y + 2 * k3y + k4y);
     const double v_next = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
-    if (step > 0 && (y_next <= 0 || (v_next < 0 && acceleration(model, gamma, y_next, v_next) == 0.0))) {
+    if (step > 0 && (y_next <= 0 || (v_next < 0 && acceleration(model, gamma, allow_attraction, y_next, v_next) == 0.0))) {
       return -v_next;
     }
     y = y_next;
@@ -45,15 +45,15 @@ double realised_restitution(contact::Model model, double gamma) {
   return 0.0;
 }
 
-double damping_gamma_exact(contact::Model model, double restitution) {
+double damping_gamma_exact(contact::Model model, double restitution, bool allow_attraction) {
   if (!(restitution > 0 && restitution <= 1))
     throw std::invalid_argument("shoal::dem: restitution must be in (0, 1]");
   if (restitution == 1.0) return 0.0;
   double lo = 0.0, hi = 1.0;
-  while (realised_restitution(model, hi) > restitution) hi *= 2;
+  while (realised_restitution(model, hi, allow_attraction) > restitution) hi *= 2;
   for (int it = 0; it < 60 && hi - lo > 1e-12 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (realised_restitution(model, mid) > restitution ? lo : hi) = mid;
+    (realised_restitution(model, mid, allow_attraction) > restitution ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
 }

@@ -5,7 +5,9 @@
 // impact speed, has gamma as its only parameter (for Hertz and for the linear
 // spring alike), so the realised restitution is a function e(gamma) of the
 // model alone. We integrate that dimensionless equation once on the host and
-// invert it by bisection. The closed forms used by MFiX and LIGGGHTS are kept
+// invert it by bisection. By default the normal force is clipped at zero (no
+// attraction); MFiX does not clip, which is why its restitution drifts less
+// than the clipped law would with the same constant. The closed forms used by MFiX and LIGGGHTS are kept
 // as options; they realise a restitution that differs from the input.
 #pragma once
 
@@ -16,12 +18,12 @@
 namespace shoal::dem {
 
 /// Restitution realised by a normal impact with damping parameter gamma.
-double realised_restitution(contact::Model model, double gamma);
+double realised_restitution(contact::Model model, double gamma, bool allow_attraction = false);
 
 /// gamma whose realised restitution is e (e in (0, 1]); exact to ~1e-9 in e.
-double damping_gamma_exact(contact::Model model, double restitution);
+double damping_gamma_exact(contact::Model model, double restitution, bool allow_attraction = false);
 
-/// MFiX's eta_n = 2 sqrt(k_n m*) |ln e| / sqrt(pi^2 + ln^2 e) written as gamma.
+/// MFiX's eta_n (MFiX lets the dashpot pull: use with allow_attraction) = 2 sqrt(k_n m*) |ln e| / sqrt(pi^2 + ln^2 e) written as gamma.
 double damping_gamma_mfix(contact::Model model, double restitution);
 
 /// The Tsuji-type constant of LIGGGHTS/EDEM: 2 sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2).

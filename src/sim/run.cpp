@@ -145,6 +145,15 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   namespace fs = std::filesystem;
   const fs::path out(options.out_dir);
   fs::create_directories(out);
+  // A rerun into the same folder must not leave frames of the previous run beside the new ones.
+  for (const auto& entry : fs::directory_iterator(out)) {
+    const std::string name = entry.path().filename().string();
+    const bool ours = (name.rfind("particles_", 0) == 0 || name.rfind("fields_", 0) == 0) &&
+                      entry.path().extension() == ".h5";
+    if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "summary.json" ||
+        name == "timeseries.csv")
+      fs::remove(entry.path());
+  }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
 
   Kokkos::Timer setup_timer;

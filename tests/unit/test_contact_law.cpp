@@ -1,0 +1,87 @@
+// The contact law as a plain struct on the host, and the restitution rule.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dem/restitution.hpp"
+#include "harness/exec_space.hpp"
+#include "kernels/contact/contact_law.hpp"
+
+using shoal::Vec3;
+using shoal::contact::Model;
+
+namespace {
+shoal::contact::PairLaw hertz(double mu) {
+  shoal::contact::PairLaw law;
+  law.model = Model::hertz_mindlin;
+  law.effective_modulus = 1e8;
+  law.effective_shear = 4e7;
+  law.friction = mu;
+  return law;
+}
+}  // namespace
+
+TEST(Restitution, ExactRuleInvertsTheImpactModel) {
+  for (Model m : {Model::hertz_mindlin, Model::linear})
+    for (double e : {0.05, 0.2, 0.5, 0.9, 0.99}) {
+      const double gamma = shoal::dem::damping_gamma_exact(m, e);
+      EXPECT_NEAR(shoal::dem::realised_restitution(m, gamma), e, 1e-6) << "e = " << e;
+    }
+  EXPECT_EQ(shoal::dem::damping_gamma_exact(Model::hertz_mindlin, 1.0), 0.0);
+  EXPECT_NEAR(shoal::dem::realised_restitution(Model::hertz_mindlin, 0.0), 1.0, 1e-6);
+}
+
+TEST(Restitution, LinearSpringMatchesTheClosedFormWhileNeverAttractive) {
+  // For a linear spring-dashpot with c = 2 sqrt(mk)|ln e|/sqrt(pi^2+ln^2 e), e is
+  // exact if attraction is allowed; clipping at zero force raises it slightly.
+  for (double e : {0.3, 0.6, 0.9}) {
+    const double g = shoal::dem::damping_gamma_tsuji(Model::linear, e);
+    const double realised = shoal::dem::realised_restitution(Model::linear, g);
+    EXPECT_GE(realised, e - 1e-6);
+    EXPECT_LT(realised, e + 0.1);
+  }
+}
+
+TEST(ContactLaw, HertzNormalForceAndNoAttraction) {
+  const auto law = hertz(0.5);
+  Vec3 xi;
+  const double delta = 1e-5, r = 1e-3;
+  auto c = shoal::contact::evaluate_contact(law, delta, r, 1e-5, Vec3{0, 0, 1}, Vec3{}, Vec3{}, xi, 1e-6);
+  EXPECT_NEAR(c.normal, 4.0 / 3.0 * 1e8 * std::sqrt(r) * std::pow(delta, 1.5), 1e-12);
+  EXPECT_NEAR(c.force.z, -c.normal, 1e-15);  // pushes i away from its partner (+z)
+  auto damped = law;
+  damped.damping_gamma = 5.0;
+  // Separating fast: the dashpot would pull; the law clips the force to zero.
+  c = shoal::contact::evaluate_contact(damped, delta, r, 1e-5, Vec3{0, 0, 1}, Vec3{0, 0, -10}, Vec3{}, xi, 1e-6);
+  EXPECT_EQ(c.normal, 0.0);
+}
+
+TEST(ContactLaw, TangentialSpringRotatesWithTheContactAndSlidesAtTheCap) {
+  const auto law = hertz(0.3);
+  const double delta = 1e-5, r = 1e-3;
+  // A spring left from a previous step, out of the current tangent plane.
+  Vec3 xi{1e-7, 0, 1e-7};
+  const double before = shoal::norm(xi);
+  auto c = shoal::contact::evaluate_contact(law, delta, r, 1e-5, Vec3{0, 0, 1}, Vec3{}, Vec3{}, xi, 1e-6);
+  EXPECT_NEAR(shoal::dot(xi, Vec3{0, 0, 1}), 0.0, 1e-20);
+  EXPECT_NEAR(shoal::norm(xi), before, 1e-18);
+  EXPECT_LT(shoal::norm(c.tangential), law.friction * c.normal);  // still sticking
+  // A large slip: the force sits on the Coulomb cone and the spring matches it.
+  Vec3 xi2{};
+  c = shoal::contact::evaluate_contact(law, delta, r, 1e-5, Vec3{0, 0, 1}, Vec3{100, 0, 0}, Vec3{}, xi2, 1e-6);
+  EXPECT_NEAR(shoal::norm(c.tangential), law.friction * c.normal, 1e-12 * c.normal);
+  EXPECT_LT(c.tangential.x, 0.0);  // opposes the slip
+  const double kt = law.tangential_stiffness(delta, r);
+  EXPECT_NEAR(kt * shoal::norm(xi2), law.friction * c.normal, 1e-9 * c.normal);
+}
+
+TEST(ContactLaw, RollingResistanceOffByDefaultAndOpposesRolling) {
+  auto law = hertz(0.5);
+  Vec3 xi;
+  auto c = shoal::contact::evaluate_contact(law, 1e-5, 1e-3, 1e-5, Vec3{0, 0, 1}, Vec3{}, Vec3{0, 5, 0}, xi, 1e-6);
+  EXPECT_EQ(shoal::norm(c.rolling_torque), 0.0);
+  law.rolling_friction = 0.1;
+  xi = Vec3{};
+  c = shoal::contact::evaluate_contact(law, 1e-5, 1e-3, 1e-5, Vec3{0, 0, 1}, Vec3{}, Vec3{0, 5, 0}, xi, 1e-6);
+  EXPECT_NEAR(c.rolling_torque.y, -0.1 * 1e-3 * c.normal, 1e-15);
+}

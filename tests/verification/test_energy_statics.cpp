@@ -1,0 +1,107 @@
+// Conservation and statics of many-grain systems.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "dem/dem_system.hpp"
+#include "harness/exec_space.hpp"
+#include "harness/scenes.hpp"
+
+namespace {
+
+using shoal::test::ExecSpace;
+using System = shoal::dem::DemSystem<ExecSpace>;
+
+shoal::dem::HostParticles gas(int per_axis, double box, double radius, double speed, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, speed);
+  shoal::dem::HostParticles h;
+  const double pitch = box / per_axis;
+  for (int i = 0; i < per_axis; ++i)
+    for (int j = 0; j < per_axis; ++j)
+      for (int k = 0; k < per_axis; ++k)
+        shoal::test::add_grain(h, (i + 0.5) * pitch, (j + 0.5) * pitch, (k + 0.5) * pitch,
+                               radius * (0.9 + 0.2 * std::uniform_real_distribution<double>(0, 1)(rng)),
+                               g(rng), g(rng), g(rng));
+  return h;
+}
+
+/// Largest relative drift of total energy over `steps` steps.
+double energy_drift(double dt_factor, long steps) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.03, 0.03, 0.03]";
+  t.diameter = 0.005;
+  t.youngs_modulus = 1e7;
+  t.restitution = 1.0;
+  t.friction = 0.0;
+  t.dt_factor = dt_factor;
+  t.impact_velocity = 2.0;  // about the fastest relative speed in this gas
+  System sys(t.scene(), gas(5, 0.03, 0.0025, 0.5, 11));
+  const double e0 = sys.diagnostics().total_energy();
+  double drift = 0;
+  long collisions_seen = 0;
+  for (long s = 1; s <= steps; ++s) {
+    sys.step();
+    if (s % 200 == 0) {
+      const auto d = sys.diagnostics();
+      drift = std::max(drift, std::fabs(d.total_energy() - e0) / e0);
+      collisions_seen += d.contacts;
+    }
+  }
+  EXPECT_GT(collisions_seen, 50) << "the gas must actually collide";
+  return drift;
+}
+
+}  // namespace
+
+TEST(Energy, ElasticFrictionlessBoxConservesEnergy) {
+  // e = 1, mu = 0, velocity Verlet, dt = t_c/50 with t_c the Hertz contact
+  // time at 2 m/s (the fast tail of the gas's relative speeds): 1e5 steps.
+  const double drift_50 = energy_drift(50, 100000);
+  EXPECT_LT(drift_50, 1e-4);
+  // The error shrinks with the step (Hertz's kink at first touch makes the order below 2).
+  const double drift_100 = energy_drift(100, 200000);
+  EXPECT_LT(drift_100, drift_50);
+  RecordProperty("drift_dt_tc_1_50", std::to_string(drift_50));
+  RecordProperty("drift_dt_tc_1_100", std::to_string(drift_100));
+}
+
+TEST(Statics, SettledBedBaseForceEqualsWeight) {
+  // Periodic side boundaries: no side wall can carry weight (no Janssen effect).
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.03, 0.1, 0.03]";
+  t.periodic = "[true, false, true]";
+  t.gravity = "[0.0, -9.81, 0.0]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  t.restitution = 0.2;
+  t.friction = 0.5;
+  t.impact_velocity = 0.5;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  shoal::dem::HostParticles h;
+  for (int j = 0; j < 8; ++j)
+    for (int i = 0; i < 6; ++i)
+      for (int k = 0; k < 6; ++k)
+        shoal::test::add_grain(h, (i + 0.5) * 0.005 + 3e-4 * u(rng), 0.0025 + j * 0.005, (k + 0.5) * 0.005 + 3e-4 * u(rng),
+                               0.002 * (1 + 0.1 * u(rng)));
+  System sys(t.scene(), h);
+  double weight = 0;
+  for (double r : h.radius) weight += 2500 * 4.0 / 3.0 * M_PI * r * r * r * 9.81;
+  const auto names = sys.wall_names();
+  const auto floor_index = static_cast<std::size_t>(std::find(names.begin(), names.end(), "y_lo") - names.begin());
+  ASSERT_LT(floor_index, names.size());
+  // At rest: kinetic energy below 1e-7 of the work of lifting the bed by one grain diameter.
+  const double at_rest = 1e-7 * weight * 0.004;
+  shoal::dem::Diagnostics d;
+  for (int s = 0; s < 200000; ++s) {
+    sys.step();
+    if (s % 1000 == 999) {
+      d = sys.diagnostics();
+      if (sys.time() > 0.2 && d.kinetic() < at_rest) break;
+    }
+  }
+  EXPECT_LT(d.kinetic(), at_rest) << "bed did not settle";
+  EXPECT_NEAR(-d.wall_force[floor_index][1] / weight, 1.0, 0.005);
+}

@@ -1,0 +1,221 @@
+// Neighbour list against a brute-force search, histories across rebuilds and
+// reorders, and half-list/full-list force agreement.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+#include <utility>
+
+#include "dem/dem_system.hpp"
+#include "harness/exec_space.hpp"
+#include "harness/scenes.hpp"
+
+namespace {
+
+using shoal::test::ExecSpace;
+using System = shoal::dem::DemSystem<ExecSpace>;
+using PairSet = std::set<std::pair<std::int64_t, std::int64_t>>;
+
+shoal::dem::HostParticles random_grains(std::size_t n, double box, double r_mean, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  shoal::dem::HostParticles h;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = r_mean * (0.8 + 0.4 * u(rng));
+    shoal::test::add_grain(h, r + (box - 2 * r) * u(rng), r + (box - 2 * r) * u(rng),
+                           r + (box - 2 * r) * u(rng), r);
+  }
+  return h;
+}
+
+/// Pairs within r_i + r_j + skin, by ids, from the engine's list.
+PairSet listed_pairs(System& sys) {
+  auto& list = sys.neighbor_list();
+  auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.offsets);
+  auto nbr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.neighbors);
+  const auto h = sys.to_host();
+  PairSet out;
+  for (std::size_t i = 0; i < h.size(); ++i)
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const auto a = h.id[i], b = h.id[static_cast<std::size_t>(nbr(k))];
+      const bool inserted = out.insert({std::min(a, b), std::max(a, b)}).second;
+      // A half list holds each pair once; a full list twice (once per row).
+      if (list.half) {
+        EXPECT_TRUE(inserted) << "pair listed twice: " << a << ", " << b;
+      }
+    }
+  return out;
+}
+
+PairSet brute_force_pairs(const shoal::dem::HostParticles& h, double skin, const double box[3],
+                          const bool periodic[3]) {
+  PairSet out;
+  for (std::size_t i = 0; i < h.size(); ++i)
+    for (std::size_t j = i + 1; j < h.size(); ++j) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        double d = h.position[3 * j + static_cast<std::size_t>(a)] - h.position[3 * i + static_cast<std::size_t>(a)];
+        if (periodic[a]) d -= box[a] * std::floor(d / box[a] + 0.5);
+        d2 += d * d;
+      }
+      const double reach = h.radius[i] + h.radius[j] + skin;
+      if (d2 < reach * reach) out.insert({std::min(h.id[i], h.id[j]), std::max(h.id[i], h.id[j])});
+    }
+  return out;
+}
+
+void check_against_brute_force(std::size_t n, bool periodic_axes, const std::string& list_kind) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.1, 0.1, 0.1]";
+  if (periodic_axes) t.periodic = "[true, false, true]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  t.force_list = list_kind;
+  const auto scene = t.scene();
+  // Small sets are packed into a corner so that they have pairs at all.
+  const double extent = std::max(0.012, 0.1 * std::cbrt(static_cast<double>(n) / 1e4));
+  System sys(scene, random_grains(n, extent, 0.002, 17 + static_cast<unsigned>(n)));
+  const double box[3] = {0.1, 0.1, 0.1};
+  const bool periodic[3] = {periodic_axes, false, periodic_axes};
+  const double skin = scene.neighbors.skin;
+  const PairSet expected = brute_force_pairs(sys.to_host(), skin, box, periodic);
+  EXPECT_EQ(listed_pairs(sys), expected) << "n = " << n;
+  // After an explicit reorder the same pairs are found.
+  sys.rebuild(true);
+  EXPECT_EQ(listed_pairs(sys), brute_force_pairs(sys.to_host(), skin, box, periodic)) << "n = " << n;
+  if (n >= 17) {
+    EXPECT_GT(expected.size(), n / 4) << "too few pairs for a meaningful comparison";
+  }
+  if (periodic_axes && n >= 10000) {
+    // Some pairs must be images across the periodic faces.
+    const auto h = sys.to_host();
+    std::size_t across = 0;
+    std::vector<std::size_t> row(h.size());
+    for (std::size_t i = 0; i < h.size(); ++i) row[static_cast<std::size_t>(h.id[i])] = i;
+    for (const auto& [a, b] : expected) {
+      const double dx = h.position[3 * row[static_cast<std::size_t>(a)]] - h.position[3 * row[static_cast<std::size_t>(b)]];
+      if (std::fabs(dx) > 0.05) ++across;
+    }
+    EXPECT_GT(across, 0u);
+  }
+}
+
+}  // namespace
+
+TEST(NeighborList, MatchesBruteForce) {
+  for (std::size_t n : {0, 1, 17, 10000}) check_against_brute_force(n, false, "half");
+}
+
+TEST(NeighborList, MatchesBruteForceAcrossPeriodicBoundaries) {
+  for (std::size_t n : {0, 1, 17, 10000}) check_against_brute_force(n, true, "half");
+  check_against_brute_force(2000, true, "full");
+}
+
+TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
+  // A dense random cloud with overlaps, gravity, friction and walls, stepped a little.
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.05, 0.05, 0.05]";
+  t.periodic = "[true, false, false]";
+  t.gravity = "[0.0, -9.81, 0.0]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  t.restitution = 0.3;
+  t.friction = 0.5;
+  const auto h = random_grains(1500, 0.05, 0.002, 3);
+  t.force_list = "half";
+  System half(t.scene(), h);
+  t.force_list = "full";
+  System full(t.scene(), h);
+  ASSERT_TRUE(half.half_list());
+  ASSERT_FALSE(full.half_list());
+  for (int s = 0; s < 20; ++s) {
+    half.step();
+    full.step();
+  }
+  auto fh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().f);
+  auto ff = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().f);
+  auto th = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().t);
+  auto tf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().t);
+  auto idh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().id);
+  auto idf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().id);
+  std::vector<std::size_t> row_of_id(h.size());
+  for (std::size_t i = 0; i < h.size(); ++i) row_of_id[static_cast<std::size_t>(idf(i))] = i;
+  double fmax = 0, fdiff = 0, tmax = 0, tdiff = 0;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const std::size_t j = row_of_id[static_cast<std::size_t>(idh(i))];
+    for (int c = 0; c < 3; ++c) {
+      fmax = std::max(fmax, std::fabs(fh(i, c)));
+      fdiff = std::max(fdiff, std::fabs(fh(i, c) - ff(j, c)));
+      tmax = std::max(tmax, std::fabs(th(i, c)));
+      tdiff = std::max(tdiff, std::fabs(th(i, c) - tf(j, c)));
+    }
+  }
+  ASSERT_GT(fmax, 0.0);
+  // 20 steps of a chaotic system amplify summation-order round-off a little.
+  EXPECT_LT(fdiff / fmax, 1e-9);
+  EXPECT_LT(tdiff / tmax, 1e-9);
+}
+
+TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
+  // Grains resting on a frictional floor and on each other after being pushed
+  // sideways: springs are loaded. A forced rebuild with reorder must not change
+  // what happens next.
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.05, 0.05, 0.02]";
+  t.gravity = "[0.0, -9.81, 0.0]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  t.restitution = 0.3;
+  t.friction = 0.5;
+  t.sort_interval = 0;  // no automatic reorders: only the forced one differs
+  shoal::dem::HostParticles h;
+  for (int i = 0; i < 8; ++i) shoal::test::add_grain(h, 0.004 + 0.0041 * i, 0.002, 0.01, 0.002, 0.02);
+  for (int i = 0; i < 7; ++i) shoal::test::add_grain(h, 0.00605 + 0.0041 * i, 0.0056, 0.01, 0.002, 0.02);
+  System a(t.scene(), h), b(t.scene(), h);
+  for (int s = 0; s < 3000; ++s) {
+    a.step();
+    b.step();
+  }
+  // The springs are loaded (the grains were sliding and are now held by friction).
+  auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), b.wall_history());
+  double spring = 0;
+  for (std::size_t i = 0; i < hist.extent(0); ++i)
+    for (std::size_t w = 0; w < hist.extent(1); ++w) spring = std::max(spring, std::fabs(hist(i, w, 0)));
+  ASSERT_GT(spring, 0.0);
+  b.rebuild(true);
+  b.rebuild(false);
+  b.rebuild(true);
+  ASSERT_GT(b.reorders(), a.reorders());
+  for (int s = 0; s < 500; ++s) {
+    a.step();
+    b.step();
+  }
+  const auto ha = a.to_host(), hb = b.to_host();
+  std::vector<std::size_t> row_of_id(ha.size());
+  for (std::size_t i = 0; i < hb.size(); ++i) row_of_id[static_cast<std::size_t>(hb.id[i])] = i;
+  double diff = 0, scale = 0;
+  for (std::size_t i = 0; i < ha.size(); ++i) {
+    const std::size_t j = row_of_id[static_cast<std::size_t>(ha.id[i])];
+    for (std::size_t c = 0; c < 3; ++c) {
+      diff = std::max(diff, std::fabs(ha.velocity[3 * i + c] - hb.velocity[3 * j + c]));
+      scale = std::max(scale, std::fabs(ha.velocity[3 * i + c]));
+    }
+  }
+  EXPECT_LT(diff, 1e-12 + 1e-9 * scale) << "velocities diverged after a forced rebuild/reorder";
+}
+
+TEST(DemSystem, HandlesZeroAndOneGrain) {
+  shoal::test::SceneText t;
+  t.gravity = "[0.0, -9.81, 0.0]";
+  System empty(t.scene(), shoal::dem::HostParticles{});
+  for (int s = 0; s < 10; ++s) empty.step();
+  EXPECT_EQ(empty.diagnostics().contacts, 0);
+  shoal::dem::HostParticles one;
+  shoal::test::add_grain(one, 0.05, 0.05, 0.05, 0.01);
+  System single(t.scene(), one);
+  for (int s = 0; s < 100; ++s) single.step();
+  // Free fall: v = g t exactly for the symplectic integrator's velocity.
+  EXPECT_NEAR(single.to_host().velocity[1], -9.81 * single.time(), 1e-9);
+}
