@@ -1,7 +1,10 @@
 #include "dem/restitution.hpp"
 
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <stdexcept>
+#include <tuple>
 
 namespace shoal::dem {
 
@@ -49,13 +52,24 @@ double damping_gamma_exact(contact::Model model, double restitution, bool allow_
   if (!(restitution > 0 && restitution <= 1))
     throw std::invalid_argument("shoal::dem: restitution must be in (0, 1]");
   if (restitution == 1.0) return 0.0;
+  // Each inversion integrates the impact ~60 times; scenes ask for the same few values often.
+  static std::mutex cache_mutex;
+  static std::map<std::tuple<int, double, bool>, double> cache;
+  const auto key = std::make_tuple(static_cast<int>(model), restitution, allow_attraction);
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    if (auto it = cache.find(key); it != cache.end()) return it->second;
+  }
   double lo = 0.0, hi = 1.0;
   while (realised_restitution(model, hi, allow_attraction) > restitution) hi *= 2;
   for (int it = 0; it < 60 && hi - lo > 1e-12 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
     (realised_restitution(model, mid, allow_attraction) > restitution ? lo : hi) = mid;
   }
-  return 0.5 * (lo + hi);
+  const double gamma = 0.5 * (lo + hi);
+  std::lock_guard<std::mutex> lock(cache_mutex);
+  cache[key] = gamma;
+  return gamma;
 }
 
 double damping_gamma_mfix(contact::Model model, double restitution) {

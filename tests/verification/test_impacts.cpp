@@ -38,29 +38,35 @@ shoal::test::SceneText base(double restitution, double friction, double v, bool 
   return t;
 }
 
+inline auto host_x(System& s) { return Kokkos::create_mirror_view(Kokkos::HostSpace(), s.particles().x); }
+inline auto host_r(System& s) { return Kokkos::create_mirror_view(Kokkos::HostSpace(), s.particles().radius); }
+
 struct ImpactRecord {
   double contact_time = 0, max_overlap = 0;
   shoal::dem::HostParticles after;
 };
 
-/// Steps until the grains have touched and separated; overlap(h) gives the
-/// overlap of the recorded pair. Contact start and end are interpolated.
+/// Steps until the grains have touched and separated; overlap(x, r) gives the
+/// overlap of the recorded pair from host copies of positions and radii.
+/// Contact start and end are interpolated between steps.
 template <class Overlap>
 ImpactRecord run_impact(System& sys, Overlap overlap) {
   ImpactRecord rec;
-  double previous = overlap(sys.to_host());
+  auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sys.particles().x);
+  const auto r = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sys.particles().radius);
+  double previous = overlap(x, r);
   double t_start = -1;
   for (int s = 0; s < 200000; ++s) {
     const double t0 = sys.time();
     sys.step();
-    const auto h = sys.to_host();
-    const double now = overlap(h);
+    Kokkos::deep_copy(x, sys.particles().x);
+    const double now = overlap(x, r);
     rec.max_overlap = std::max(rec.max_overlap, now);
     if (previous <= 0 && now > 0) t_start = t0 + (sys.time() - t0) * (-previous) / (now - previous);
     if (t_start >= 0 && previous > 0 && now <= 0) {
       const double t_end = t0 + (sys.time() - t0) * previous / (previous - now);
       rec.contact_time = t_end - t_start;
-      rec.after = h;
+      rec.after = sys.to_host();
       return rec;
     }
     previous = now;
@@ -69,13 +75,16 @@ ImpactRecord run_impact(System& sys, Overlap overlap) {
   return rec;
 }
 
-double pair_overlap(const shoal::dem::HostParticles& h) {
-  const double dx = h.position[3] - h.position[0], dy = h.position[4] - h.position[1],
-               dz = h.position[5] - h.position[2];
-  return h.radius[0] + h.radius[1] - std::sqrt(dx * dx + dy * dy + dz * dz);
+template <class X, class R>
+double pair_overlap(const X& x, const R& r) {
+  const double dx = x(1, 0) - x(0, 0), dy = x(1, 1) - x(0, 1), dz = x(1, 2) - x(0, 2);
+  return r(0) + r(1) - std::sqrt(dx * dx + dy * dy + dz * dz);
 }
 
-double floor_overlap(const shoal::dem::HostParticles& h) { return h.radius[0] - h.position[1]; }
+template <class X, class R>
+double floor_overlap(const X& x, const R& r) {
+  return r(0) - x(0, 1);
+}
 
 double effective_modulus(double e1, double n1, double e2, double n2) {
   return 1.0 / ((1 - n1 * n1) / e1 + (1 - n2 * n2) / e2);
@@ -91,7 +100,7 @@ TEST(ChungOoi, ElasticSphereSphereMatchesHertz) {
     shoal::test::add_grain(h, 0.1 - kRadius - gap, 0.1, 0.1, kRadius, 0.5 * v);
     shoal::test::add_grain(h, 0.1 + kRadius + gap, 0.1, 0.1, kRadius, -0.5 * v);
     System sys(scene, h);
-    const ImpactRecord rec = run_impact(sys, pair_overlap);
+    const ImpactRecord rec = run_impact(sys, pair_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
     const double m = kDensity * 4.0 / 3.0 * M_PI * std::pow(kRadius, 3);
     const double e_star = effective_modulus(kModulus, kPoisson, kModulus, kPoisson);
     const double tc = shoal::contact::hertz_contact_time(0.5 * m, 0.5 * kRadius, e_star, v);
@@ -110,7 +119,7 @@ TEST(ChungOoi, ElasticSphereWallMatchesHertz) {
   shoal::dem::HostParticles h;
   shoal::test::add_grain(h, 0.1, 1.02 * kRadius, 0.1, kRadius, 0, -v, 0);
   System sys(scene, h);
-  const ImpactRecord rec = run_impact(sys, floor_overlap);
+  const ImpactRecord rec = run_impact(sys, floor_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
   const double m = kDensity * 4.0 / 3.0 * M_PI * std::pow(kRadius, 3);
   const double e_star = effective_modulus(kModulus, kPoisson, kModulus, kPoisson);
   EXPECT_NEAR(rec.contact_time / shoal::contact::hertz_contact_time(m, kRadius, e_star, v), 1.0, 0.01);
@@ -121,18 +130,20 @@ TEST(ChungOoi, ElasticSphereWallMatchesHertz) {
 TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
   for (double e : {0.2, 0.5, 0.9}) {
     for (double v : {0.01, 0.1, 1.0}) {
-      const auto scene = base(e, 0.0, v, true).scene();
+      auto text = base(e, 0.0, v, true);
+      text.dt_factor = 200;  // restitution converges faster than the contact time
+      const auto scene = text.scene();
       shoal::dem::HostParticles h;
       shoal::test::add_grain(h, 0.1, 1.001 * kRadius, 0.1, kRadius, 0, -v, 0);
       System wall_sys(scene, h);
-      const ImpactRecord wall = run_impact(wall_sys, floor_overlap);
+      const ImpactRecord wall = run_impact(wall_sys, floor_overlap<decltype(host_x(wall_sys)), decltype(host_r(wall_sys))>);
       EXPECT_NEAR(wall.after.velocity[1] / v, e, 0.02 * e) << "wall, e = " << e << ", v = " << v;
 
       shoal::dem::HostParticles pair;
       shoal::test::add_grain(pair, 0.1 - 1.001 * kRadius, 0.1, 0.1, kRadius, 0.5 * v);
       shoal::test::add_grain(pair, 0.1 + 1.001 * kRadius, 0.1, 0.1, kRadius, -0.5 * v);
       System pair_sys(scene, pair);
-      const ImpactRecord p = run_impact(pair_sys, pair_overlap);
+      const ImpactRecord p = run_impact(pair_sys, pair_overlap<decltype(host_x(pair_sys)), decltype(host_r(pair_sys))>);
       const double rebound = p.after.velocity[3] - p.after.velocity[0];
       EXPECT_NEAR(rebound / v, e, 0.02 * e) << "pair, e = " << e << ", v = " << v;
     }
@@ -161,7 +172,7 @@ TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
     shoal::dem::HostParticles h;
     shoal::test::add_grain(h, 0.05, 1.001 * kRadius, 0.1, kRadius, vt, -vn, 0);
     System sys(scene, h);
-    const ImpactRecord rec = run_impact(sys, floor_overlap);
+    const ImpactRecord rec = run_impact(sys, floor_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
     const double vn_after = rec.after.velocity[1];
     const double vt_after = rec.after.velocity[0];
     const double wz_after = rec.after.angular_velocity[2];
