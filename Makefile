@@ -33,11 +33,11 @@ all: build
 deps:
 	@$(DEPS_ENV) SHOAL_DEPS_PREFIX=$(SHOAL_DEPS_PREFIX) bash scripts/install-deps.sh
 
-$(BUILD_DIR)/CMakeCache.txt:
+$(BUILD_DIR)/Makefile:
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
 	  -DCMAKE_PREFIX_PATH=$(KOKKOS_PREFIX) -DSHOAL_SANITIZE=$(SANITIZE)
 
-configure: deps $(BUILD_DIR)/CMakeCache.txt
+configure: deps $(BUILD_DIR)/Makefile
 
 build: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS)

@@ -29,6 +29,16 @@ struct PairLaw {
   double linear_normal_stiffness = 0;      ///< k_n (linear)
   double linear_tangential_stiffness = 0;  ///< k_t (linear)
   int allow_attraction = 0;  ///< 1: the dashpot may pull at the end of a contact (MFiX)
+  double tangential_damping_ratio = 0;  ///< sqrt(k_t / S_n), set by finalize()
+
+  /// Derived constants; call after setting the parameters above (host).
+  void finalize() {
+    if (model == Model::hertz_mindlin)
+      tangential_damping_ratio = effective_modulus > 0 ? shoal::sqrt(4.0 * effective_shear / effective_modulus) : 0.0;
+    else
+      tangential_damping_ratio =
+          linear_normal_stiffness > 0 ? shoal::sqrt(linear_tangential_stiffness / linear_normal_stiffness) : 0.0;
+  }
 
   /// Elastic normal force magnitude and its stiffness S_n = dF/d(delta).
   KOKKOS_INLINE_FUNCTION void normal_elastic(double delta, double r_eff, double& force,
@@ -79,14 +89,17 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
 
   // Tangential spring: keep it in the current tangent plane with its length.
   const Vec3 vt = v_rel - vn * n;
+  Vec3 xi_t = xi;
   const double xi_len2 = norm2(xi);
-  Vec3 xi_t = xi - dot(xi, n) * n;
-  const double xi_t_len2 = norm2(xi_t);
-  if (xi_t_len2 > 0) xi_t *= shoal::sqrt(xi_len2 / xi_t_len2);
+  if (xi_len2 > 0) {
+    xi_t = xi - dot(xi, n) * n;
+    const double xi_t_len2 = norm2(xi_t);
+    if (xi_t_len2 > 0) xi_t *= shoal::sqrt(xi_len2 / xi_t_len2);
+  }
   xi_t += dt * vt;
 
   const double k_t = law.tangential_stiffness(delta, r_eff);
-  const double c_t = law.damping_gamma * shoal::sqrt(m_eff * k_t);
+  const double c_t = c_n * law.tangential_damping_ratio;  // = gamma sqrt(m* k_t)
   const double cap = law.friction * shoal::fabs(fn);
   Vec3 ft = -k_t * xi_t;
   const double spring_len = norm(ft);

@@ -85,6 +85,15 @@ Scene build(SceneReader& reader, const std::string& file) {
     if (fp.is_relative()) fp = std::filesystem::path(file).parent_path() / fp;
     p.from = fp.string();
     d_min = smallest_diameter_in_file(particles, p.from);
+    const auto tile = particles.vec3("tile", std::array<double, 3>{1, 1, 1}, false, Range::closed(1, 1e4));
+    bool tiled = false;
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (tile[a] != std::floor(tile[a]))
+        particles.fail("tile", "expected whole numbers of copies, e.g. [10, 1, 10]");
+      p.tile[a] = static_cast<int>(tile[a]);
+      tiled = tiled || p.tile[a] > 1;
+    }
+    if (tiled) p.tile_period = particles.vec3("tile_period", std::nullopt, true, Range::positive());
   } else {
     p.diameter = particles.length("diameter", std::nullopt, Range::positive());
     p.diameter_std = particles.real("diameter_std", 0.0, Range::closed(0, 0.3));

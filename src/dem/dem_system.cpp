@@ -11,37 +11,29 @@ namespace shoal::dem {
 
 namespace {
 
-/// Force of the pair (i, j) on i and the torques on both; false when apart (spring cleared).
+/// Force of the pair (i, j) on i and the torques on both, for a pair known to
+/// overlap: d = x_j - x_i (minimum image), dist2 = |d|^2 < (r_i + r_j)^2.
 struct PairResult {
   Vec3 force_i, torque_i, torque_j;
-  double delta = 0, normal = 0;
 };
 
-KOKKOS_INLINE_FUNCTION bool pair_contact(const contact::PairLaw& law, const Box& box, const Vec3& xi,
-                                         const Vec3& xj, double ri, double rj, double mi, double mj,
-                                         const Vec3& vi, const Vec3& vj, const Vec3& wi, const Vec3& wj,
-                                         Vec3& spring, double dt, PairResult& out) {
-  const Vec3 d = box.separation(xi, xj);
-  const double dist2 = norm2(d);
-  const double reach = ri + rj;
-  if (dist2 >= reach * reach || dist2 <= 0) {
-    spring = Vec3{};
-    return false;
-  }
+KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const Vec3& d, double dist2,
+                                             double ri, double rj, double mi, double mj, const Vec3& vi,
+                                             const Vec3& vj, const Vec3& wi, const Vec3& wj, Vec3& spring,
+                                             double dt) {
   const double dist = shoal::sqrt(dist2);
   const Vec3 n = (1.0 / dist) * d;
-  const double delta = reach - dist;
+  const double delta = ri + rj - dist;
   const double r_eff = ri * rj / (ri + rj);
   const double m_eff = mi * mj / (mi + mj);
   const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
   const contact::ContactForce c =
       contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt);
+  PairResult out;
   out.force_i = c.force;
   out.torque_i = cross(ri * n, c.tangential) + c.rolling_torque;
   out.torque_j = cross(rj * n, c.tangential) - c.rolling_torque;
-  out.delta = delta;
-  out.normal = c.normal;
-  return true;
+  return out;
 }
 
 template <class View>
@@ -63,9 +55,7 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     : space_(space), scene_(scene) {
   for (int a = 0; a < 3; ++a) {
     const auto ua = static_cast<std::size_t>(a);
-    box_.lo[a] = scene.lo[ua];
-    box_.length[a] = scene.hi[ua] - scene.lo[ua];
-    box_.periodic[a] = scene.periodic[ua] ? 1 : 0;
+    box_.set(a, scene.lo[ua], scene.hi[ua] - scene.lo[ua], scene.periodic[ua]);
     gravity_[a] = scene.gravity[ua];
   }
   dt_ = scene.time.dt;
@@ -137,6 +127,10 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   x_at_build_ = Kokkos::View<double* [3], memory_space>("shoal::dem::position_at_build", n);
   wall_history_ = Kokkos::View<double** [3], memory_space>("shoal::dem::wall_history", n,
                                                            host_walls_.size());
+  wall_mask_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_mask", n);
+  if (host_walls_.size() > 31)
+    throw std::runtime_error("shoal::dem: at most 31 walls are supported, the scene has " +
+                             std::to_string(host_walls_.size()));
 
   const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   const std::string& choice = scene.neighbors.force_list;
@@ -179,6 +173,7 @@ void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old
   permute_scalars(p.mass);
   permute_scalars(p.inertia);
   permute_scalars(p.id);
+  permute_scalars(wall_mask_);
   {
     const int nw = static_cast<int>(wall_history_.extent(1));
     auto h = wall_history_;
@@ -218,6 +213,7 @@ void DemSystem<ExecSpace>::compute_forces() {
   auto p = particles_;
   auto walls = walls_;
   auto wall_hist = wall_history_;
+  auto wall_mask = wall_mask_;
   auto wall_force = wall_force_;
   const int nw = static_cast<int>(walls_.extent(0));
   const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
@@ -233,27 +229,29 @@ void DemSystem<ExecSpace>::compute_forces() {
         Vec3 f{m * g0, m * g1, m * g2};
         Vec3 tq{};
         const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+        // Springs of walls not touched last step are stale and never read.
+        const int touched = wall_mask(i);
+        int touching = 0;
         for (int k = 0; k < nw; ++k) {
           const contact::Wall& wall = walls(k);
-          Vec3 spring{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)};
           Vec3 nrm;
           const double delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
-          if (delta > 0) {
-            const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
-            const contact::ContactForce c =
-                contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
-            f += c.force;
-            tq += cross(r * nrm, c.tangential) + c.rolling_torque;
-            Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
-            Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
-            Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
-          } else {
-            spring = Vec3{};
-          }
+          if (delta <= 0) continue;
+          Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
+          const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
+          const contact::ContactForce c =
+              contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
+          f += c.force;
+          tq += cross(r * nrm, c.tangential) + c.rolling_torque;
+          Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
+          Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
+          Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
           wall_hist(i, k, 0) = spring.x;
           wall_hist(i, k, 1) = spring.y;
           wall_hist(i, k, 2) = spring.z;
+          touching |= 1 << k;
         }
+        if (touching != touched) wall_mask(i) = touching;
         p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
         p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
       });
@@ -266,10 +264,10 @@ void DemSystem<ExecSpace>::compute_forces() {
   if (list_.half) {
     // Half list: Newton's third law through a ScatterView (duplicated per thread on CPUs).
     // Re-made only when reordering replaced f and t (an atomic ScatterView wraps them).
-    if (scatter_source_ != p.f.data()) {
+    if (scatter_generation_ != reorders_ + 1) {
       scatter_f_ = vector_scatter(p.f);
       scatter_t_ = vector_scatter(p.t);
-      scatter_source_ = p.f.data();
+      scatter_generation_ = reorders_ + 1;
     }
     // reset_except keeps the wall and gravity forces already in f and t.
     scatter_f_.reset_except(p.f);
@@ -284,16 +282,24 @@ void DemSystem<ExecSpace>::compute_forces() {
           const double ri = p.radius(i), mi = p.mass(i);
           Vec3 fi{}, ti{};
           for (int k = offsets(i); k < offsets(i + 1); ++k) {
-            const int j = nbr(k);
-            Vec3 spring{hist(k, 0), hist(k, 1), hist(k, 2)};
-            PairResult r;
-            if (pair_contact(law, box, xi, load(p.x, j), ri, p.radius(j), mi, p.mass(j), vi,
-                             load(p.v, j), wi, load(p.w, j), spring, dt, r)) {
-              fi += r.force_i;
-              ti += r.torque_i;
-              fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
-              ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
+            const int code = nbr(k);
+            const int j = neighbor_index(code);
+            const Vec3 d = box.separation(xi, load(p.x, j));
+            const double dist2 = norm2(d);
+            const double reach = ri + p.radius(j);
+            if (dist2 >= reach * reach || dist2 <= 0) {
+              // Apart: only the geometry was read; the spring is dropped.
+              if (neighbor_touching(code)) nbr(k) = j;
+              continue;
             }
+            Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
+            if (!neighbor_touching(code)) nbr(k) = ~j;
+            const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi,
+                                            load(p.v, j), wi, load(p.w, j), spring, dt);
+            fi += r.force_i;
+            ti += r.torque_i;
+            fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
+            ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
             hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
           }
           fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
@@ -309,14 +315,21 @@ void DemSystem<ExecSpace>::compute_forces() {
           const double ri = p.radius(i), mi = p.mass(i);
           Vec3 fi{}, ti{};
           for (int k = offsets(i); k < offsets(i + 1); ++k) {
-            const int j = nbr(k);
-            Vec3 spring{hist(k, 0), hist(k, 1), hist(k, 2)};
-            PairResult r;
-            if (pair_contact(law, box, xi, load(p.x, j), ri, p.radius(j), mi, p.mass(j), vi,
-                             load(p.v, j), wi, load(p.w, j), spring, dt, r)) {
-              fi += r.force_i;
-              ti += r.torque_i;
+            const int code = nbr(k);
+            const int j = neighbor_index(code);
+            const Vec3 d = box.separation(xi, load(p.x, j));
+            const double dist2 = norm2(d);
+            const double reach = ri + p.radius(j);
+            if (dist2 >= reach * reach || dist2 <= 0) {
+              if (neighbor_touching(code)) nbr(k) = j;
+              continue;
             }
+            Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
+            if (!neighbor_touching(code)) nbr(k) = ~j;
+            const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi,
+                                            load(p.v, j), wi, load(p.w, j), spring, dt);
+            fi += r.force_i;
+            ti += r.torque_i;
             hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
           }
           p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
@@ -345,7 +358,10 @@ double DemSystem<ExecSpace>::kick_drift() {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   auto x0 = x_at_build_;
-  const double h = (euler_ ? 1.0 : 0.5) * dt_;
+  // Velocity Verlet's closing half kick of the previous step is deferred into
+  // this one (one pass over the grains less); synchronize() applies it on demand.
+  const double h = (euler_ || velocities_lag_ ? 1.0 : 0.5) * dt_;
+  velocities_lag_ = false;
   const double dt = dt_;
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
@@ -382,14 +398,20 @@ void DemSystem<ExecSpace>::step() {
   compute_forces();
   shoal::fence(space_, "shoal::dem::forces");
   times_.contact += elapsed_and_reset(timer);
-  if (!euler_) kick(0.5);
-  shoal::fence(space_, "shoal::dem::kick");
-  times_.integrate += elapsed_and_reset(timer);
+  if (!euler_) velocities_lag_ = true;  // closing half kick deferred (see kick_drift)
   ++steps_;
 }
 
 template <class ExecSpace>
+void DemSystem<ExecSpace>::synchronize() {
+  if (!velocities_lag_) return;
+  kick(0.5);
+  velocities_lag_ = false;
+}
+
+template <class ExecSpace>
 Diagnostics DemSystem<ExecSpace>::diagnostics() {
+  synchronize();
   Diagnostics d;
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
@@ -438,7 +460,7 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
       "shoal::dem::pair_diagnostics", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, std::int64_t& count, double& energy) {
         for (int k = offsets(i); k < offsets(i + 1); ++k) {
-          const int j = nbr(k);
+          const int j = neighbor_index(nbr(k));
           const Vec3 dx = box.separation(load(p.x, i), load(p.x, j));
           const double delta = p.radius(i) + p.radius(j) - norm(dx);
           if (delta > 0) {
@@ -452,7 +474,7 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
       "shoal::dem::max_overlap", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
         for (int k = offsets(i); k < offsets(i + 1); ++k) {
-          const int j = nbr(k);
+          const int j = neighbor_index(nbr(k));
           const Vec3 dx = box.separation(load(p.x, i), load(p.x, j));
           const double delta = p.radius(i) + p.radius(j) - norm(dx);
           const double ratio = delta / shoal::min(p.radius(i), p.radius(j));
@@ -497,7 +519,8 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
 }
 
 template <class ExecSpace>
-HostParticles DemSystem<ExecSpace>::to_host() const {
+HostParticles DemSystem<ExecSpace>::to_host() {
+  synchronize();
   HostParticles h;
   const std::size_t n = particles_.n;
   h.resize(n);
@@ -523,7 +546,7 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
   bytes += static_cast<double>(x_at_build_.span() * sizeof(double));
-  bytes += static_cast<double>(wall_history_.span() * sizeof(double));
+  bytes += static_cast<double>(wall_history_.span() * sizeof(double) + wall_mask_.span() * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
   if (list_.half) {
     // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).

@@ -55,7 +55,9 @@ class DemSystem {
   void rebuild(bool reorder);
 
   Diagnostics diagnostics();
-  HostParticles to_host() const;
+  HostParticles to_host();
+  /// Brings velocities to the time of the positions (applies a deferred half kick).
+  void synchronize();
 
   double time() const { return time_; }
   std::int64_t steps() const { return steps_; }
@@ -68,7 +70,10 @@ class DemSystem {
   /// Device memory of the DEM state, neighbour list and histories, per grain.
   double bytes_per_particle() const;
 
-  ParticleSet<memory_space>& particles() { return particles_; }
+  ParticleSet<memory_space>& particles() {
+    synchronize();
+    return particles_;
+  }
   NeighborList<ExecSpace>& neighbor_list() { return list_; }
   Kokkos::View<double** [3], memory_space> wall_history() const { return wall_history_; }
 
@@ -87,11 +92,12 @@ class DemSystem {
   std::vector<contact::Wall> host_walls_;
   std::vector<std::string> wall_names_;
   Kokkos::View<double** [3], memory_space> wall_history_;
+  Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
   Kokkos::View<double* [3], memory_space> wall_force_;
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
   vector_scatter scatter_f_, scatter_t_;
-  const double* scatter_source_ = nullptr;  // p.f these were made for  // kept between steps: their per-thread copies are large
+  int scatter_generation_ = 0;  // reorders_ + 1 when made; reordering replaces f and t  // kept between steps: their per-thread copies are large
   contact::PairLaw grain_law_;
   double max_radius_ = 0;
   double gravity_[3] = {0, 0, 0};
@@ -101,6 +107,7 @@ class DemSystem {
   int rebuilds_ = 0;
   int reorders_ = 0;
   bool euler_ = false;
+  bool velocities_lag_ = false;  // velocities half a kick behind the positions
   PhaseTimes times_;
 };
 

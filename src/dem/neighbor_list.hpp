@@ -18,6 +18,11 @@
 
 namespace shoal::dem {
 
+/// Neighbour entries store j, or ~j (< 0) while the pair is in contact and its
+/// spring in `history` is live; a pair that is apart never touches its spring.
+KOKKOS_INLINE_FUNCTION int neighbor_index(int code) { return code < 0 ? ~code : code; }
+KOKKOS_INLINE_FUNCTION bool neighbor_touching(int code) { return code < 0; }
+
 template <class ExecSpace>
 class NeighborList {
  public:
@@ -197,10 +202,14 @@ class NeighborList {
             const int oi = remap ? map(i) : i;
             if (oi >= old_n) return;
             for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) {
-              const int oj = remap ? map(new_neighbors(k)) : new_neighbors(k);
+              const int j = new_neighbors(k);
+              const int oj = remap ? map(j) : j;
               for (int q = old_offsets(oi); q < old_offsets(oi + 1); ++q)
-                if (old_neighbors(q) == oj) {
-                  for (int c = 0; c < 3; ++c) new_history(k, c) = old_history(q, c);
+                if (neighbor_index(old_neighbors(q)) == oj) {
+                  if (neighbor_touching(old_neighbors(q))) {
+                    for (int c = 0; c < 3; ++c) new_history(k, c) = old_history(q, c);
+                    new_neighbors(k) = ~j;
+                  }
                   break;
                 }
             }

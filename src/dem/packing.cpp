@@ -109,8 +109,36 @@ HostParticles read_packing(const std::string& path) {
   return out;
 }
 
+HostParticles tile_packing(const HostParticles& base, const std::array<int, 3>& copies,
+                           const std::array<double, 3>& period) {
+  if (copies == std::array<int, 3>{1, 1, 1}) return base;
+  const std::size_t n = base.size();
+  std::int64_t max_id = -1;
+  for (auto id : base.id) max_id = std::max(max_id, id);
+  HostParticles out;
+  out.resize(n * static_cast<std::size_t>(copies[0] * copies[1] * copies[2]));
+  std::size_t k = 0;
+  std::int64_t copy = 0;
+  for (int cz = 0; cz < copies[2]; ++cz)
+    for (int cy = 0; cy < copies[1]; ++cy)
+      for (int cx = 0; cx < copies[0]; ++cx, ++copy) {
+        const double shift[3] = {cx * period[0], cy * period[1], cz * period[2]};
+        for (std::size_t i = 0; i < n; ++i, ++k) {
+          for (std::size_t a = 0; a < 3; ++a) {
+            out.position[3 * k + a] = base.position[3 * i + a] + shift[a];
+            out.velocity[3 * k + a] = base.velocity[3 * i + a];
+            out.angular_velocity[3 * k + a] = base.angular_velocity[3 * i + a];
+          }
+          out.radius[k] = base.radius[i];
+          out.id[k] = base.id[i] + copy * (max_id + 1);
+        }
+      }
+  return out;
+}
+
 HostParticles make_initial_particles(const core::Scene& scene) {
-  if (scene.particles.generator == "file") return read_packing(scene.particles.from);
+  const auto& p = scene.particles;
+  if (p.generator == "file") return tile_packing(read_packing(p.from), p.tile, p.tile_period);
   return generate_lattice(scene);
 }
 

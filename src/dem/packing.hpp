@@ -1,6 +1,7 @@
 // Initial particle sets: generated (lattice with jitter) or read from a packing file.
 #pragma once
 
+#include <array>
 #include <random>
 #include <string>
 
@@ -24,6 +25,11 @@ HostParticles generate_lattice(const core::Scene& scene);
 
 /// Reads position, radius and (when present) velocity, angular_velocity, id.
 HostParticles read_packing(const std::string& path);
+
+/// Copies of a packing shifted by multiples of `period` (a packing made in a
+/// periodic box tiles into a larger periodic box with every contact intact).
+HostParticles tile_packing(const HostParticles& base, const std::array<int, 3>& copies,
+                           const std::array<double, 3>& period);
 
 /// Whatever the scene's [particles] section asks for.
 HostParticles make_initial_particles(const core::Scene& scene);

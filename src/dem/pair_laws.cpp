@@ -23,6 +23,7 @@ contact::PairLaw make_pair_law(const core::ContactSpec& spec, const core::GrainM
   law.rolling_friction = spec.rolling_friction;
   law.linear_normal_stiffness = spec.linear_normal_stiffness;
   law.linear_tangential_stiffness = spec.linear_normal_stiffness * spec.linear_stiffness_ratio;
+  law.finalize();
   return law;
 }
 

@@ -17,6 +17,7 @@ shoal::contact::PairLaw hertz(double mu) {
   law.effective_modulus = 1e8;
   law.effective_shear = 4e7;
   law.friction = mu;
+  law.finalize();
   return law;
 }
 }  // namespace

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "dem/dem_system.hpp"
@@ -64,6 +65,8 @@ TEST(Energy, ElasticFrictionlessBoxConservesEnergy) {
   // first touch makes the order below 2, so no rate is asserted).
   const double drift_50 = energy_drift(50, 50000);
   EXPECT_GT(drift_50, drift_100);
+  std::printf("[measured] energy drift over the same time: dt = t_c/100 (1e5 steps) %.3e, dt = t_c/50 %.3e\n",
+              drift_100, drift_50);
   RecordProperty("drift_dt_tc_1_100", std::to_string(drift_100));
   RecordProperty("drift_dt_tc_1_50", std::to_string(drift_50));
 }
@@ -104,5 +107,7 @@ TEST(Statics, SettledBedBaseForceEqualsWeight) {
     }
   }
   EXPECT_LT(d.kinetic(), at_rest) << "bed did not settle";
+  std::printf("[measured] settled bed of %zu grains: floor force / weight = %.5f (t = %.3f s)\n", h.size(),
+              -d.wall_force[floor_index][1] / weight, sys.time());
   EXPECT_NEAR(-d.wall_force[floor_index][1] / weight, 1.0, 0.005);
 }

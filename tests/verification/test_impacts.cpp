@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "dem/dem_system.hpp"
 #include "dem/pair_laws.hpp"
@@ -105,6 +106,8 @@ TEST(ChungOoi, ElasticSphereSphereMatchesHertz) {
     const double e_star = effective_modulus(kModulus, kPoisson, kModulus, kPoisson);
     const double tc = shoal::contact::hertz_contact_time(0.5 * m, 0.5 * kRadius, e_star, v);
     const double dmax = shoal::contact::hertz_max_overlap(0.5 * m, 0.5 * kRadius, e_star, v);
+    std::printf("[measured] sphere-sphere v = %g m/s: t_c/t_Hertz = %.5f, delta_max/delta_Hertz = %.5f\n", v,
+                rec.contact_time / tc, rec.max_overlap / dmax);
     EXPECT_NEAR(rec.contact_time / tc, 1.0, 0.01) << "v = " << v;
     EXPECT_NEAR(rec.max_overlap / dmax, 1.0, 0.01) << "v = " << v;
     // Elastic: the grains swap velocities.
@@ -138,6 +141,7 @@ TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
       System wall_sys(scene, h);
       const ImpactRecord wall = run_impact(wall_sys, floor_overlap<decltype(host_x(wall_sys)), decltype(host_r(wall_sys))>);
       EXPECT_NEAR(wall.after.velocity[1] / v, e, 0.02 * e) << "wall, e = " << e << ", v = " << v;
+      std::printf("[measured] e_input = %.2f v = %5.2f m/s: e_wall = %.4f", e, v, wall.after.velocity[1] / v);
 
       shoal::dem::HostParticles pair;
       shoal::test::add_grain(pair, 0.1 - 1.001 * kRadius, 0.1, 0.1, kRadius, 0.5 * v);
@@ -146,6 +150,7 @@ TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
       const ImpactRecord p = run_impact(pair_sys, pair_overlap<decltype(host_x(pair_sys)), decltype(host_r(pair_sys))>);
       const double rebound = p.after.velocity[3] - p.after.velocity[0];
       EXPECT_NEAR(rebound / v, e, 0.02 * e) << "pair, e = " << e << ", v = " << v;
+      std::printf(" e_pair = %.4f\n", rebound / v);
     }
   }
 }
@@ -180,6 +185,8 @@ TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
     const double tangential_impulse = vt - vt_after;
     // Angular momentum about the contact point is conserved: v_t + (2/5) R w is invariant.
     EXPECT_NEAR(vt_after - 0.4 * kRadius * wz_after, vt, 1e-6 + 1e-3 * vt) << "psi = " << psi;
+    std::printf("[measured] oblique psi = %.1f: J_t/(mu J_n) = %.4f, v_t'/v_t = %.4f, R w'/v_t = %.4f\n", psi,
+                tangential_impulse / (mu * normal_impulse), vt_after / vt, kRadius * wz_after / vt);
     if (psi >= 4.0) {
       // Gross sliding: tangential impulse = mu * normal impulse.
       EXPECT_NEAR(tangential_impulse / (mu * normal_impulse), 1.0, 0.02) << "psi = " << psi;

@@ -39,7 +39,7 @@ PairSet listed_pairs(System& sys) {
   PairSet out;
   for (std::size_t i = 0; i < h.size(); ++i)
     for (int k = offsets(i); k < offsets(i + 1); ++k) {
-      const auto a = h.id[i], b = h.id[static_cast<std::size_t>(nbr(k))];
+      const auto a = h.id[i], b = h.id[static_cast<std::size_t>(shoal::dem::neighbor_index(nbr(k)))];
       const bool inserted = out.insert({std::min(a, b), std::max(a, b)}).second;
       // A half list holds each pair once; a full list twice (once per row).
       if (list.half) {
