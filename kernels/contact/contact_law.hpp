@@ -92,9 +92,13 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   Vec3 xi_t = xi;
   const double xi_len2 = norm2(xi);
   if (xi_len2 > 0) {
-    xi_t = xi - dot(xi, n) * n;
-    const double xi_t_len2 = norm2(xi_t);
-    if (xi_t_len2 > 0) xi_t *= shoal::sqrt(xi_len2 / xi_t_len2);
+    // Rotate into the tangent plane keeping the length: scale 1/sqrt(1 - c^2),
+    // c the normal fraction of xi, by its series when the turn is small (each step).
+    const double xn = dot(xi, n);
+    xi_t = xi - xn * n;
+    const double c2 = xn * xn / xi_len2;
+    const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : (c2 < 1.0 ? 1.0 / shoal::sqrt(1.0 - c2) : 0.0);
+    xi_t *= scale;
   }
   xi_t += dt * vt;
 
@@ -102,18 +106,18 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   const double c_t = c_n * law.tangential_damping_ratio;  // = gamma sqrt(m* k_t)
   const double cap = law.friction * shoal::fabs(fn);
   Vec3 ft = -k_t * xi_t;
-  const double spring_len = norm(ft);
-  if (spring_len > cap) {
+  const double spring_len2 = norm2(ft);
+  if (spring_len2 > cap * cap) {
     // Gross sliding: the spring is shortened onto the Coulomb cone and Coulomb
     // friction alone dissipates (a dashpot term here could push the grain
     // forward once k_t grows with the overlap).
-    const double scale = spring_len > 0 ? cap / spring_len : 0.0;
+    const double scale = cap / shoal::sqrt(spring_len2);
     xi_t *= scale;
     ft *= scale;
   } else {
     ft -= c_t * vt;
-    const double ft_len = norm(ft);
-    if (ft_len > cap) ft *= cap / ft_len;
+    const double ft_len2 = norm2(ft);
+    if (ft_len2 > cap * cap) ft *= cap / shoal::sqrt(ft_len2);
   }
   xi = xi_t;
   out.tangential = ft;

@@ -93,7 +93,8 @@ Scene build(SceneReader& reader, const std::string& file) {
       p.tile[a] = static_cast<int>(tile[a]);
       tiled = tiled || p.tile[a] > 1;
     }
-    if (tiled) p.tile_period = particles.vec3("tile_period", std::nullopt, true, Range::positive());
+    if (tiled || particles.has("tile_period"))
+      p.tile_period = particles.vec3("tile_period", std::nullopt, true, Range::positive());
   } else {
     p.diameter = particles.length("diameter", std::nullopt, Range::positive());
     p.diameter_std = particles.real("diameter_std", 0.0, Range::closed(0, 0.3));

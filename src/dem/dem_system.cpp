@@ -24,8 +24,11 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   const double dist = shoal::sqrt(dist2);
   const Vec3 n = (1.0 / dist) * d;
   const double delta = ri + rj - dist;
-  const double r_eff = ri * rj / (ri + rj);
-  const double m_eff = mi * mj / (mi + mj);
+  // R* and m* with one division.
+  const double r_sum = ri + rj, m_sum = mi + mj;
+  const double inv = 1.0 / (r_sum * m_sum);
+  const double r_eff = ri * rj * m_sum * inv;
+  const double m_eff = mi * mj * r_sum * inv;
   const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
   const contact::ContactForce c =
       contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt);
