@@ -1,0 +1,111 @@
+// Walls and gates: a column held by a gate, released instantly or by a gate
+// lifted at finite speed; the integrators on free fall.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "dem/dem_system.hpp"
+#include "harness/exec_space.hpp"
+#include "harness/scenes.hpp"
+
+namespace {
+
+using shoal::test::ExecSpace;
+using System = shoal::dem::DemSystem<ExecSpace>;
+
+constexpr double kR = 0.002, kGate = 0.03;
+
+shoal::test::SceneText gated(const std::string& gate_keys) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.15, 0.1, 0.012]";
+  t.gravity = "[0.0, -9.81, 0.0]";
+  t.diameter = 2 * kR;
+  t.youngs_modulus = 1e6;
+  t.restitution = 0.3;
+  t.friction = 0.5;
+  t.impact_velocity = 1.0;
+  t.extra = "[[wall]]\nname = \"gate\"\nkind = \"plate\"\naxis = \"x\"\nposition = " + std::to_string(kGate) +
+            "\nlo = [0.0, 0.0, 0.0]\nhi = [0.15, 0.1, 0.012]\nopen_time = 0.05\n" + gate_keys;
+  return t;
+}
+
+shoal::dem::HostParticles column() {
+  shoal::dem::HostParticles h;
+  for (int j = 0; j < 12; ++j)
+    for (int i = 0; i < 6; ++i)
+      for (int k = 0; k < 2; ++k)
+        shoal::test::add_grain(h, kR * 1.05 + i * 2.1 * kR + (j % 2) * 0.2 * kR, kR * 1.05 + j * 2.1 * kR,
+                               kR * 1.2 + k * 2.2 * kR, kR);
+  return h;
+}
+
+std::size_t gate_index(System& sys) {
+  const auto& names = sys.wall_names();
+  return static_cast<std::size_t>(std::find(names.begin(), names.end(), "gate") - names.begin());
+}
+
+}  // namespace
+
+TEST(Gate, HoldsTheColumnThenReleasesItInstantly) {
+  System sys(gated("open_mode = \"remove\"\n").scene(), column());
+  const std::size_t g = gate_index(sys);
+  ASSERT_LT(g, sys.wall_names().size());
+  while (sys.time() < 0.049) sys.step();
+  auto d = sys.diagnostics();
+  auto h = sys.to_host();
+  double x_max = 0;
+  for (std::size_t i = 0; i < h.size(); ++i) x_max = std::max(x_max, h.position[3 * i]);
+  EXPECT_LT(x_max, kGate - 0.9 * kR) << "a grain passed the closed gate";
+  EXPECT_GT(d.wall_force[g][0], 0.0) << "the column must push on the gate";
+  while (sys.time() < 0.2) sys.step();
+  d = sys.diagnostics();
+  h = sys.to_host();
+  std::size_t beyond = 0;
+  for (std::size_t i = 0; i < h.size(); ++i) beyond += h.position[3 * i] > kGate + kR ? 1 : 0;
+  EXPECT_GT(beyond, h.size() / 10) << "the column did not collapse through the opened gate";
+  EXPECT_EQ(d.wall_force[g][0], 0.0);
+  EXPECT_EQ(h.size(), column().size());
+}
+
+TEST(Gate, LiftedAtFiniteSpeedLetsGrainsOutUnderneath) {
+  const double lift = 0.1;  // m/s
+  System sys(gated("open_mode = \"move\"\nopen_velocity = [0.0, 0.1, 0.0]\n").scene(), column());
+  std::size_t beyond = 0;
+  while (sys.time() < 0.25) {
+    for (int s = 0; s < 50; ++s) sys.step();
+    const double bottom = lift * std::max(0.0, sys.time() - 0.05);  // gate's lower edge
+    const auto h = sys.to_host();
+    beyond = 0;
+    for (std::size_t i = 0; i < h.size(); ++i)
+      if (h.position[3 * i] > kGate + kR) {
+        ++beyond;
+        EXPECT_LT(h.position[3 * i + 1], bottom + kR) << "a grain crossed above the gate's lower edge at t = "
+                                                      << sys.time();
+      }
+  }
+  EXPECT_GT(beyond, 5u) << "grains must flow out under the lifted gate";
+}
+
+TEST(Integrators, FreeFallMatchesTheDiscreteSolutions) {
+  for (const char* integrator : {"velocity_verlet", "euler"}) {
+    shoal::test::SceneText t;
+    t.gravity = "[0.0, -9.81, 0.0]";
+    t.extra_contact = "";
+    auto text = t.str();
+    text.replace(text.find("[time]\n"), 7, std::string("[time]\nintegrator = \"") + integrator + "\"\n");
+    const auto scene = shoal::core::load_scene_text(text, "free-fall.toml");
+    shoal::dem::HostParticles h;
+    shoal::test::add_grain(h, 0.05, 0.09, 0.05, 0.005);
+    System sys(scene, h);
+    const int n = 200;
+    for (int s = 0; s < n; ++s) sys.step();
+    const double dt = scene.time.dt, g = -9.81;
+    const auto out = sys.to_host();
+    // Velocity Verlet is exact for constant force; symplectic Euler drifts by g dt^2 n / 2.
+    const double expected = std::string(integrator) == "euler" ? 0.09 + g * dt * dt * n * (n + 1) / 2.0
+                                                               : 0.09 + 0.5 * g * (n * dt) * (n * dt);
+    EXPECT_NEAR(out.position[1], expected, 1e-12) << integrator;
+    EXPECT_NEAR(out.velocity[1], g * n * dt, 1e-12) << integrator;
+  }
+}
