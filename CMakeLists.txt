@@ -15,7 +15,9 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 find_package(Kokkos 3.4 REQUIRED)
-find_package(KokkosKernels REQUIRED)
+# Kokkos Kernels: BLAS-1 for the Krylov solver of the fluid layer; optional until then,
+# so a user's own Kokkos 4.x without Kernels builds the DEM code.
+find_package(KokkosKernels QUIET)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(tomlplusplus REQUIRED)
@@ -52,9 +54,14 @@ file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
 add_library(shoal_core ${SHOAL_CORE_SOURCES})
 target_include_directories(shoal_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}
                                              ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Kokkos::kokkoskernels Eigen3::Eigen
+target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Eigen3::Eigen
                                         HDF5::HDF5 tomlplusplus::tomlplusplus
                                         nlohmann_json::nlohmann_json)
+
+if(TARGET Kokkos::kokkoskernels)
+  target_link_libraries(shoal_core PUBLIC Kokkos::kokkoskernels)
+  target_compile_definitions(shoal_core PUBLIC SHOAL_HAVE_KOKKOSKERNELS=1)
+endif()
 
 add_executable(shoal src/app/main.cpp)
 target_link_libraries(shoal PRIVATE shoal_core CLI11::CLI11)

@@ -44,6 +44,15 @@ KOKKOS_INLINE_FUNCTION Vec3 load(const View& v, int i) {
   return {v(i, 0), v(i, 1), v(i, 2)};
 }
 
+/// Springs are stored in single precision: they are small displacements whose
+/// relative precision 1e-7 is far below the accuracy of the contact model.
+template <class View>
+KOKKOS_INLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
+  v(i, 0) = static_cast<float>(x.x);
+  v(i, 1) = static_cast<float>(x.y);
+  v(i, 2) = static_cast<float>(x.z);
+}
+
 double elapsed_and_reset(Kokkos::Timer& t) {
   const double s = t.seconds();
   t.reset();
@@ -96,14 +105,12 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
 
   // Particles
   const std::size_t n = initial.size();
-  particles_.allocate(n);
+  particles_.allocate(n, mat.density);
   {
     auto hx = Kokkos::create_mirror_view(particles_.x);
     auto hv = Kokkos::create_mirror_view(particles_.v);
     auto hw = Kokkos::create_mirror_view(particles_.w);
     auto hr = Kokkos::create_mirror_view(particles_.radius);
-    auto hm = Kokkos::create_mirror_view(particles_.mass);
-    auto hi = Kokkos::create_mirror_view(particles_.inertia);
     auto hid = Kokkos::create_mirror_view(particles_.id);
     for (std::size_t i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) {
@@ -113,8 +120,6 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
       }
       const double r = initial.radius[i];
       hr(i) = r;
-      hm(i) = mat.density * 4.0 / 3.0 * M_PI * r * r * r;
-      hi(i) = 0.4 * hm(i) * r * r;
       hid(i) = initial.id[i];
       max_radius_ = std::max(max_radius_, r);
     }
@@ -122,13 +127,11 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     Kokkos::deep_copy(space_, particles_.v, hv);
     Kokkos::deep_copy(space_, particles_.w, hw);
     Kokkos::deep_copy(space_, particles_.radius, hr);
-    Kokkos::deep_copy(space_, particles_.mass, hm);
-    Kokkos::deep_copy(space_, particles_.inertia, hi);
     Kokkos::deep_copy(space_, particles_.id, hid);
   }
   if (max_radius_ <= 0) max_radius_ = 0.5 * std::max(scene.particles.max_diameter(), 1e-12);
-  x_at_build_ = Kokkos::View<double* [3], memory_space>("shoal::dem::position_at_build", n);
-  wall_history_ = Kokkos::View<double** [3], memory_space>("shoal::dem::wall_history", n,
+  x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", n);
+  wall_history_ = Kokkos::View<float** [3], memory_space>("shoal::dem::wall_history", n,
                                                            host_walls_.size());
   wall_mask_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_mask", n);
   if (host_walls_.size() > 31)
@@ -173,14 +176,12 @@ void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old
   permute_vectors(p.f);
   permute_vectors(p.t);
   permute_scalars(p.radius);
-  permute_scalars(p.mass);
-  permute_scalars(p.inertia);
   permute_scalars(p.id);
   permute_scalars(wall_mask_);
   {
     const int nw = static_cast<int>(wall_history_.extent(1));
     auto h = wall_history_;
-    Kokkos::View<double** [3], memory_space> out(h.label(), n, nw);
+    Kokkos::View<float** [3], memory_space> out(h.label(), n, nw);
     Kokkos::parallel_for(
         "shoal::dem::reorder_wall_history", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
         KOKKOS_LAMBDA(int k) {
@@ -206,7 +207,12 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
   Kokkos::View<int*, memory_space> old_of_new;
   if (reorder) reorder_by_cell(old_of_new);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
-  Kokkos::deep_copy(space_, x_at_build_, particles_.x);
+  // Single precision suffices: the build position only enters a comparison with skin/2.
+  auto x_build = x_at_build_;
+  Kokkos::parallel_for(
+      "shoal::dem::remember_build_position", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(x(i, c));
+      });
   ++rebuilds_;
 }
 
@@ -249,9 +255,9 @@ void DemSystem<ExecSpace>::compute_forces() {
           Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
           Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
           Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
-          wall_hist(i, k, 0) = spring.x;
-          wall_hist(i, k, 1) = spring.y;
-          wall_hist(i, k, 2) = spring.z;
+          wall_hist(i, k, 0) = static_cast<float>(spring.x);
+          wall_hist(i, k, 1) = static_cast<float>(spring.y);
+          wall_hist(i, k, 2) = static_cast<float>(spring.z);
           touching |= 1 << k;
         }
         if (touching != touched) wall_mask(i) = touching;
@@ -303,7 +309,7 @@ void DemSystem<ExecSpace>::compute_forces() {
             ti += r.torque_i;
             fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
             ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
-            hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
+            store(hist, k, spring);
           }
           fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
           ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
@@ -333,7 +339,7 @@ void DemSystem<ExecSpace>::compute_forces() {
                                             load(p.v, j), wi, load(p.w, j), spring, dt);
             fi += r.force_i;
             ti += r.torque_i;
-            hist(k, 0) = spring.x; hist(k, 1) = spring.y; hist(k, 2) = spring.z;
+            store(hist, k, spring);
           }
           p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
           p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
@@ -548,8 +554,8 @@ template <class ExecSpace>
 double DemSystem<ExecSpace>::bytes_per_particle() const {
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
-  bytes += static_cast<double>(x_at_build_.span() * sizeof(double));
-  bytes += static_cast<double>(wall_history_.span() * sizeof(double) + wall_mask_.span() * sizeof(int));
+  bytes += static_cast<double>(x_at_build_.span() * sizeof(float));
+  bytes += static_cast<double>(wall_history_.span() * sizeof(float) + wall_mask_.span() * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
   if (list_.half) {
     // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).

@@ -75,7 +75,7 @@ class DemSystem {
     return particles_;
   }
   NeighborList<ExecSpace>& neighbor_list() { return list_; }
-  Kokkos::View<double** [3], memory_space> wall_history() const { return wall_history_; }
+  Kokkos::View<float** [3], memory_space> wall_history() const { return wall_history_; }
 
  private:
   void kick(double fraction);
@@ -87,11 +87,11 @@ class DemSystem {
   Box box_;
   ParticleSet<memory_space> particles_;
   NeighborList<ExecSpace> list_;
-  Kokkos::View<double* [3], memory_space> x_at_build_;
+  Kokkos::View<float* [3], memory_space> x_at_build_;
   Kokkos::View<contact::Wall*, memory_space> walls_;
   std::vector<contact::Wall> host_walls_;
   std::vector<std::string> wall_names_;
-  Kokkos::View<double** [3], memory_space> wall_history_;
+  Kokkos::View<float** [3], memory_space> wall_history_;
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
   Kokkos::View<double* [3], memory_space> wall_force_;
   using vector_scatter = Kokkos::Experimental::ScatterView<

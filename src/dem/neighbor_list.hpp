@@ -28,7 +28,7 @@ class NeighborList {
  public:
   using memory_space = typename ExecSpace::memory_space;
   using int_view = Kokkos::View<int*, memory_space>;
-  using history_view = Kokkos::View<double* [3], memory_space>;
+  using history_view = Kokkos::View<float* [3], memory_space>;  // springs, single precision
 
   bool half = true;
   double skin = 0;
@@ -222,7 +222,7 @@ class NeighborList {
   }
 
   std::size_t bytes() const {
-    return offsets.extent(0) * sizeof(int) + neighbors.extent(0) * (sizeof(int) + 3 * sizeof(double)) +
+    return offsets.extent(0) * sizeof(int) + neighbors.extent(0) * (sizeof(int) + 3 * sizeof(float)) +
            cell_of.extent(0) * 2 * sizeof(int) + cell_start.extent(0) * 2 * sizeof(int);
   }
 };

@@ -30,10 +30,21 @@ struct ParticleSet {
   using scalar_view = Kokkos::View<double*, MemorySpace>;
   std::size_t n = 0;
   vector_view x, v, w, f, t;  // position, velocity, angular velocity, force, torque
-  scalar_view radius, mass, inertia;
+  scalar_view radius;
   Kokkos::View<std::int64_t*, MemorySpace> id;
+  double mass_per_cubed_radius = 0;  // rho * 4/3 pi: mass and inertia follow from the radius
 
-  void allocate(std::size_t count) {
+  KOKKOS_INLINE_FUNCTION double mass(int i) const {
+    const double r = radius(i);
+    return mass_per_cubed_radius * r * r * r;
+  }
+  KOKKOS_INLINE_FUNCTION double inertia(int i) const {
+    const double r = radius(i);
+    return 0.4 * mass_per_cubed_radius * r * r * r * r * r;
+  }
+
+  void allocate(std::size_t count, double density) {
+    mass_per_cubed_radius = density * 4.0 / 3.0 * 3.14159265358979323846;
     n = count;
     x = vector_view("shoal::dem::position", n);
     v = vector_view("shoal::dem::velocity", n);
@@ -41,13 +52,11 @@ struct ParticleSet {
     f = vector_view("shoal::dem::force", n);
     t = vector_view("shoal::dem::torque", n);
     radius = scalar_view("shoal::dem::radius", n);
-    mass = scalar_view("shoal::dem::mass", n);
-    inertia = scalar_view("shoal::dem::inertia", n);
     id = Kokkos::View<std::int64_t*, MemorySpace>("shoal::dem::id", n);
   }
 
   /// Device bytes held per particle by the state arrays above.
-  static constexpr std::size_t bytes_per_particle() { return 5 * 3 * 8 + 3 * 8 + 8; }
+  static constexpr std::size_t bytes_per_particle() { return 5 * 3 * 8 + 8 + 8; }
 };
 
 }  // namespace shoal::dem

@@ -119,9 +119,9 @@ nlohmann::json describe_scene(const core::Scene& scene) {
   j["contact_time_impact_velocity_m_per_s"] = scene.time.impact_velocity;
   j["stability_limit_dt_s"] = scene.time.stability_limit;
   j["steps_estimate"] = static_cast<long long>(std::ceil(scene.time.t_end / scene.time.dt));
-  // ~7 listed neighbours per grain in a dense bed (half list), 24 B each with history.
-  const double per_particle = dem::ParticleSet<Kokkos::HostSpace>::bytes_per_particle() + 24 +
-                              24.0 * static_cast<double>(scene.walls.size()) + 7 * 28 + 12;
+  // ~5 listed neighbours per grain in a dense bed (half list), 16 B each with its spring.
+  const double per_particle = dem::ParticleSet<Kokkos::HostSpace>::bytes_per_particle() + 12 +
+                              12.0 * static_cast<double>(scene.walls.size()) + 4 + 5 * 16 + 12;
   j["memory_estimate_bytes"] = per_particle * static_cast<double>(n);
   nlohmann::json physics = nlohmann::json::object();
   physics["contact"] = scene.contact.model + " (damping " + scene.contact.damping + ")";

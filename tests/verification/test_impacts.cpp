@@ -171,7 +171,7 @@ TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
   const double mu = 0.3, e = 0.5, vn = 0.5;
   // Normalised incidence psi = v_t / (mu (1 + e) v_n); a rigid sphere slides
   // through the whole impact for psi > 3.5 (rolling threshold 7/2).
-  for (double psi : {0.2, 0.5, 2.0, 4.0, 8.0}) {
+  for (double psi : {0.2, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0}) {
     const double vt = psi * mu * (1 + e) * vn;
     const auto scene = base(e, mu, std::hypot(vn, vt), true).scene();
     shoal::dem::HostParticles h;

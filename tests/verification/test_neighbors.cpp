@@ -182,7 +182,7 @@ TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
   auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), b.wall_history());
   double spring = 0;
   for (std::size_t i = 0; i < hist.extent(0); ++i)
-    for (std::size_t w = 0; w < hist.extent(1); ++w) spring = std::max(spring, std::fabs(hist(i, w, 0)));
+    for (std::size_t w = 0; w < hist.extent(1); ++w) spring = std::max(spring, static_cast<double>(std::fabs(hist(i, w, 0))));
   ASSERT_GT(spring, 0.0);
   b.rebuild(true);
   b.rebuild(false);
