@@ -58,9 +58,12 @@ target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Eigen3::Eigen
                                         HDF5::HDF5 tomlplusplus::tomlplusplus
                                         nlohmann_json::nlohmann_json)
 
+# Not linked yet: no kernel calls it, and the LayoutRight-only instantiation
+# build of Kokkos Kernels 3.4.01 leaves undefined LayoutLeft symbols in
+# libkokkoskernels.so that break links where the linker checks them (seen in the
+# sanitizer build). The fluid layer links it when its Krylov solver uses it.
 if(TARGET Kokkos::kokkoskernels)
-  target_link_libraries(shoal_core PUBLIC Kokkos::kokkoskernels)
-  target_compile_definitions(shoal_core PUBLIC SHOAL_HAVE_KOKKOSKERNELS=1)
+  message(STATUS "shoal: Kokkos Kernels found (not linked until the fluid solver uses it)")
 endif()
 
 add_executable(shoal src/app/main.cpp)

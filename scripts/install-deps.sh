@@ -41,27 +41,20 @@ fi
 work=$(mktemp -d /tmp/shoal-kokkos.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 log "building Kokkos 3.4.01 + Kokkos Kernels into $PREFIX (about 6 minutes on 2 cores)"
-mkdir -p "$work/lists/partial" "$work/parts" "$work/src"
-sed 's/^Types: deb$/Types: deb-src/' /etc/apt/sources.list.d/debian.sources > "$work/parts/src.sources"
-o="-oDir::Etc::SourceList=/dev/null -oDir::Etc::SourceParts=$work/parts -oDir::State::Lists=$work/lists"
-( cd "$work/src"
-  # shellcheck disable=SC2086
-  apt-get $o update -qq
-  # shellcheck disable=SC2086
-  apt-get $o source -d -qq trilinos=13.2.0-4
-  tar -xzf trilinos_13.2.0.orig.tar.gz --wildcards '*/packages/kokkos/*' '*/packages/kokkos-kernels/*' )
-tree=$(find "$work/src" -maxdepth 1 -type d -name 'Trilinos*' -o -maxdepth 1 -type d -name 'trilinos*' | head -n1)
-[ -d "$tree/packages/kokkos" ] || { echo "install-deps: Kokkos source not found in $work/src" >&2; exit 1; }
+src_tar="$work/kokkos-src.tar.gz"
+bash "$(dirname "$0")/fetch-kokkos-source.sh" "$src_tar"
+mkdir -p "$work/src" && tar -C "$work/src" -xzf "$src_tar"
+tree="$work/src"
 
 $SUDO mkdir -p "$PREFIX"
-cmake -S "$tree/packages/kokkos" -B "$work/b-kokkos" -DKokkos_ENABLE_OPENMP=ON -DKokkos_ENABLE_SERIAL=ON \
+cmake -S "$tree/kokkos" -B "$work/b-kokkos" -DKokkos_ENABLE_OPENMP=ON -DKokkos_ENABLE_SERIAL=ON \
   -DCMAKE_CXX_STANDARD=17 -DBUILD_SHARED_LIBS=ON -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_INSTALL_PREFIX="$PREFIX" > "$work/kokkos-cmake.log"
 cmake --build "$work/b-kokkos" -j "$JOBS" > "$work/kokkos-build.log"
 $SUDO cmake --install "$work/b-kokkos" > /dev/null
 log "Kokkos core installed"
 
-cmake -S "$tree/packages/kokkos-kernels" -B "$work/b-kk" -DKokkos_ROOT="$PREFIX" \
+cmake -S "$tree/kokkos-kernels" -B "$work/b-kk" -DKokkos_ROOT="$PREFIX" \
   -DCMAKE_CXX_STANDARD=17 \
   -DKokkosKernels_INST_DOUBLE=ON -DKokkosKernels_INST_LAYOUTRIGHT=ON \
   -DKokkosKernels_INST_ORDINAL_INT=ON -DKokkosKernels_INST_OFFSET_INT=ON \

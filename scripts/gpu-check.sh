@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The device check, prepared on the CPU machine: builds Kokkos 3.4.01 with CUDA
+# from third_party/kokkos-3.4.01-src.tar.gz (scripts/fetch-kokkos-source.sh;
+# the GPU machine has no network), builds shoal against it, runs the test
+# suite and the throughput benchmarks. Everything it prints goes to
+# ${OUT:-/tmp/shoal-gpu}/gpu-check.log as well.
+#   bash scripts/gpu-check.sh [ARCH]        ARCH: a Kokkos_ARCH_* name, default AMPERE80
+set -uo pipefail
+arch=${1:-AMPERE80}
+out=${OUT:-/tmp/shoal-gpu}
+mkdir -p "$out"
+exec > >(tee "$out/gpu-check.log") 2>&1
+top=$(cd "$(dirname "$0")/.." && pwd)
+work=${SHOAL_GPU_WORK:-/tmp/shoal-gpu-work}
+prefix=$work/kokkos-cuda
+mkdir -p "$work/src"
+nvidia-smi -L 2>/dev/null || echo "(no nvidia-smi: compile-only check)"
+nvcc --version | tail -1
+if [ ! -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] && [ ! -f "$prefix/lib64/cmake/Kokkos/KokkosConfig.cmake" ]; then
+  tar -C "$work/src" -xzf "$top/third_party/kokkos-3.4.01-src.tar.gz"
+  # Kokkos 3.4's nvcc_wrapper defaults to sm_35, which CUDA 12+ no longer accepts.
+  sed -i 's/^default_arch="sm_35"/default_arch="sm_80"/' "$work/src/kokkos/bin/nvcc_wrapper"
+  # Kokkos 3.4's CUDA half_t does not compile against CUDA 13's cuda_fp16.h
+  # (no half_t -> __half conversion, __half2double undefined): use its float fallback.
+  sed -i 's/^#if !(defined(KOKKOS_COMPILER_CLANG) \&\& KOKKOS_COMPILER_CLANG < 900) \&\& \\$/#if 0 \&\& !(defined(KOKKOS_COMPILER_CLANG) \&\& KOKKOS_COMPILER_CLANG < 900) \&\& \\/' \
+    "$work/src/kokkos/core/src/Cuda/Kokkos_Cuda_Half.hpp"
+  grep -q '^#if 0 && ' "$work/src/kokkos/core/src/Cuda/Kokkos_Cuda_Half.hpp" || { echo "half_t patch did not apply"; exit 13; }
+  cmake -S "$work/src/kokkos" -B "$work/b-kokkos" -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
+    -DKokkos_ENABLE_SERIAL=ON -DKokkos_ARCH_"$arch"=ON -DCMAKE_CXX_STANDARD=17 -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_CXX_COMPILER="$work/src/kokkos/bin/nvcc_wrapper" -DCMAKE_INSTALL_PREFIX="$prefix" || exit 10
+  cmake --build "$work/b-kokkos" -j "$(nproc)" || exit 11
+  cmake --install "$work/b-kokkos" > /dev/null || exit 12
+fi
+cmake -S "$top" -B "$work/build-cuda" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$prefix/bin/nvcc_wrapper" \
+  -DSHOAL_NATIVE=OFF -DSHOAL_ENABLE_PERF=OFF -DCMAKE_BUILD_TYPE=Release || exit 20
+cmake --build "$work/build-cuda" -j "$(nproc)" || exit 21
+"$work/build-cuda/shoal" info
+if nvidia-smi -L > /dev/null 2>&1; then
+  (cd "$work/build-cuda" && ctest --output-on-failure -j 4) || echo "ctest failed"
+  bash "$top/perf/run_benchmarks.sh" "$work/build-cuda" 1e4 1e5 1e6
+  cp "$top/perf/results/dem_throughput.csv" "$out/" 2>/dev/null
+fi
