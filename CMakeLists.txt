@@ -52,6 +52,12 @@ file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp
      ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
 add_library(shoal_core ${SHOAL_CORE_SOURCES})
+# The scene parser is plain host C++ (toml++, no Kokkos). With a CUDA Kokkos the
+# project compiler is nvcc_wrapper, whose front end cannot parse toml++: send
+# these files straight to the host compiler.
+if(Kokkos_ENABLE_CUDA)
+  set_source_files_properties(src/core/scene.cpp src/core/scene_reader.cpp PROPERTIES COMPILE_OPTIONS "--host-only")
+endif()
 target_include_directories(shoal_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}
                                              ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Eigen3::Eigen

@@ -17,6 +17,7 @@ mkdir -p "$work/src"
 nvidia-smi -L 2>/dev/null || echo "(no nvidia-smi: compile-only check)"
 nvcc --version | tail -1
 if [ ! -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] && [ ! -f "$prefix/lib64/cmake/Kokkos/KokkosConfig.cmake" ]; then
+  if [ ! -d "$work/src/kokkos" ]; then
   tar -C "$work/src" -xzf "$top/third_party/kokkos-3.4.01-src.tar.gz"
   # Kokkos 3.4's nvcc_wrapper defaults to sm_35, which CUDA 12+ no longer accepts.
   sed -i 's/^default_arch="sm_35"/default_arch="sm_80"/' "$work/src/kokkos/bin/nvcc_wrapper"
@@ -25,6 +26,13 @@ if [ ! -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] && [ ! -f "$prefix/lib
   sed -i 's/^#if !(defined(KOKKOS_COMPILER_CLANG) \&\& KOKKOS_COMPILER_CLANG < 900) \&\& \\$/#if 0 \&\& !(defined(KOKKOS_COMPILER_CLANG) \&\& KOKKOS_COMPILER_CLANG < 900) \&\& \\/' \
     "$work/src/kokkos/core/src/Cuda/Kokkos_Cuda_Half.hpp"
   grep -q '^#if 0 && ' "$work/src/kokkos/core/src/Cuda/Kokkos_Cuda_Half.hpp" || { echo "half_t patch did not apply"; exit 13; }
+  # CUDA 13 takes a cudaMemLocation and flags in cudaMemPrefetchAsync.
+  if [ "$(nvcc --version | sed -n 's/.*release \([0-9]*\)\..*/\1/p')" -ge 13 ]; then
+    f="$work/src/kokkos/core/src/Cuda/Kokkos_CudaSpace.cpp"
+    sed -i 's/^    CUDA_SAFE_CALL(cudaMemPrefetchAsync(ptr, bytes, space.cuda_device(),$/    cudaMemLocation location{}; location.type = cudaMemLocationTypeDevice; location.id = space.cuda_device();\n    CUDA_SAFE_CALL(cudaMemPrefetchAsync(ptr, bytes, location, 0,/' "$f"
+    grep -q 'cudaMemPrefetchAsync(ptr, bytes, location, 0,' "$f" || { echo "prefetch patch did not apply"; exit 14; }
+  fi
+  fi
   cmake -S "$work/src/kokkos" -B "$work/b-kokkos" -DKokkos_ENABLE_CUDA=ON -DKokkos_ENABLE_CUDA_LAMBDA=ON \
     -DKokkos_ENABLE_SERIAL=ON -DKokkos_ARCH_"$arch"=ON -DCMAKE_CXX_STANDARD=17 -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_CXX_COMPILER="$work/src/kokkos/bin/nvcc_wrapper" -DCMAKE_INSTALL_PREFIX="$prefix" || exit 10

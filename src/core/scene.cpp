@@ -4,8 +4,8 @@
 #include <cmath>
 #include <filesystem>
 
-#include "dem/packing.hpp"
-#include "dem/pair_laws.hpp"
+#include "core/scene_reader.hpp"
+#include "dem/scene_checks.hpp"
 #include "io/hdf5_io.hpp"
 
 namespace shoal::core {

@@ -1,5 +1,7 @@
 // A validated scene: every value in SI units, defaults applied, derived
 // values (DEM time step and the contact time it came from) computed.
+// This header includes neither toml++ nor Kokkos: it is shared by host-only
+// parsing code and by device code (nvcc cannot digest toml++).
 #pragma once
 
 #include <array>
@@ -9,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "core/scene_reader.hpp"
+#include "core/scene_error.hpp"
 
 namespace shoal::core {
 

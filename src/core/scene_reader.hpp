@@ -19,13 +19,9 @@
 
 #include <toml++/toml.h>
 
-namespace shoal::core {
+#include "core/scene_error.hpp"
 
-/// A malformed scene: the CLI prints what() and exits with status 2.
-class SceneError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace shoal::core {
 
 /// Closed/open interval used to validate a number; the message names it.
 struct Range {

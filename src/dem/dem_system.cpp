@@ -53,6 +53,34 @@ KOKKOS_INLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
   v(i, 2) = static_cast<float>(x.z);
 }
 
+/// v(k, ...) <- v(perm(k), ...) for Views of rank 1 to 3 (a free function:
+/// CUDA forbids device lambdas in generic lambdas and private members).
+template <class ExecSpace, class View, class Perm>
+void permute_rows(const ExecSpace& space, View& v, const Perm& perm) {
+  const int n = static_cast<int>(v.extent(0));
+  View out;
+  if constexpr (View::rank_dynamic == 1) {
+    out = View(v.label(), v.extent(0));
+  } else {
+    static_assert(View::rank_dynamic == 2, "permute_rows: up to two run-time extents");
+    out = View(v.label(), v.extent(0), v.extent(1));
+  }
+  const int e1 = static_cast<int>(v.extent(1)), e2 = static_cast<int>(v.extent(2));
+  auto src = v;
+  Kokkos::parallel_for(
+      "shoal::dem::reorder", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int k) {
+        if constexpr (View::rank == 1) {
+          out(k) = src(perm(k));
+        } else if constexpr (View::rank == 2) {
+          for (int a = 0; a < e1; ++a) out(k, a) = src(perm(k), a);
+        } else {
+          for (int a = 0; a < e1; ++a)
+            for (int b = 0; b < e2; ++b) out(k, a, b) = src(perm(k), a, b);
+        }
+      });
+  v = out;
+}
+
 double elapsed_and_reset(Kokkos::Timer& t) {
   const double s = t.seconds();
   t.reset();
@@ -153,43 +181,13 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new) {
   list_.bin(space_, particles_, box_, 2 * max_radius_ + list_.skin);
   const int n = static_cast<int>(particles_.n);
-  auto perm = list_.cell_particles;
-  auto permute_vectors = [&](Kokkos::View<double* [3], memory_space>& v) {
-    Kokkos::View<double* [3], memory_space> out(v.label(), n);
-    Kokkos::parallel_for(
-        "shoal::dem::reorder_vector", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int k) {
-          for (int c = 0; c < 3; ++c) out(k, c) = v(perm(k), c);
-        });
-    v = out;
-  };
-  auto permute_scalars = [&](auto& v) {
-    std::remove_reference_t<decltype(v)> out(v.label(), n);
-    Kokkos::parallel_for(
-        "shoal::dem::reorder_scalar", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
-        KOKKOS_LAMBDA(int k) { out(k) = v(perm(k)); });
-    v = out;
-  };
+  const auto perm = list_.cell_particles;
   auto& p = particles_;
-  permute_vectors(p.x);
-  permute_vectors(p.v);
-  permute_vectors(p.w);
-  permute_vectors(p.f);
-  permute_vectors(p.t);
-  permute_scalars(p.radius);
-  permute_scalars(p.id);
-  permute_scalars(wall_mask_);
-  {
-    const int nw = static_cast<int>(wall_history_.extent(1));
-    auto h = wall_history_;
-    Kokkos::View<float** [3], memory_space> out(h.label(), n, nw);
-    Kokkos::parallel_for(
-        "shoal::dem::reorder_wall_history", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
-        KOKKOS_LAMBDA(int k) {
-          for (int w = 0; w < nw; ++w)
-            for (int c = 0; c < 3; ++c) out(k, w, c) = h(perm(k), w, c);
-        });
-    wall_history_ = out;
-  }
+  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, perm);
+  permute_rows(space_, p.radius, perm);
+  permute_rows(space_, p.id, perm);
+  permute_rows(space_, wall_mask_, perm);
+  permute_rows(space_, wall_history_, perm);
   old_of_new = Kokkos::View<int*, memory_space>("shoal::dem::old_of_new", n);
   Kokkos::deep_copy(space_, old_of_new, perm);
   ++reorders_;

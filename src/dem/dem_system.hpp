@@ -77,10 +77,12 @@ class DemSystem {
   NeighborList<ExecSpace>& neighbor_list() { return list_; }
   Kokkos::View<float** [3], memory_space> wall_history() const { return wall_history_; }
 
- private:
+  // Step phases; public only because CUDA device lambdas may not live in private members.
   void kick(double fraction);
   double kick_drift();  // returns the largest squared displacement since the last build
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
+
+ private:
 
   ExecSpace space_;
   core::Scene scene_;

@@ -23,6 +23,53 @@ namespace shoal::dem {
 KOKKOS_INLINE_FUNCTION int neighbor_index(int code) { return code < 0 ? ~code : code; }
 KOKKOS_INLINE_FUNCTION bool neighbor_touching(int code) { return code < 0; }
 
+/// Visits every neighbour candidate j of grain i once (within r_i + r_j + skin),
+/// deduplicating short periodic axes. A functor, not a lambda: CUDA device
+/// lambdas cannot be generic.
+template <class MemorySpace>
+struct CandidateSearch {
+  Kokkos::View<double* [3], MemorySpace> x;
+  Kokkos::View<double*, MemorySpace> r;
+  Kokkos::View<std::int64_t*, MemorySpace> id;
+  Kokkos::View<int*, MemorySpace> cell_of, start, cell_particles;
+  int cells[3];
+  Box box;
+  bool half_list;
+  double skin;
+
+  template <class Visit>
+  KOKKOS_INLINE_FUNCTION void operator()(int i, Visit&& visit) const {
+    const int c0 = cells[0], c1 = cells[1], c2 = cells[2];
+    const int c = cell_of(i);
+    const int ix = c % c0, iy = (c / c0) % c1, iz = c / (c0 * c1);
+    const int cc[3] = {ix, iy, iz};
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      if (box.periodic[a]) {
+        lo[a] = cells[a] <= 2 ? 0 : -1;
+        hi[a] = cells[a] == 1 ? 0 : 1;
+      } else {
+        lo[a] = cc[a] > 0 ? -1 : 0;
+        hi[a] = cc[a] < cells[a] - 1 ? 1 : 0;
+      }
+    }
+    const Vec3 xi{x(i, 0), x(i, 1), x(i, 2)};
+    for (int dz = lo[2]; dz <= hi[2]; ++dz)
+      for (int dy = lo[1]; dy <= hi[1]; ++dy)
+        for (int dx = lo[0]; dx <= hi[0]; ++dx) {
+          const int jx = (ix + dx + c0) % c0, jy = (iy + dy + c1) % c1, jz = (iz + dz + c2) % c2;
+          const int cj = (jz * c1 + jy) * c0 + jx;
+          for (int s = start(cj); s < start(cj + 1); ++s) {
+            const int j = cell_particles(s);
+            if (j == i || (half_list && !(id(i) < id(j)))) continue;
+            const Vec3 d = box.separation(xi, Vec3{x(j, 0), x(j, 1), x(j, 2)});
+            const double reach = r(i) + r(j) + skin;
+            if (norm2(d) < reach * reach) visit(j);
+          }
+        }
+  }
+};
+
 template <class ExecSpace>
 class NeighborList {
  public:
@@ -132,37 +179,7 @@ class NeighborList {
     const bool half_list = half;
     const double skin_ = skin;
 
-    // Visits every candidate j of grain i once (deduplicating short periodic axes).
-    auto for_each_candidate = [=] KOKKOS_FUNCTION(int i, auto&& visit) {
-      const int c = cell_of_(i);
-      const int ix = c % c0, iy = (c / c0) % c1, iz = c / (c0 * c1);
-      const int cc[3] = {ix, iy, iz};
-      const int nc[3] = {c0, c1, c2};
-      int lo[3], hi[3];
-      for (int a = 0; a < 3; ++a) {
-        if (b.periodic[a]) {
-          lo[a] = nc[a] == 1 ? 0 : (nc[a] == 2 ? 0 : -1);
-          hi[a] = nc[a] == 1 ? 0 : 1;
-        } else {
-          lo[a] = cc[a] > 0 ? -1 : 0;
-          hi[a] = cc[a] < nc[a] - 1 ? 1 : 0;
-        }
-      }
-      const Vec3 xi{x(i, 0), x(i, 1), x(i, 2)};
-      for (int dz = lo[2]; dz <= hi[2]; ++dz)
-        for (int dy = lo[1]; dy <= hi[1]; ++dy)
-          for (int dx = lo[0]; dx <= hi[0]; ++dx) {
-            const int jx = (ix + dx + c0) % c0, jy = (iy + dy + c1) % c1, jz = (iz + dz + c2) % c2;
-            const int cj = (jz * c1 + jy) * c0 + jx;
-            for (int s = start(cj); s < start(cj + 1); ++s) {
-              const int j = cp(s);
-              if (j == i || (half_list && !(id(i) < id(j)))) continue;
-              const Vec3 d = b.separation(xi, Vec3{x(j, 0), x(j, 1), x(j, 2)});
-              const double reach = r(i) + r(j) + skin_;
-              if (norm2(d) < reach * reach) visit(j);
-            }
-          }
-    };
+    const CandidateSearch<memory_space> for_each_candidate{x, r, id, cell_of_, start, cp, {c0, c1, c2}, b, half_list, skin_};
 
     Kokkos::parallel_for(
         "shoal::dem::neighbor_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/scene.hpp"
+#include "dem/scene_checks.hpp"
 #include "dem/particle_set.hpp"
 
 namespace shoal::dem {
@@ -13,9 +14,6 @@ namespace shoal::dem {
 /// Diameter drawn from a normal distribution truncated at +-truncation standard deviations.
 double sample_truncated_normal(std::mt19937_64& rng, double mean, double relative_std,
                                double truncation);
-
-/// Number of lattice sites the particle region holds (particles.count may not exceed it).
-long lattice_capacity(const core::ParticleSpec& spec);
 
 /// Grains on a lattice of pitch spacing_factor * largest diameter filling the
 /// region from its lowest layer (against gravity) up, each offset by a random

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/scene.hpp"
+#include "dem/scene_checks.hpp"
 #include "kernels/contact/contact_law.hpp"
 
 namespace shoal::dem {
@@ -17,12 +18,5 @@ contact::PairLaw make_pair_law(const core::ContactSpec& spec, const core::GrainM
 double pair_contact_time(const contact::PairLaw& law, double m_eff, double r_eff,
                          double impact_speed);
 
-/// Fills scene.time.{contact_time, contact_time_pair, stability_limit, dt} from the smallest
-/// grain diameter `d_min` and validates a user dt: returns why a given dt is refused, or "".
-std::string resolve_time_step(core::Scene& scene, double d_min);
-
-/// Dimensionless factors behind the stability limit: a user dt larger than
-/// contact_time / kMinStepsPerContact is refused unless time.force_dt = true.
-inline constexpr double kMinStepsPerContact = 10.0;
 
 }  // namespace shoal::dem
