@@ -36,7 +36,7 @@ foreach(category unit verification regression)
     target_link_libraries(${category}_host PRIVATE shoal_core GTest::gtest)
     target_include_directories(${category}_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${category}_host PRIVATE SHOAL_TEST_EXEC_SPACE=Kokkos::DefaultHostExecutionSpace)
-    gtest_discover_tests(${category}_host TEST_PREFIX "${category}.host." DISCOVERY_TIMEOUT 60
+    gtest_discover_tests(${category}_host TEST_PREFIX "${category}.host." DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST
                          PROPERTIES LABELS ${category} ENVIRONMENT "${SHOAL_TEST_ENV}")
   endif()
   if(backend_sources)
@@ -55,7 +55,7 @@ foreach(category unit verification regression)
       if(tag STREQUAL "openmp")
         set(procs 2)
       endif()
-      gtest_discover_tests(${target} TEST_PREFIX "${category}.${tag}." DISCOVERY_TIMEOUT 60
+      gtest_discover_tests(${target} TEST_PREFIX "${category}.${tag}." DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST
                            PROPERTIES LABELS ${category} PROCESSORS ${procs}
                            ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=${procs}")
     endforeach()

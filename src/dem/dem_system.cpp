@@ -69,13 +69,18 @@ void permute_rows(const ExecSpace& space, View& v, const Perm& perm) {
   auto src = v;
   Kokkos::parallel_for(
       "shoal::dem::reorder", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int k) {
+        // Everything is captured up here: CUDA lambdas may not first-capture inside `if constexpr`.
+        const int from = perm(k);
+        const auto& to_view = out;
+        const auto& from_view = src;
+        const int n1 = e1, n2 = e2;
         if constexpr (View::rank == 1) {
-          out(k) = src(perm(k));
+          to_view(k) = from_view(from);
         } else if constexpr (View::rank == 2) {
-          for (int a = 0; a < e1; ++a) out(k, a) = src(perm(k), a);
+          for (int a = 0; a < n1; ++a) to_view(k, a) = from_view(from, a);
         } else {
-          for (int a = 0; a < e1; ++a)
-            for (int b = 0; b < e2; ++b) out(k, a, b) = src(perm(k), a, b);
+          for (int a = 0; a < n1; ++a)
+            for (int b = 0; b < n2; ++b) to_view(k, a, b) = from_view(from, a, b);
         }
       });
   v = out;
