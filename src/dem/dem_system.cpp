@@ -53,6 +53,45 @@ KOKKOS_INLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
   v(i, 2) = static_cast<float>(x.z);
 }
 
+/// The contacts of grain i over its list row: sums the force and torque on i,
+/// hands each contact to `partner(j, result)` (the half list adds the reaction
+/// to j there), and keeps the touch flags and springs of the row.
+template <class MemorySpace>
+struct ContactSweep {
+  ParticleSet<MemorySpace> p;
+  Kokkos::View<int*, MemorySpace> offsets, nbr;
+  Kokkos::View<float* [3], MemorySpace> hist;
+  contact::PairLaw law;
+  Box box;
+  double dt;
+
+  template <class Partner>
+  KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
+    const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+    const double ri = p.radius(i), mi = p.mass(i);
+    for (int k = offsets(i); k < offsets(i + 1); ++k) {
+      const int code = nbr(k);
+      const int j = neighbor_index(code);
+      const Vec3 d = box.separation(xi, load(p.x, j));
+      const double dist2 = norm2(d);
+      const double reach = ri + p.radius(j);
+      if (dist2 >= reach * reach || dist2 <= 0) {
+        // Apart: only the geometry was read; the spring is dropped.
+        if (neighbor_touching(code)) nbr(k) = j;
+        continue;
+      }
+      Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
+      if (!neighbor_touching(code)) nbr(k) = ~j;
+      const PairResult r =
+          pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi, load(p.v, j), wi, load(p.w, j), spring, dt);
+      fi += r.force_i;
+      ti += r.torque_i;
+      partner(j, r);
+      store(hist, k, spring);
+    }
+  }
+};
+
 /// v(k, ...) <- v(perm(k), ...) for Views of rank 1 to 3 (a free function:
 /// CUDA forbids device lambdas in generic lambdas and private members).
 template <class ExecSpace, class View, class Perm>
@@ -268,11 +307,7 @@ void DemSystem<ExecSpace>::compute_forces() {
         p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
       });
 
-  auto offsets = list_.offsets;
-  auto nbr = list_.neighbors;
-  auto hist = list_.history;
-  const contact::PairLaw law = grain_law_;
-  const Box box = box_;
+  const ContactSweep<memory_space> sweep{p, list_.offsets, list_.neighbors, list_.history, grain_law_, box_, dt};
   if (list_.half) {
     // Half list: Newton's third law through a ScatterView (duplicated per thread on CPUs).
     // Re-made only when reordering replaced f and t (an atomic ScatterView wraps them).
@@ -290,30 +325,11 @@ void DemSystem<ExecSpace>::compute_forces() {
         "shoal::dem::contacts_half", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
           auto fa = f_scatter.access();
           auto ta = t_scatter.access();
-          const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
-          const double ri = p.radius(i), mi = p.mass(i);
           Vec3 fi{}, ti{};
-          for (int k = offsets(i); k < offsets(i + 1); ++k) {
-            const int code = nbr(k);
-            const int j = neighbor_index(code);
-            const Vec3 d = box.separation(xi, load(p.x, j));
-            const double dist2 = norm2(d);
-            const double reach = ri + p.radius(j);
-            if (dist2 >= reach * reach || dist2 <= 0) {
-              // Apart: only the geometry was read; the spring is dropped.
-              if (neighbor_touching(code)) nbr(k) = j;
-              continue;
-            }
-            Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
-            if (!neighbor_touching(code)) nbr(k) = ~j;
-            const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi,
-                                            load(p.v, j), wi, load(p.w, j), spring, dt);
-            fi += r.force_i;
-            ti += r.torque_i;
+          sweep(i, fi, ti, [&](int j, const PairResult& r) {
             fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
             ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
-            store(hist, k, spring);
-          }
+          });
           fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
           ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
         });
@@ -323,27 +339,8 @@ void DemSystem<ExecSpace>::compute_forces() {
     // Full list: every grain sums its own contacts; no atomics.
     Kokkos::parallel_for(
         "shoal::dem::contacts_full", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-          const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
-          const double ri = p.radius(i), mi = p.mass(i);
           Vec3 fi{}, ti{};
-          for (int k = offsets(i); k < offsets(i + 1); ++k) {
-            const int code = nbr(k);
-            const int j = neighbor_index(code);
-            const Vec3 d = box.separation(xi, load(p.x, j));
-            const double dist2 = norm2(d);
-            const double reach = ri + p.radius(j);
-            if (dist2 >= reach * reach || dist2 <= 0) {
-              if (neighbor_touching(code)) nbr(k) = j;
-              continue;
-            }
-            Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
-            if (!neighbor_touching(code)) nbr(k) = ~j;
-            const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi,
-                                            load(p.v, j), wi, load(p.w, j), spring, dt);
-            fi += r.force_i;
-            ti += r.torque_i;
-            store(hist, k, spring);
-          }
+          sweep(i, fi, ti, [](int, const PairResult&) {});
           p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
           p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
         });
