@@ -64,6 +64,7 @@ struct ContactSweep {
   contact::PairLaw law;
   Box box;
   double dt;
+  bool update_history;  // false: evaluate forces, leave flags and springs as they are
 
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
@@ -77,32 +78,32 @@ struct ContactSweep {
       const double reach = ri + p.radius(j);
       if (dist2 >= reach * reach || dist2 <= 0) {
         // Apart: only the geometry was read; the spring is dropped.
-        if (neighbor_touching(code)) nbr(k) = j;
+        if (update_history && neighbor_touching(code)) nbr(k) = j;
         continue;
       }
       Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
-      if (!neighbor_touching(code)) nbr(k) = ~j;
+      if (update_history && !neighbor_touching(code)) nbr(k) = ~j;
       const PairResult r =
           pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi, load(p.v, j), wi, load(p.w, j), spring, dt);
       fi += r.force_i;
       ti += r.torque_i;
       partner(j, r);
-      store(hist, k, spring);
+      if (update_history) store(hist, k, spring);
     }
   }
 };
 
-/// v(k, ...) <- v(perm(k), ...) for Views of rank 1 to 3 (a free function:
+/// v(k, ...) <- v(perm(k), ...) for Views of rank 1 to 3, k < perm.extent(0) (a free function:
 /// CUDA forbids device lambdas in generic lambdas and private members).
 template <class ExecSpace, class View, class Perm>
 void permute_rows(const ExecSpace& space, View& v, const Perm& perm) {
-  const int n = static_cast<int>(v.extent(0));
+  const int n = static_cast<int>(perm.extent(0));  // fewer rows than v: a selection
   View out;
   if constexpr (View::rank_dynamic == 1) {
-    out = View(v.label(), v.extent(0));
+    out = View(v.label(), perm.extent(0));
   } else {
     static_assert(View::rank_dynamic == 2, "permute_rows: up to two run-time extents");
-    out = View(v.label(), v.extent(0), v.extent(1));
+    out = View(v.label(), perm.extent(0), v.extent(1));
   }
   const int e1 = static_cast<int>(v.extent(1)), e2 = static_cast<int>(v.extent(2));
   auto src = v;
@@ -235,6 +236,47 @@ void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old
   old_of_new = Kokkos::View<int*, memory_space>("shoal::dem::old_of_new", n);
   Kokkos::deep_copy(space_, old_of_new, perm);
   ++reorders_;
+  ++layout_generation_;
+}
+
+template <class ExecSpace>
+std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
+  synchronize();
+  const int n = static_cast<int>(particles_.n);
+  Kokkos::View<int*, memory_space> kept_rows("shoal::dem::kept_rows", n);
+  auto x = particles_.x;
+  int kept = 0;
+  Kokkos::parallel_scan(
+      "shoal::dem::select_kept", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, int& count, bool final) {
+        if (x(i, axis) <= height) {
+          if (final) kept_rows(count) = i;
+          ++count;
+        }
+      },
+      kept);
+  if (kept == n) return 0;
+  Kokkos::View<int*, memory_space> old_of_new("shoal::dem::old_of_new", kept);
+  Kokkos::deep_copy(space_, old_of_new, Kokkos::subview(kept_rows, std::make_pair(0, kept)));
+  auto& p = particles_;
+  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, old_of_new);
+  permute_rows(space_, p.radius, old_of_new);
+  permute_rows(space_, p.id, old_of_new);
+  permute_rows(space_, wall_mask_, old_of_new);
+  permute_rows(space_, wall_history_, old_of_new);
+  p.n = static_cast<std::size_t>(kept);
+  x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", p.n);
+  ++layout_generation_;
+  // The new list finds the springs of every surviving pair through old_of_new.
+  list_.build(space_, particles_, box_, max_radius_, old_of_new);
+  auto x_build = x_at_build_;
+  auto xs = particles_.x;
+  Kokkos::parallel_for(
+      "shoal::dem::remember_build_position", Kokkos::RangePolicy<ExecSpace>(space_, 0, kept), KOKKOS_LAMBDA(int i) {
+        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(xs(i, c));
+      });
+  compute_forces(false);  // the removed grains no longer push: forces for the next kick
+  return static_cast<std::size_t>(n - kept);
 }
 
 template <class ExecSpace>
@@ -259,7 +301,7 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::compute_forces() {
+void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   auto walls = walls_;
@@ -269,6 +311,7 @@ void DemSystem<ExecSpace>::compute_forces() {
   const int nw = static_cast<int>(walls_.extent(0));
   const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
   const double dt = dt_;
+  const bool update = advance_springs;  // false: re-evaluate, leave every spring as it is
   const double time = time_;
   Kokkos::deep_copy(space_, wall_force_, 0.0);
 
@@ -297,24 +340,27 @@ void DemSystem<ExecSpace>::compute_forces() {
           Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
           Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
           Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
-          wall_hist(i, k, 0) = static_cast<float>(spring.x);
-          wall_hist(i, k, 1) = static_cast<float>(spring.y);
-          wall_hist(i, k, 2) = static_cast<float>(spring.z);
+          if (update) {
+            wall_hist(i, k, 0) = static_cast<float>(spring.x);
+            wall_hist(i, k, 1) = static_cast<float>(spring.y);
+            wall_hist(i, k, 2) = static_cast<float>(spring.z);
+          }
           touching |= 1 << k;
         }
-        if (touching != touched) wall_mask(i) = touching;
+        if (update && touching != touched) wall_mask(i) = touching;
         p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
         p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
       });
 
-  const ContactSweep<memory_space> sweep{p, list_.offsets, list_.neighbors, list_.history, grain_law_, box_, dt};
+  const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
+                                         grain_law_, box_, dt, advance_springs};
   if (list_.half) {
     // Half list: Newton's third law through a ScatterView (duplicated per thread on CPUs).
     // Re-made only when reordering replaced f and t (an atomic ScatterView wraps them).
-    if (scatter_generation_ != reorders_ + 1) {
+    if (scatter_generation_ != layout_generation_) {
       scatter_f_ = vector_scatter(p.f);
       scatter_t_ = vector_scatter(p.t);
-      scatter_generation_ = reorders_ + 1;
+      scatter_generation_ = layout_generation_;
     }
     // reset_except keeps the wall and gravity forces already in f and t.
     scatter_f_.reset_except(p.f);

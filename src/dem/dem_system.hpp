@@ -49,8 +49,12 @@ class DemSystem {
 
   /// Advances one DEM step of scene.time.dt.
   void step();
-  /// Evaluates forces at the current state (done once by the constructor).
-  void compute_forces();
+  /// Evaluates forces at the current state (done once by the constructor);
+  /// advance_springs = false re-evaluates the forces and leaves every spring as it is.
+  void compute_forces(bool advance_springs = true);
+  /// Removes every grain whose centre lies above `height` along `axis` (the
+  /// preparation's trim); the springs of surviving pairs are kept. Returns the count removed.
+  std::size_t remove_above(int axis, double height);
   /// Rebuilds the neighbour list now, optionally reordering grains by cell.
   void rebuild(bool reorder);
 
@@ -99,7 +103,8 @@ class DemSystem {
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
   vector_scatter scatter_f_, scatter_t_;
-  int scatter_generation_ = 0;  // reorders_ + 1 when made; reordering replaces f and t  // kept between steps: their per-thread copies are large
+  int layout_generation_ = 1;   // bumped when reordering or removal replaces the arrays
+  int scatter_generation_ = 0;  // layout_generation_ the ScatterViews were made for  // kept between steps: their per-thread copies are large
   contact::PairLaw grain_law_;
   double max_radius_ = 0;
   double gravity_[3] = {0, 0, 0};

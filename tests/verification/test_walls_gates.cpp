@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "dem/dem_system.hpp"
 #include "harness/exec_space.hpp"
@@ -108,4 +109,58 @@ TEST(Integrators, FreeFallMatchesTheDiscreteSolutions) {
     EXPECT_NEAR(out.position[1], expected, 1e-12) << integrator;
     EXPECT_NEAR(out.velocity[1], g * n * dt, 1e-12) << integrator;
   }
+}
+
+TEST(Trim, RemovesGrainsAboveAHeightAndKeepsTheSpringsOfTheRest) {
+  auto text = gated("");
+  text.extra.replace(text.extra.find("open_time = 0.05"), 16, "open_time = 100.0");  // stays closed
+  System sys(text.scene(), column());
+  while (sys.time() < 0.4) sys.step();
+  // At rest: kinetic energy below 1e-4 of the work of lifting the column by one diameter
+  // (a stricter bound on the fastest grain would trip on grains that keep rolling).
+  auto weight_times_d = [](const shoal::dem::HostParticles& h) {
+    double w = 0;
+    for (double r : h.radius) w += 2500 * 4.0 / 3.0 * M_PI * r * r * r * 9.81 * 2 * r;
+    return w;
+  };
+  const double at_rest = 1e-4 * weight_times_d(sys.to_host());
+  std::printf("[measured] before trim: KE = %.3e J (at-rest bound %.3e J)\n", sys.diagnostics().kinetic(), at_rest);
+  ASSERT_LT(sys.diagnostics().kinetic(), at_rest) << "the column must be at rest before the trim";
+  const auto before = sys.to_host();
+  const double height = 0.02;
+  std::size_t expected_kept = 0;
+  for (std::size_t i = 0; i < before.size(); ++i) expected_kept += before.position[3 * i + 1] <= height ? 1 : 0;
+  ASSERT_GT(expected_kept, 10u);
+  ASSERT_LT(expected_kept, before.size());
+  // Wall springs by id before the trim.
+  auto spring_of = [](System& s) {
+    auto h = s.to_host();
+    auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), s.wall_history());
+    std::vector<double> by_id(200, 0.0);
+    for (std::size_t i = 0; i < h.size(); ++i)
+      for (std::size_t w = 0; w < hist.extent(1); ++w) by_id[static_cast<std::size_t>(h.id[i])] += std::fabs(hist(i, w, 0));
+    return by_id;
+  };
+  const auto springs_before = spring_of(sys);
+  const std::size_t removed = sys.remove_above(1, height);
+  EXPECT_EQ(removed, before.size() - expected_kept);
+  EXPECT_EQ(sys.size(), expected_kept);
+  const auto after = sys.to_host();
+  double loaded = 0;
+  const auto springs_after = spring_of(sys);
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    EXPECT_LE(after.position[3 * i + 1], height);
+    const auto id = static_cast<std::size_t>(after.id[i]);
+    EXPECT_EQ(springs_after[id], springs_before[id]) << "wall spring of grain " << id << " changed by the trim";
+    loaded += springs_after[id];
+  }
+  EXPECT_GT(loaded, 0.0) << "the kept grains must carry wall springs for this test to mean anything";
+  // Unloading releases the elastic energy the removed grains had stored in the
+  // contacts below them; the bed must settle again.
+  const double t_trim = sys.time();
+  while (sys.time() < t_trim + 0.15) sys.step();
+  const auto d = sys.diagnostics();
+  std::printf("[measured] 0.15 s after trim: KE = %.3e J\n", d.kinetic());
+  EXPECT_LT(d.kinetic(), at_rest) << "the trimmed bed must settle again";
+  EXPECT_EQ(sys.size(), expected_kept);
 }
