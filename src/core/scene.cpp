@@ -207,6 +207,37 @@ Scene build(SceneReader& reader, const std::string& file) {
   sc.neighbors.sort_interval = nb.integer("sort_interval", 20, Range::non_negative());
   sc.neighbors.force_list = nb.string("force_list", std::string("auto"), {"auto", "half", "full"});
 
+  // [preparation] (optional): settle, trim, settle again
+  if (root.has("preparation")) {
+    Section prep = root.table("preparation");
+    PreparationSpec& ps = sc.preparation;
+    ps.enabled = true;
+    int g_axis = -1;
+    double g_max = 0;
+    for (int a = 0; a < 3; ++a)
+      if (std::fabs(sc.gravity[static_cast<std::size_t>(a)]) > g_max) {
+        g_max = std::fabs(sc.gravity[static_cast<std::size_t>(a)]);
+        g_axis = a;
+      }
+    if (g_axis < 0) prep.fail("", "a preparation needs gravity (domain.gravity is zero)");
+    if (sc.gravity[static_cast<std::size_t>(g_axis)] > 0)
+      prep.fail("", "a preparation expects gravity to point down its axis (negative component)");
+    ps.axis = g_axis;
+    ps.trim_height = prep.length("trim_height", std::nullopt);
+    ps.rest_kinetic_energy = prep.real("rest_kinetic_energy", std::nullopt, Range::positive());
+    ps.rest_check_after = prep.real("rest_check_after", 0.0, Range::non_negative());
+    ps.region_lo = prep.vec3("packing_region_lo", std::nullopt, true);
+    ps.region_hi = prep.vec3("packing_region_hi", std::nullopt, true);
+    for (std::size_t a = 0; a < 3; ++a)
+      if (!(ps.region_hi[a] > ps.region_lo[a]))
+        prep.fail("packing_region_hi", "the packing region has no volume (axis " + std::string(1, "xyz"[a]) + ")");
+    const double d_mean = p.generator == "file" ? d_min : p.diameter;
+    ps.bulk_margin = prep.length("bulk_margin", 5 * d_mean, Range::non_negative());
+    for (std::size_t a = 0; a < 3; ++a)
+      if (!(ps.region_hi[a] - ps.region_lo[a] > 2 * ps.bulk_margin))
+        prep.fail("bulk_margin", "the bulk region (packing region shrunk by bulk_margin) has no volume");
+  }
+
   // [output]
   Section out = root.table("output");
   sc.output.interval = out.real("interval", t.t_end / 20, Range::non_negative());

@@ -87,6 +87,17 @@ struct NeighborSpec {
   std::string force_list = "auto";  // "auto" | "half" | "full"
 };
 
+/// Column preparation: settle, trim above a height, settle again, report the packing fraction.
+struct PreparationSpec {
+  bool enabled = false;
+  double trim_height = 0;         // [m] along the gravity axis; grains with centres above are removed
+  int axis = 1;                   // the gravity axis
+  double rest_kinetic_energy = 0;  // [J] at rest below this
+  double rest_check_after = 0;    // [s] no rest check before this (and as long again after the trim)
+  std::array<double, 3> region_lo{}, region_hi{};  // for phi = sum V_p / V_region (centres inside)
+  double bulk_margin = 0;         // [m] the bulk region is the packing region shrunk by this
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -109,6 +120,7 @@ struct Scene {
   TimeSpec time;
   NeighborSpec neighbors;
   OutputSpec output;
+  PreparationSpec preparation;
   std::string resolved_toml;  // scene.resolved.toml content
 
   double domain_volume() const {

@@ -88,6 +88,42 @@ nlohmann::json diagnostics_json(const dem::Diagnostics& d, const std::vector<std
   return j;
 }
 
+/// Packing fraction sum V_p / V over grains whose centres lie in [lo, hi] (minus a margin).
+double packing_fraction(const dem::HostParticles& h, const std::array<double, 3>& lo,
+                        const std::array<double, 3>& hi, double margin) {
+  double volume = 1, solid = 0;
+  for (std::size_t a = 0; a < 3; ++a) volume *= hi[a] - lo[a] - 2 * margin;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    bool inside = true;
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double x = h.position[3 * i + a];
+      inside = inside && x >= lo[a] + margin && x <= hi[a] - margin;
+    }
+    if (inside) solid += 4.0 / 3.0 * M_PI * h.radius[i] * h.radius[i] * h.radius[i];
+  }
+  return volume > 0 ? solid / volume : 0.0;
+}
+
+nlohmann::json preparation_json(const dem::HostParticles& h, const core::Scene& scene, int phase, double t_trim,
+                                std::size_t trimmed, int frames) {
+  const auto& prep = scene.preparation;
+  nlohmann::json j;
+  j["completed"] = phase == 1;
+  j["t_trim_s"] = t_trim;
+  j["trimmed_grains"] = trimmed;
+  j["n_particles"] = h.size();
+  // The study's definition: N V_p over the nominal column volume (grains' centres inside it).
+  j["packing_fraction"] = packing_fraction(h, prep.region_lo, prep.region_hi, 0.0);
+  j["packing_fraction_bulk"] = packing_fraction(h, prep.region_lo, prep.region_hi, prep.bulk_margin);
+  j["bulk_margin_m"] = prep.bulk_margin;
+  j["packing_region_lo_m"] = prep.region_lo;
+  j["packing_region_hi_m"] = prep.region_hi;
+  char name[64];
+  std::snprintf(name, sizeof name, "particles_%06d.h5", frames - 1);
+  j["packing_file"] = frames > 0 ? name : "";
+  return j;
+}
+
 }  // namespace
 
 nlohmann::json runtime_info() {
@@ -204,6 +240,11 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   auto previous_term = std::signal(SIGTERM, on_stop_signal);
   core::Progress progress(options.quiet ? "never" : scene.output.progress, ts.t_end);
   std::string stopped_by = "t_end";
+  // Preparation: settle -> trim -> settle again -> stop ("prepared").
+  const auto& prep = scene.preparation;
+  int prep_phase = 0;
+  double t_trim = -1;
+  std::size_t trimmed = 0;
   Kokkos::Timer run_timer;
   for (std::int64_t s = 1; s <= total_steps; ++s) {
     system.step();
@@ -213,6 +254,18 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       if (ts.stop_kinetic_energy > 0 && system.time() >= ts.stop_check_after &&
           last.kinetic() < ts.stop_kinetic_energy) {
         stopped_by = "kinetic_energy";
+      }
+      if (prep.enabled && last.kinetic() < prep.rest_kinetic_energy) {
+        if (prep_phase == 0 && system.time() >= prep.rest_check_after) {
+          trimmed = system.remove_above(prep.axis, prep.trim_height);
+          t_trim = system.time();
+          prep_phase = 1;
+          if (!options.quiet)
+            std::fprintf(stderr, "[shoal] preparation: at rest at t = %.4g s, trimmed %zu grains above %.4g m\n",
+                         t_trim, trimmed, prep.trim_height);
+        } else if (prep_phase == 1 && system.time() >= t_trim + prep.rest_check_after) {
+          stopped_by = "prepared";
+        }
       }
     }
     if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) write_frame();
@@ -253,6 +306,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["stopped_by"] = stopped_by;
   j["frames"] = frames;
   j["final"] = diagnostics_json(last, walls);
+  if (prep.enabled) j["preparation"] = preparation_json(system.to_host(), scene, prep_phase, t_trim, trimmed, frames);
   io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
   return j;
 }

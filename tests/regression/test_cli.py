@@ -780,6 +780,83 @@ class RunEdgeCasesTest(TempDirTest):
 
 # ----------------------------------------------------------------------------- main
 
+PREPARATION_SCENE = """
+[scene]
+name = "tiny_prepare"
+reference_diameter = 0.004
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["6 d", "30 d", "4 d"]
+
+[particles]
+count = 240
+diameter = "1 d"
+diameter_std = 0.1
+region_lo = [0.0, "0.5 d", 0.0]
+velocity = [0.0, -0.3, 0.0]
+seed = 3
+
+[particles.material]
+youngs_modulus = 1.0e6
+
+[time]
+t_end = 2.0
+impact_velocity = 1.0
+
+[preparation]
+trim_height = "8 d"
+rest_kinetic_energy = 1e-8
+rest_check_after = 0.08
+packing_region_lo = [0.0, 0.0, 0.0]
+packing_region_hi = ["6 d", "8 d", "4 d"]
+bulk_margin = "1 d"
+
+[output]
+interval = 0.0
+log_interval = 0.005
+"""
+
+
+class PreparationTest(TempDirTest):
+    """The column preparation protocol end to end: settle, trim, settle, stop."""
+
+    def test_settle_trim_settle(self):
+        scene = self.write_scene(PREPARATION_SCENE)
+        out = os.path.join(self.tmp, "prep")
+        p = shoal("run", scene, "--out", out, "--threads", "2", "-q", timeout=240)
+        self.assertEqual(p.returncode, 0, describe(p))
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["stopped_by"], "prepared")
+        prep = s["preparation"]
+        self.assertTrue(prep["completed"])
+        self.assertGreater(prep["trimmed_grains"], 0)
+        self.assertEqual(prep["n_particles"] + prep["trimmed_grains"], 240)
+        self.assertLess(s["simulated_time_s"], 2.0, "stopped at rest, before t_end")
+        # Random packings of frictional spheres lie near 0.55-0.64; a column only
+        # 4-6 grains wide loses a lot to its walls, and the top is rough.
+        self.assertGreater(prep["packing_fraction"], 0.40)
+        self.assertLess(prep["packing_fraction"], 0.66)
+        self.assertGreater(prep["packing_fraction_bulk"], 0.0)
+        import h5py
+        with h5py.File(os.path.join(out, prep["packing_file"]), "r") as h:
+            y = h["position"][:, 1]
+            self.assertEqual(len(y), prep["n_particles"])
+            self.assertLessEqual(float(y.max()), 8 * 0.004 + 1e-12, "no grain above the trim height")
+        # The packing is a valid input of another scene.
+        follow = PREPARATION_SCENE.replace('count = 240\n', 'generator = "file"\nfrom = "%s"\n' %
+                                           os.path.join(out, prep["packing_file"]))
+        follow = "\n".join(l for l in follow.splitlines()
+                           if not l.startswith(("diameter", "region_lo", "seed", "velocity")))
+        follow = follow[:follow.index("[preparation]")] + "[output]\nparticles = false\n"
+        follow = follow.replace("t_end = 2.0", "t_end = 0.01")
+        q = shoal("check", self.write_scene(follow, "follow.toml"))
+        self.assertEqual(q.returncode, 0, describe(q))
+        self.assertIn('"n_particles": %d' % prep["n_particles"], q.stdout)
+
+
+
 def main():
     global SHOAL, SOURCE_DIR
     if len(sys.argv) < 3:
