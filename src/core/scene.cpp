@@ -238,6 +238,25 @@ Scene build(SceneReader& reader, const std::string& file) {
         prep.fail("bulk_margin", "the bulk region (packing region shrunk by bulk_margin) has no volume");
   }
 
+  // [runout] (optional): front and height of the deposit
+  if (root.has("runout")) {
+    Section ro = root.table("runout");
+    RunoutSpec& rs = sc.runout;
+    rs.enabled = true;
+    rs.flow_axis = axis_index(ro, "flow_axis");
+    rs.up_axis = axis_index(ro, "up_axis");
+    if (rs.up_axis == rs.flow_axis) ro.fail("up_axis", "must differ from runout.flow_axis");
+    const double d_mean = p.generator == "file" ? d_min : p.diameter;
+    rs.bin = ro.length("bin", d_mean, Range::positive());
+    rs.packing = ro.real("packing", 0.6, Range::left_open(0, 0.75));
+    rs.threshold = ro.length("threshold", 0.5 * d_mean, Range::positive());
+    rs.origin = ro.length("origin", sc.lo[static_cast<std::size_t>(rs.flow_axis)]);
+    rs.column_length = ro.length("column_length", std::nullopt, Range::positive());
+    rs.column_height = ro.length("column_height", std::nullopt, Range::positive());
+    rs.stop_when_still = ro.real("stop_when_still", 0.0, Range::non_negative());
+    rs.still_after = ro.real("still_after", 0.0, Range::non_negative());
+  }
+
   // [output]
   Section out = root.table("output");
   sc.output.interval = out.real("interval", t.t_end / 20, Range::non_negative());

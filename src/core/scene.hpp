@@ -98,6 +98,19 @@ struct PreparationSpec {
   double bulk_margin = 0;         // [m] the bulk region is the packing region shrunk by this
 };
 
+/// Runout of a collapsing column, from the deposit (see dem::DepositProfile).
+struct RunoutSpec {
+  bool enabled = false;
+  int flow_axis = 0, up_axis = 1;
+  double bin = 0;        // [m]
+  double packing = 0.6;  // packing fraction of the deposit, to turn volume into thickness
+  double threshold = 0;  // [m] thinnest deposit that still counts as the front
+  double origin = 0;     // [m] where runout is measured from (the back wall)
+  double column_length = 0, column_height = 0;  // L_i, H_i [m]
+  double stop_when_still = 0;  // [s] stop once front and height have not moved for this long (0: off)
+  double still_after = 0;      // [s] ... but not before this time
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -121,6 +134,7 @@ struct Scene {
   NeighborSpec neighbors;
   OutputSpec output;
   PreparationSpec preparation;
+  RunoutSpec runout;
   std::string resolved_toml;  // scene.resolved.toml content
 
   double domain_volume() const {

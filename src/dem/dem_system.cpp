@@ -574,6 +574,43 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
 }
 
 template <class ExecSpace>
+DepositProfile DemSystem<ExecSpace>::deposit_profile(int flow_axis, int up_axis, double bin, double packing,
+                                                     double threshold) {
+  DepositProfile out;
+  out.bin = bin;
+  out.front = box_.lo[flow_axis];
+  const int n = static_cast<int>(particles_.n);
+  const double lo = box_.lo[flow_axis];
+  const int nbins = std::max(1, static_cast<int>(std::ceil(box_.length[flow_axis] / bin)));
+  Kokkos::View<double*, memory_space> volume("shoal::dem::deposit_volume", nbins);
+  auto p = particles_;
+  Kokkos::parallel_for(
+      "shoal::dem::deposit_histogram", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        const double r = p.radius(i);
+        const int k = shoal::clamp(static_cast<int>(shoal::floor((p.x(i, flow_axis) - lo) / bin)), 0, nbins - 1);
+        Kokkos::atomic_add(&volume(k), 4.0 / 3.0 * pi * r * r * r);
+      });
+  double top = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::deposit_height", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        const double h = p.x(i, up_axis) + p.radius(i);
+        if (h > m) m = h;
+      },
+      Kokkos::Max<double>(top));
+  out.height = n > 0 ? top - box_.lo[up_axis] : 0.0;
+  const int across = 3 - flow_axis - up_axis;
+  const double bin_area = bin * box_.length[across];
+  auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), volume);
+  out.thickness.resize(static_cast<std::size_t>(nbins));
+  for (int k = 0; k < nbins; ++k) {
+    out.thickness[static_cast<std::size_t>(k)] = hv(k) / (bin_area * packing);
+    if (out.thickness[static_cast<std::size_t>(k)] >= threshold) out.front = lo + (k + 1) * bin;
+  }
+  return out;
+}
+
+template <class ExecSpace>
 HostParticles DemSystem<ExecSpace>::to_host() {
   synchronize();
   HostParticles h;

@@ -49,22 +49,25 @@ io::ParticleFrame make_frame(const dem::HostParticles& h, double time, std::int6
   return f;
 }
 
-std::string csv_header(const std::vector<std::string>& walls) {
+std::string csv_header(const std::vector<std::string>& walls, bool runout) {
   std::string s =
       "time_s,step,kinetic_translational_J,kinetic_rotational_J,potential_gravity_J,"
       "potential_elastic_J,total_energy_J,coordination,contacts,max_overlap_ratio,max_speed_m_per_s,"
       "neighbor_rebuilds";
   for (const auto& w : walls) s += ",wall_" + w + "_fx_N,wall_" + w + "_fy_N,wall_" + w + "_fz_N";
+  if (runout) s += ",front_position_m,deposit_height_m";
   return s + "\n";
 }
 
-std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int rebuilds) {
+std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int rebuilds,
+                    const dem::DepositProfile* deposit) {
   std::ostringstream s;
   s << std::setprecision(10) << t << ',' << step << ',' << d.kinetic_translational << ','
     << d.kinetic_rotational << ',' << d.potential_gravity << ',' << d.potential_elastic << ','
     << d.total_energy() << ',' << d.coordination << ',' << d.contacts << ',' << d.max_overlap_ratio
     << ',' << d.max_speed << ',' << rebuilds;
   for (const auto& f : d.wall_force) s << ',' << f[0] << ',' << f[1] << ',' << f[2];
+  if (deposit) s << ',' << deposit->front << ',' << deposit->height;
   s << '\n';
   return s.str();
 }
@@ -201,7 +204,9 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const auto& walls = system.wall_names();
   std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
   if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
-  csv << csv_header(walls);
+  csv << csv_header(walls, scene.runout.enabled);
+  const auto& ro = scene.runout;
+  dem::DepositProfile deposit;
 
   io::XdmfParticleSeries xdmf((out / "particles.xmf").string());
   int frames = 0;
@@ -219,7 +224,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   auto log_row = [&]() {
     Kokkos::Timer t;
     const dem::Diagnostics d = system.diagnostics();
-    csv << csv_row(system.time(), system.steps(), d, system.rebuilds());
+    if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold);
+    csv << csv_row(system.time(), system.steps(), d, system.rebuilds(), ro.enabled ? &deposit : nullptr);
     csv.flush();
     output_s += t.seconds();
     return d;
@@ -242,6 +248,9 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   std::string stopped_by = "t_end";
   // Preparation: settle -> trim -> settle again -> stop ("prepared").
   const auto& prep = scene.preparation;
+  // Runout at rest: front within one bin and height within 1% for stop_when_still seconds
+  // (robust to the few grains that roll on without rolling resistance).
+  double still_since = -1, still_front = 0, still_height = 0;
   int prep_phase = 0;
   double t_trim = -1;
   std::size_t trimmed = 0;
@@ -254,6 +263,17 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       if (ts.stop_kinetic_energy > 0 && system.time() >= ts.stop_check_after &&
           last.kinetic() < ts.stop_kinetic_energy) {
         stopped_by = "kinetic_energy";
+      }
+      if (ro.enabled && ro.stop_when_still > 0 && system.time() >= ro.still_after) {
+        const bool moved = std::fabs(deposit.front - still_front) > 0.5 * ro.bin ||
+                           std::fabs(deposit.height - still_height) > 0.01 * ro.column_height;
+        if (still_since < 0 || moved) {
+          still_since = system.time();
+          still_front = deposit.front;
+          still_height = deposit.height;
+        } else if (system.time() - still_since >= ro.stop_when_still) {
+          stopped_by = "deposit_at_rest";
+        }
       }
       if (prep.enabled && last.kinetic() < prep.rest_kinetic_energy) {
         if (prep_phase == 0 && system.time() >= prep.rest_check_after) {
@@ -306,7 +326,28 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["stopped_by"] = stopped_by;
   j["frames"] = frames;
   j["final"] = diagnostics_json(last, walls);
-  if (prep.enabled) j["preparation"] = preparation_json(system.to_host(), scene, prep_phase, t_trim, trimmed, frames);
+  if (ro.enabled) {
+    const double front = deposit.front;
+    j["front_position_final_m"] = front;
+    j["runout_Lf_over_Li"] = (front - ro.origin) / ro.column_length;
+    j["height_Hf_over_Hi"] = deposit.height / ro.column_height;
+    j["t_stop_s"] = system.time();
+    j["runout"] = {{"bin_m", ro.bin}, {"packing", ro.packing}, {"threshold_m", ro.threshold},
+                   {"origin_m", ro.origin}, {"column_length_m", ro.column_length},
+                   {"column_height_m", ro.column_height},
+                   {"definition", "front: far edge of the last bin whose deposit is at least threshold thick"}};
+  }
+  if (prep.enabled) {
+    j["preparation"] = preparation_json(system.to_host(), scene, prep_phase, t_trim, trimmed, frames);
+    // A stable name for collapse scenes to load (the frame numbers vary with the run).
+    if (prep_phase == 1 && frames > 0) {
+      const std::string last = j["preparation"]["packing_file"].get<std::string>();
+      const std::string tmp = io::temporary_path_for((out / "packing.h5").string());
+      fs::copy_file(out / last, tmp, fs::copy_options::overwrite_existing);
+      io::commit_file(tmp, (out / "packing.h5").string());
+      j["preparation"]["packing_file"] = "packing.h5";
+    }
+  }
   io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
   return j;
 }

@@ -854,6 +854,8 @@ class PreparationTest(TempDirTest):
         q = shoal("check", self.write_scene(follow, "follow.toml"))
         self.assertEqual(q.returncode, 0, describe(q))
         self.assertIn('"n_particles": %d' % prep["n_particles"], q.stdout)
+        self.assertTrue(os.path.isfile(os.path.join(out, "packing.h5")))
+
 
 
 

@@ -164,3 +164,26 @@ TEST(Trim, RemovesGrainsAboveAHeightAndKeepsTheSpringsOfTheRest) {
   EXPECT_LT(d.kinetic(), at_rest) << "the trimmed bed must settle again";
   EXPECT_EQ(sys.size(), expected_kept);
 }
+
+TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.2, 0.05, 0.02]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  // A block 60 mm long, 3 layers high, 5 grains across (simple cubic, pitch 4 mm) ...
+  shoal::dem::HostParticles h;
+  for (int i = 0; i < 15; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 5; ++k) shoal::test::add_grain(h, 0.002 + 0.004 * i, 0.002 + 0.004 * j, 0.002 + 0.004 * k, 0.002);
+  // ... and one grain far downstream, which must not count as the front.
+  shoal::test::add_grain(h, 0.15, 0.002, 0.01, 0.002);
+  System sys(t.scene(), h);
+  const double packing = M_PI / 6;  // simple cubic
+  const auto d = sys.deposit_profile(0, 1, 0.004, packing, 0.002);
+  EXPECT_NEAR(d.front, 0.060, 1e-12);
+  EXPECT_NEAR(d.height, 0.012, 1e-12);
+  // Bins inside the block: 5 grains across a 20 mm wide domain, 3 high.
+  EXPECT_NEAR(d.thickness[3], 3 * 0.004 * 5 * 0.004 / 0.02, 1e-12);
+  EXPECT_LT(d.thickness[37], 0.002);  // the lone grain's bin stays thinner than the threshold
+  EXPECT_GT(d.thickness[37], 0.0);
+}
