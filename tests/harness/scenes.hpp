@@ -58,9 +58,10 @@ struct SceneText {
 inline void add_grain(dem::HostParticles& h, double x, double y, double z, double radius,
                       double vx = 0, double vy = 0, double vz = 0) {
   const std::size_t i = h.size();
-  h.position.insert(h.position.end(), {x, y, z});
-  h.velocity.insert(h.velocity.end(), {vx, vy, vz});
-  h.angular_velocity.insert(h.angular_velocity.end(), {0.0, 0.0, 0.0});
+  // push_back rather than insert({...}): GCC 12 -O3 warns falsely (-Wstringop-overflow) on the latter.
+  for (double c : {x, y, z}) h.position.push_back(c);
+  for (double c : {vx, vy, vz}) h.velocity.push_back(c);
+  for (int c = 0; c < 3; ++c) h.angular_velocity.push_back(0.0);
   h.radius.push_back(radius);
   h.id.push_back(static_cast<std::int64_t>(i));
 }
