@@ -603,10 +603,17 @@ DepositProfile DemSystem<ExecSpace>::deposit_profile(int flow_axis, int up_axis,
   const double bin_area = bin * box_.length[across];
   auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), volume);
   out.thickness.resize(static_cast<std::size_t>(nbins));
+  int thickest = 0;
   for (int k = 0; k < nbins; ++k) {
     out.thickness[static_cast<std::size_t>(k)] = hv(k) / (bin_area * packing);
-    if (out.thickness[static_cast<std::size_t>(k)] >= threshold) out.front = lo + (k + 1) * bin;
+    if (out.thickness[static_cast<std::size_t>(k)] > out.thickness[static_cast<std::size_t>(thickest)]) thickest = k;
   }
+  // The deposit is contiguous: walk downstream from its thickest bin while it stays
+  // at least `threshold` thick; grains that rolled away (even into a pile against a
+  // far wall) lie beyond a gap and do not count.
+  int k = thickest;
+  while (k < nbins && out.thickness[static_cast<std::size_t>(k)] >= threshold) ++k;
+  out.front = lo + k * bin;
   return out;
 }
 

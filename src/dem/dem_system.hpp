@@ -43,7 +43,7 @@ struct PhaseTimes {
 /// Where a granular deposit ends, read from the deposit itself rather than
 /// from the furthest grain (a lone bouncing or rolling grain must not count).
 struct DepositProfile {
-  double front = 0;   ///< position along the flow axis of the far edge of the last bin >= `threshold` thick [m]
+  double front = 0;   ///< far edge of the contiguous deposit at least `threshold` thick [m]
   double height = 0;  ///< highest grain top (y + r along the gravity axis) [m]
   std::vector<double> thickness;  ///< deposit thickness per bin [m] (solid volume / (bin area * packing))
   double bin = 0;                 ///< bin width [m], bins start at the domain's lower bound
@@ -70,8 +70,9 @@ class DemSystem {
   Diagnostics diagnostics();
   /// Deposit thickness along `flow_axis` in bins of width `bin`: the solid volume
   /// of each bin over (bin x domain width across) divided by `packing` (the
-  /// deposit's packing fraction); the front is the far edge of the last bin at
-  /// least `threshold` thick. `up_axis` is the vertical axis.
+  /// deposit's packing fraction); the front is the far edge of the contiguous run
+  /// of bins at least `threshold` thick that starts at the thickest bin and goes
+  /// downstream (+flow_axis). `up_axis` is the vertical axis.
   DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold);
   HostParticles to_host();
   /// Brings velocities to the time of the positions (applies a deferred half kick).

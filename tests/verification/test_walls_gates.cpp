@@ -175,8 +175,11 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
   for (int i = 0; i < 15; ++i)
     for (int j = 0; j < 3; ++j)
       for (int k = 0; k < 5; ++k) shoal::test::add_grain(h, 0.002 + 0.004 * i, 0.002 + 0.004 * j, 0.002 + 0.004 * k, 0.002);
-  // ... and one grain far downstream, which must not count as the front.
+  // ... one grain far downstream, and a pile of grains that rolled against the
+  // far wall beyond a gap: neither is the front.
   shoal::test::add_grain(h, 0.15, 0.002, 0.01, 0.002);
+  for (int j = 0; j < 3; ++j)
+    for (int k = 0; k < 5; ++k) shoal::test::add_grain(h, 0.198, 0.002 + 0.004 * j, 0.002 + 0.004 * k, 0.002);
   System sys(t.scene(), h);
   const double packing = M_PI / 6;  // simple cubic
   const auto d = sys.deposit_profile(0, 1, 0.004, packing, 0.002);
@@ -186,4 +189,5 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
   EXPECT_NEAR(d.thickness[3], 3 * 0.004 * 5 * 0.004 / 0.02, 1e-12);
   EXPECT_LT(d.thickness[37], 0.002);  // the lone grain's bin stays thinner than the threshold
   EXPECT_GT(d.thickness[37], 0.0);
+  EXPECT_GE(d.thickness[49], 0.002);  // the far pile is thick, but beyond a gap
 }
