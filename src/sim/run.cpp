@@ -248,7 +248,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   std::string stopped_by = "t_end";
   // Preparation: settle -> trim -> settle again -> stop ("prepared").
   const auto& prep = scene.preparation;
-  // Runout at rest: front within one bin and height within 1% for stop_when_still seconds
+  // Runout at rest: front within two bins and height within 1% for stop_when_still seconds
   // (robust to the few grains that roll on without rolling resistance).
   double still_since = -1, still_front = 0, still_height = 0;
   int prep_phase = 0;
@@ -265,7 +265,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
         stopped_by = "kinetic_energy";
       }
       if (ro.enabled && ro.stop_when_still > 0 && system.time() >= ro.still_after) {
-        const bool moved = std::fabs(deposit.front - still_front) > 0.5 * ro.bin ||
+        const bool moved = std::fabs(deposit.front - still_front) > 2.0 * ro.bin ||
                            std::fabs(deposit.height - still_height) > 0.01 * ro.column_height;
         if (still_since < 0 || moved) {
           still_since = system.time();
