@@ -226,17 +226,37 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new) {
   list_.bin(space_, particles_, box_, 2 * max_radius_ + list_.skin);
   const int n = static_cast<int>(particles_.n);
-  const auto perm = list_.cell_particles;
-  auto& p = particles_;
-  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, perm);
-  permute_rows(space_, p.radius, perm);
-  permute_rows(space_, p.id, perm);
-  permute_rows(space_, wall_mask_, perm);
-  permute_rows(space_, wall_history_, perm);
   old_of_new = Kokkos::View<int*, memory_space>("shoal::dem::old_of_new", n);
-  Kokkos::deep_copy(space_, old_of_new, perm);
+  Kokkos::deep_copy(space_, old_of_new, list_.cell_particles);
+  apply_row_map(old_of_new);
   ++reorders_;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>& old_of_new) {
+  auto& p = particles_;
+  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, old_of_new);
+  permute_rows(space_, p.radius, old_of_new);
+  permute_rows(space_, p.id, old_of_new);
+  permute_rows(space_, wall_mask_, old_of_new);
+  permute_rows(space_, wall_history_, old_of_new);
+  if (old_of_new.extent(0) != p.n) {
+    p.n = old_of_new.extent(0);
+    x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", p.n);
+  }
   ++layout_generation_;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::remember_build_positions() {
+  // Single precision suffices: the build position only enters a comparison with skin/2.
+  auto x_build = x_at_build_;
+  auto x = particles_.x;
+  Kokkos::parallel_for(
+      "shoal::dem::remember_build_position",
+      Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)), KOKKOS_LAMBDA(int i) {
+        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(x(i, c));
+      });
 }
 
 template <class ExecSpace>
@@ -258,23 +278,10 @@ std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
   if (kept == n) return 0;
   Kokkos::View<int*, memory_space> old_of_new("shoal::dem::old_of_new", kept);
   Kokkos::deep_copy(space_, old_of_new, Kokkos::subview(kept_rows, std::make_pair(0, kept)));
-  auto& p = particles_;
-  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, old_of_new);
-  permute_rows(space_, p.radius, old_of_new);
-  permute_rows(space_, p.id, old_of_new);
-  permute_rows(space_, wall_mask_, old_of_new);
-  permute_rows(space_, wall_history_, old_of_new);
-  p.n = static_cast<std::size_t>(kept);
-  x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", p.n);
-  ++layout_generation_;
+  apply_row_map(old_of_new);
   // The new list finds the springs of every surviving pair through old_of_new.
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
-  auto x_build = x_at_build_;
-  auto xs = particles_.x;
-  Kokkos::parallel_for(
-      "shoal::dem::remember_build_position", Kokkos::RangePolicy<ExecSpace>(space_, 0, kept), KOKKOS_LAMBDA(int i) {
-        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(xs(i, c));
-      });
+  remember_build_positions();
   compute_forces(false);  // the removed grains no longer push: forces for the next kick
   return static_cast<std::size_t>(n - kept);
 }
@@ -291,12 +298,7 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
   Kokkos::View<int*, memory_space> old_of_new;
   if (reorder) reorder_by_cell(old_of_new);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
-  // Single precision suffices: the build position only enters a comparison with skin/2.
-  auto x_build = x_at_build_;
-  Kokkos::parallel_for(
-      "shoal::dem::remember_build_position", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(x(i, c));
-      });
+  remember_build_positions();
   ++rebuilds_;
 }
 

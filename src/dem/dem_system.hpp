@@ -100,8 +100,12 @@ class DemSystem {
   void kick(double fraction);
   double kick_drift();  // returns the largest squared displacement since the last build
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
+  void remember_build_positions();
 
  private:
+  /// Re-rows every per-grain array: row k takes the old row old_of_new(k) (a
+  /// permutation, or a selection with fewer rows).
+  void apply_row_map(const Kokkos::View<int*, memory_space>& old_of_new);
 
   ExecSpace space_;
   core::Scene scene_;
