@@ -33,7 +33,7 @@ for n in $sizes; do
 import datetime, json, sys
 s = json.load(open(sys.argv[1]))
 t = s["time_split_s"]
-print(",".join(str(v) for v in [datetime.date.today().isoformat(), sys.argv[2], s["backend"], s["threads"],
+print(",".join(str(v) for v in [datetime.datetime.now().isoformat(timespec="minutes"), sys.argv[2], s["backend"], s["threads"],
       s["n_particles"], s["steps"], "%.4g" % s["particle_steps_per_second"], "%.1f" % s["bytes_per_particle"],
       "%.3f" % t["neighbor"], "%.3f" % t["contact"], "%.3f" % t["integrate"], s["force_list"], sys.argv[3]]))
 print("[bench] %d grains: %.3g particle-steps/s, %.0f B/particle" % (s["n_particles"], s["particle_steps_per_second"],
