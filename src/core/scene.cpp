@@ -212,13 +212,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     Section prep = root.table("preparation");
     PreparationSpec& ps = sc.preparation;
     ps.enabled = true;
-    int g_axis = -1;
-    double g_max = 0;
-    for (int a = 0; a < 3; ++a)
-      if (std::fabs(sc.gravity[static_cast<std::size_t>(a)]) > g_max) {
-        g_max = std::fabs(sc.gravity[static_cast<std::size_t>(a)]);
-        g_axis = a;
-      }
+    const int g_axis = sc.gravity_axis();
     if (g_axis < 0) prep.fail("", "a preparation needs gravity (domain.gravity is zero)");
     if (sc.gravity[static_cast<std::size_t>(g_axis)] > 0)
       prep.fail("", "a preparation expects gravity to point down its axis (negative component)");

@@ -137,6 +137,20 @@ struct Scene {
   RunoutSpec runout;
   std::string resolved_toml;  // scene.resolved.toml content
 
+  /// The axis most aligned with gravity (-1 without gravity).
+  int gravity_axis() const {
+    int axis = -1;
+    double largest = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double g = gravity[static_cast<std::size_t>(a)];
+      if ((g < 0 ? -g : g) > largest) {
+        largest = g < 0 ? -g : g;
+        axis = a;
+      }
+    }
+    return axis;
+  }
+
   double domain_volume() const {
     return (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
   }

@@ -47,13 +47,7 @@ HostParticles generate_lattice(const core::Scene& scene) {
   // Fill the layers nearest the floor first: order axes so the one most
   // aligned with gravity varies slowest, starting from the side gravity points to.
   std::array<int, 3> order{0, 2, 1};
-  int g_axis = 1;
-  double g_max = 0;
-  for (int a = 0; a < 3; ++a)
-    if (std::fabs(scene.gravity[static_cast<std::size_t>(a)]) > g_max) {
-      g_max = std::fabs(scene.gravity[static_cast<std::size_t>(a)]);
-      g_axis = a;
-    }
+  const int g_axis = scene.gravity_axis() < 0 ? 1 : scene.gravity_axis();  // no gravity: fill along y
   {
     int k = 0;
     for (int a = 0; a < 3; ++a)

@@ -39,9 +39,6 @@ shoal::test::SceneText base(double restitution, double friction, double v, bool 
   return t;
 }
 
-inline auto host_x(System& s) { return Kokkos::create_mirror_view(Kokkos::HostSpace(), s.particles().x); }
-inline auto host_r(System& s) { return Kokkos::create_mirror_view(Kokkos::HostSpace(), s.particles().radius); }
-
 struct ImpactRecord {
   double contact_time = 0, max_overlap = 0;
   shoal::dem::HostParticles after;
@@ -76,16 +73,12 @@ ImpactRecord run_impact(System& sys, Overlap overlap) {
   return rec;
 }
 
-template <class X, class R>
-double pair_overlap(const X& x, const R& r) {
+const auto pair_overlap = [](const auto& x, const auto& r) {
   const double dx = x(1, 0) - x(0, 0), dy = x(1, 1) - x(0, 1), dz = x(1, 2) - x(0, 2);
   return r(0) + r(1) - std::sqrt(dx * dx + dy * dy + dz * dz);
-}
+};
 
-template <class X, class R>
-double floor_overlap(const X& x, const R& r) {
-  return r(0) - x(0, 1);
-}
+const auto floor_overlap = [](const auto& x, const auto& r) { return r(0) - x(0, 1); };
 
 double effective_modulus(double e1, double n1, double e2, double n2) {
   return 1.0 / ((1 - n1 * n1) / e1 + (1 - n2 * n2) / e2);
@@ -101,7 +94,7 @@ TEST(ChungOoi, ElasticSphereSphereMatchesHertz) {
     shoal::test::add_grain(h, 0.1 - kRadius - gap, 0.1, 0.1, kRadius, 0.5 * v);
     shoal::test::add_grain(h, 0.1 + kRadius + gap, 0.1, 0.1, kRadius, -0.5 * v);
     System sys(scene, h);
-    const ImpactRecord rec = run_impact(sys, pair_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
+    const ImpactRecord rec = run_impact(sys, pair_overlap);
     const double m = kDensity * 4.0 / 3.0 * M_PI * std::pow(kRadius, 3);
     const double e_star = effective_modulus(kModulus, kPoisson, kModulus, kPoisson);
     const double tc = shoal::contact::hertz_contact_time(0.5 * m, 0.5 * kRadius, e_star, v);
@@ -122,7 +115,7 @@ TEST(ChungOoi, ElasticSphereWallMatchesHertz) {
   shoal::dem::HostParticles h;
   shoal::test::add_grain(h, 0.1, 1.02 * kRadius, 0.1, kRadius, 0, -v, 0);
   System sys(scene, h);
-  const ImpactRecord rec = run_impact(sys, floor_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
+  const ImpactRecord rec = run_impact(sys, floor_overlap);
   const double m = kDensity * 4.0 / 3.0 * M_PI * std::pow(kRadius, 3);
   const double e_star = effective_modulus(kModulus, kPoisson, kModulus, kPoisson);
   EXPECT_NEAR(rec.contact_time / shoal::contact::hertz_contact_time(m, kRadius, e_star, v), 1.0, 0.01);
@@ -139,7 +132,7 @@ TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
       shoal::dem::HostParticles h;
       shoal::test::add_grain(h, 0.1, 1.001 * kRadius, 0.1, kRadius, 0, -v, 0);
       System wall_sys(scene, h);
-      const ImpactRecord wall = run_impact(wall_sys, floor_overlap<decltype(host_x(wall_sys)), decltype(host_r(wall_sys))>);
+      const ImpactRecord wall = run_impact(wall_sys, floor_overlap);
       EXPECT_NEAR(wall.after.velocity[1] / v, e, 0.02 * e) << "wall, e = " << e << ", v = " << v;
       std::printf("[measured] e_input = %.2f v = %5.2f m/s: e_wall = %.4f", e, v, wall.after.velocity[1] / v);
 
@@ -147,7 +140,7 @@ TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
       shoal::test::add_grain(pair, 0.1 - 1.001 * kRadius, 0.1, 0.1, kRadius, 0.5 * v);
       shoal::test::add_grain(pair, 0.1 + 1.001 * kRadius, 0.1, 0.1, kRadius, -0.5 * v);
       System pair_sys(scene, pair);
-      const ImpactRecord p = run_impact(pair_sys, pair_overlap<decltype(host_x(pair_sys)), decltype(host_r(pair_sys))>);
+      const ImpactRecord p = run_impact(pair_sys, pair_overlap);
       const double rebound = p.after.velocity[3] - p.after.velocity[0];
       EXPECT_NEAR(rebound / v, e, 0.02 * e) << "pair, e = " << e << ", v = " << v;
       std::printf(" e_pair = %.4f\n", rebound / v);
@@ -177,7 +170,7 @@ TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
     shoal::dem::HostParticles h;
     shoal::test::add_grain(h, 0.05, 1.001 * kRadius, 0.1, kRadius, vt, -vn, 0);
     System sys(scene, h);
-    const ImpactRecord rec = run_impact(sys, floor_overlap<decltype(host_x(sys)), decltype(host_r(sys))>);
+    const ImpactRecord rec = run_impact(sys, floor_overlap);
     const double vn_after = rec.after.velocity[1];
     const double vt_after = rec.after.velocity[0];
     const double wz_after = rec.after.angular_velocity[2];
