@@ -26,8 +26,8 @@ void read_wall_material(Section& s, WallSpec& w, const WallSpec& defaults) {
   w.friction = s.real("friction", defaults.friction, Range::non_negative());
 }
 
-/// Smallest diameter in a packing file (the time step depends on it).
-double smallest_diameter_in_file(Section& particles, const std::string& path) {
+/// Smallest diameter in a packing file (the time step depends on it); `count` gets its grains.
+double smallest_diameter_in_file(Section& particles, const std::string& path, std::int64_t& count) {
   io::ParticleFrame frame;
   try {
     frame = io::read_particle_frame(path);
@@ -37,6 +37,7 @@ double smallest_diameter_in_file(Section& particles, const std::string& path) {
   for (const auto& f : frame.reals)
     if (f.name == "radius") {
       if (f.data.empty()) particles.fail("from", "packing file " + path + " holds no particles");
+      count = static_cast<std::int64_t>(f.data.size());
       return 2.0 * *std::min_element(f.data.begin(), f.data.end());
     }
   particles.fail("from", "packing file " + path + " has no /radius dataset");
@@ -84,7 +85,8 @@ Scene build(SceneReader& reader, const std::string& file) {
     std::filesystem::path fp(from);
     if (fp.is_relative()) fp = std::filesystem::path(file).parent_path() / fp;
     p.from = fp.string();
-    d_min = smallest_diameter_in_file(particles, p.from);
+    std::int64_t in_file = 0;
+    d_min = smallest_diameter_in_file(particles, p.from, in_file);
     const auto tile = particles.vec3("tile", std::array<double, 3>{1, 1, 1}, false, Range::closed(1, 1e4));
     bool tiled = false;
     for (std::size_t a = 0; a < 3; ++a) {
@@ -95,6 +97,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     }
     if (tiled || particles.has("tile_period"))
       p.tile_period = particles.vec3("tile_period", std::nullopt, true, Range::positive());
+    p.count = in_file * p.tile[0] * p.tile[1] * p.tile[2];
   } else {
     p.diameter = particles.length("diameter", std::nullopt, Range::positive());
     p.diameter_std = particles.real("diameter_std", 0.0, Range::closed(0, 0.3));

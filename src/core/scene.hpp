@@ -26,7 +26,7 @@ struct ParticleSpec {
   std::string from;                   // packing file for generator = "file"
   std::array<int, 3> tile{1, 1, 1};   // copies of the packing along each axis
   std::array<double, 3> tile_period{};  // shift between copies (the packing's periodic box)
-  std::int64_t count = 0;
+  std::int64_t count = 0;             // lattice: as given; file: grains in the file x tiles
   std::array<double, 3> region_lo{}, region_hi{};
   double diameter = 0;           // mean diameter [m]
   double diameter_std = 0;       // relative standard deviation of the diameter

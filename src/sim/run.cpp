@@ -146,9 +146,7 @@ nlohmann::json runtime_info() {
 nlohmann::json describe_scene(const core::Scene& scene) {
   nlohmann::json j;
   const auto& p = scene.particles;
-  std::size_t n = static_cast<std::size_t>(p.count);
-  if (p.generator == "file")
-    n = dem::read_packing(p.from).size() * static_cast<std::size_t>(p.tile[0] * p.tile[1] * p.tile[2]);
+  const auto n = static_cast<std::size_t>(p.count);
   j["scene"] = scene.name;
   j["n_particles"] = n;
   j["dt_s"] = scene.time.dt;
