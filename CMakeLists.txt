@@ -50,6 +50,7 @@ configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/versi
 file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/dem/*.cpp
      ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp
+     ${CMAKE_SOURCE_DIR}/src/cfd/*.cpp
      ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
 add_library(shoal_core ${SHOAL_CORE_SOURCES})
 # The scene parser is plain host C++ (toml++, no Kokkos). With a CUDA Kokkos the
@@ -64,12 +65,18 @@ target_link_libraries(shoal_core PUBLIC Kokkos::kokkos Eigen3::Eigen
                                         HDF5::HDF5 tomlplusplus::tomlplusplus
                                         nlohmann_json::nlohmann_json)
 
-# Not linked yet: no kernel calls it, and the LayoutRight-only instantiation
-# build of Kokkos Kernels 3.4.01 leaves undefined LayoutLeft symbols in
-# libkokkoskernels.so that break links where the linker checks them (seen in the
-# sanitizer build). The fluid layer links it when its Krylov solver uses it.
+# Kokkos Kernels BLAS-1 drives the pressure solver's Krylov vectors when present
+# (src/cfd/blas1.hpp falls back to plain Kokkos reductions otherwise). The
+# LayoutRight-only instantiation build of Kokkos Kernels 3.4.01 leaves unused
+# LayoutLeft symbols undefined in libkokkoskernels.so; shoal never calls them, so
+# links must not insist on resolving a shared library's every symbol.
 if(TARGET Kokkos::kokkoskernels)
-  message(STATUS "shoal: Kokkos Kernels found (not linked until the fluid solver uses it)")
+  message(STATUS "shoal: Kokkos Kernels found: BLAS-1 for the Krylov solver")
+  target_link_libraries(shoal_core PUBLIC Kokkos::kokkoskernels)
+  target_compile_definitions(shoal_core PUBLIC SHOAL_HAVE_KOKKOS_KERNELS)
+  target_link_options(shoal_core INTERFACE -Wl,--allow-shlib-undefined)
+else()
+  message(STATUS "shoal: Kokkos Kernels not found: plain Kokkos BLAS-1 for the Krylov solver")
 endif()
 
 add_executable(shoal src/app/main.cpp)

@@ -1,0 +1,421 @@
+#include "cfd/poisson.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "cfd/blas1.hpp"
+#include "kernels/kokkos_compat.hpp"
+
+namespace shoal::cfd {
+
+namespace {
+
+template <class Field>
+struct Stencil {
+  Field bx, by, bz, diag;
+  int n0, n1, n2;
+  bool p0, p1, p2;
+
+  /// sum over faces of beta_f x_nb(f), neighbour 0 outside a non-periodic boundary
+  KOKKOS_INLINE_FUNCTION double neighbours(const Field& x, int i, int j, int k) const {
+    double s = 0;
+    if (i > 0) s += bx(i, j, k) * x(i - 1, j, k);
+    else if (p0) s += bx(i, j, k) * x(n0 - 1, j, k);
+    if (i < n0 - 1) s += bx(i + 1, j, k) * x(i + 1, j, k);
+    else if (p0) s += bx(i + 1, j, k) * x(0, j, k);
+    if (j > 0) s += by(i, j, k) * x(i, j - 1, k);
+    else if (p1) s += by(i, j, k) * x(i, n1 - 1, k);
+    if (j < n1 - 1) s += by(i, j + 1, k) * x(i, j + 1, k);
+    else if (p1) s += by(i, j + 1, k) * x(i, 0, k);
+    if (k > 0) s += bz(i, j, k) * x(i, j, k - 1);
+    else if (p2) s += bz(i, j, k) * x(i, j, n2 - 1);
+    if (k < n2 - 1) s += bz(i, j, k + 1) * x(i, j, k + 1);
+    else if (p2) s += bz(i, j, k + 1) * x(i, j, 0);
+    return s;
+  }
+};
+
+template <class Level, class Field>
+Stencil<Field> stencil_of(const Level& L, const std::array<bool, 3>& periodic) {
+  return Stencil<Field>{L.bx, L.by, L.bz, L.diag, L.n[0], L.n[1], L.n[2],
+                        periodic[0] && L.n[0] > 1, periodic[1] && L.n[1] > 1, periodic[2] && L.n[2] > 1};
+}
+
+}  // namespace
+
+template <class ExecSpace>
+PoissonSolver<ExecSpace>::PoissonSolver(ExecSpace space, std::array<int, 3> n, std::array<double, 3> h,
+                                        std::array<bool, 3> periodic, PoissonSettings settings)
+    : space_(space), h_(h), periodic_(periodic), settings_(settings) {
+  for (int d = 0; d < 3; ++d)
+    if (periodic[d] && n[d] > 1 && n[d] % 2)
+      throw std::invalid_argument("shoal::cfd: periodic Poisson axes need an even cell count");
+  std::array<double, 3> hl = h;
+  std::array<int, 3> nl = n;
+  while (true) {
+    Level L;
+    L.n = nl;
+    const std::string tag = "shoal::cfd::poisson::L" + std::to_string(levels_.size());
+    L.bx = Field(tag + "::bx", nl[0] + 1, nl[1], nl[2]);
+    L.by = Field(tag + "::by", nl[0], nl[1] + 1, nl[2]);
+    L.bz = Field(tag + "::bz", nl[0], nl[1], nl[2] + 1);
+    L.diag = Field(tag + "::diag", nl[0], nl[1], nl[2]);
+    L.r = Field(tag + "::r", nl[0], nl[1], nl[2]);
+    if (!levels_.empty()) {
+      L.x = Field(tag + "::x", nl[0], nl[1], nl[2]);
+      L.b = Field(tag + "::b", nl[0], nl[1], nl[2]);
+    }
+    // Which axes to coarsen: even counts, spacing within 1.5x of the finest eligible.
+    double hmin = 1e300;
+    bool any = false;
+    for (int d = 0; d < 3; ++d)
+      if (nl[d] >= 2 && nl[d] % 2 == 0) {
+        hmin = std::min(hmin, hl[d]);
+        any = true;
+      }
+    const long cells = long(nl[0]) * nl[1] * nl[2];
+    if (!settings_.multigrid || !any || cells <= 8) {
+      levels_.push_back(L);
+      break;
+    }
+    for (int d = 0; d < 3; ++d)
+      if (nl[d] >= 2 && nl[d] % 2 == 0 && hl[d] <= 1.5 * hmin) L.factor[d] = 2;
+    levels_.push_back(L);
+    for (int d = 0; d < 3; ++d) {
+      nl[d] /= L.factor[d];
+      hl[d] *= L.factor[d];
+    }
+  }
+  r_ = Field("shoal::cfd::cg::r", n[0], n[1], n[2]);
+  z_ = Field("shoal::cfd::cg::z", n[0], n[1], n[2]);
+  p_ = Field("shoal::cfd::cg::p", n[0], n[1], n[2]);
+  q_ = Field("shoal::cfd::cg::q", n[0], n[1], n[2]);
+}
+
+template <class ExecSpace>
+typename PoissonSolver<ExecSpace>::Field PoissonSolver<ExecSpace>::coefficient(int axis) const {
+  return axis == 0 ? levels_[0].bx : axis == 1 ? levels_[0].by : levels_[0].bz;
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::update_coefficients() {
+  using MD = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>;
+  for (std::size_t l = 0; l < levels_.size(); ++l) {
+    Level& L = levels_[l];
+    if (l > 0) {
+      // Coarse face = mean of the fine faces it covers, rescaled by (h_fine / h_coarse)^2.
+      const Level& F = levels_[l - 1];
+      const int f0 = F.factor[0], f1 = F.factor[1], f2 = F.factor[2];
+      for (int axis = 0; axis < 3; ++axis) {
+        Field cb = axis == 0 ? L.bx : axis == 1 ? L.by : L.bz;
+        Field fb = axis == 0 ? F.bx : axis == 1 ? F.by : F.bz;
+        const int fa = F.factor[axis];
+        const double scale = 1.0 / (double(fa) * fa);
+        const int e0 = axis == 0 ? 1 : f0, e1 = axis == 1 ? 1 : f1, e2 = axis == 2 ? 1 : f2;
+        const int s0 = f0, s1 = f1, s2 = f2;
+        const double inv_count = 1.0 / (e0 * e1 * e2);
+        Kokkos::parallel_for(
+            "shoal::cfd::poisson::coarsen_coefficients",
+            MD(space_, {0, 0, 0}, {int(cb.extent(0)), int(cb.extent(1)), int(cb.extent(2))}),
+            KOKKOS_LAMBDA(const int I, const int J, const int K) {
+              double sum = 0;
+              for (int a = 0; a < e0; ++a)
+                for (int b = 0; b < e1; ++b)
+                  for (int c = 0; c < e2; ++c) sum += fb(I * s0 + a, J * s1 + b, K * s2 + c);
+              cb(I, J, K) = sum * inv_count * scale;
+            });
+      }
+    }
+    // A periodic axis with a single cell carries no coupling.
+    for (int axis = 0; axis < 3; ++axis)
+      if (periodic_[axis] && L.n[axis] == 1) Kokkos::deep_copy(space_, axis == 0 ? L.bx : axis == 1 ? L.by : L.bz, 0.0);
+    Field bx = L.bx, by = L.by, bz = L.bz, diag = L.diag;
+    Kokkos::parallel_for(
+        "shoal::cfd::poisson::diagonal", MD(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          diag(i, j, k) = bx(i, j, k) + bx(i + 1, j, k) + by(i, j, k) + by(i, j + 1, k) + bz(i, j, k) +
+                          bz(i, j, k + 1);
+        });
+  }
+  // Singular unless some non-periodic boundary face is Dirichlet (beta > 0).
+  const Level& L = levels_[0];
+  double boundary = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (periodic_[axis]) continue;
+    Field b = axis == 0 ? L.bx : axis == 1 ? L.by : L.bz;
+    const int n = L.n[axis];
+    const int m0 = axis == 0 ? 1 : L.n[0], m1 = axis == 1 ? 1 : L.n[1], m2 = axis == 2 ? 1 : L.n[2];
+    double part = 0;
+    Kokkos::parallel_reduce(
+        "shoal::cfd::poisson::boundary_sum", MD(space_, {0, 0, 0}, {m0, m1, m2}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+          const int hi0 = axis == 0 ? n : i, hi1 = axis == 1 ? n : j, hi2 = axis == 2 ? n : k;
+          acc += b(i, j, k) + b(hi0, hi1, hi2);
+        },
+        part);
+    boundary += part;
+  }
+  singular_ = !(boundary > 0);
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::apply(const Field& x, const Field& y) const {
+  const Level& L = levels_[0];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::apply",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        y(i, j, k) = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
+      });
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r) const {
+  const Level& L = levels_[l];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::residual",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        r(i, j, k) = b(i, j, k) - (st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k));
+      });
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first) {
+  const Level& L = levels_[l];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  const int n2 = L.n[2];
+  const int half2 = (n2 + 1) / 2;
+  for (int s = 0; s < sweeps; ++s)
+    for (int pass = 0; pass < 2; ++pass) {
+      const int color = (red_first ? pass : 1 - pass);
+      Kokkos::parallel_for(
+          "shoal::cfd::poisson::gauss_seidel",
+          Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], half2}),
+          KOKKOS_LAMBDA(const int i, const int j, const int kk) {
+            const int k = 2 * kk + ((i + j + color) & 1);
+            if (k >= n2) return;
+            const double d = st.diag(i, j, k);
+            if (d > 0) x(i, j, k) = (b(i, j, k) + st.neighbours(x, i, j, k)) / d;
+          });
+    }
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::smooth_once(const Field& x, const Field& b) {
+  smooth(0, x, b, 1, true);
+}
+
+namespace {
+/// Trilinear weights of fine cell i from the coarse cells along one axis.
+KOKKOS_INLINE_FUNCTION void prolong_axis(int i, int factor, int ncoarse, bool periodic, int& c0, int& c1,
+                                         double& w0, double& w1) {
+  if (factor == 1) {
+    c0 = c1 = i;
+    w0 = 1;
+    w1 = 0;
+    return;
+  }
+  c0 = i / 2;
+  c1 = (i % 2 == 0) ? c0 - 1 : c0 + 1;
+  w0 = 0.75;
+  w1 = 0.25;
+  if (c1 < 0 || c1 >= ncoarse) {
+    if (periodic) c1 = (c1 + ncoarse) % ncoarse;
+    else {  // zero-gradient beyond a boundary
+      c1 = c0;
+    }
+  }
+}
+}  // namespace
+
+namespace {
+/// Restriction along one axis as the transpose of prolong_axis (scaled by 1/2 per
+/// coarsened axis), so the V-cycle is a symmetric preconditioner: coarse cell I
+/// gathers fine cells 2I-1 .. 2I+2 with weights 1/8, 3/8, 3/8, 1/8; a fine cell
+/// beyond a wall folds onto its mirror (the zero-gradient prolongation).
+KOKKOS_INLINE_FUNCTION int restrict_axis(int I, int factor, int nfine, bool periodic, int idx[4], double w[4]) {
+  if (factor == 1) {
+    idx[0] = I;
+    w[0] = 1;
+    return 1;
+  }
+  idx[0] = 2 * I - 1;
+  idx[1] = 2 * I;
+  idx[2] = 2 * I + 1;
+  idx[3] = 2 * I + 2;
+  w[0] = 0.125;
+  w[1] = 0.375;
+  w[2] = 0.375;
+  w[3] = 0.125;
+  if (idx[0] < 0) {
+    if (periodic) idx[0] += nfine;
+    else idx[0] = idx[1];
+  }
+  if (idx[3] >= nfine) {
+    if (periodic) idx[3] -= nfine;
+    else idx[3] = idx[2];
+  }
+  return 4;
+}
+}  // namespace
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::restrict_to(int l) {
+  const Level& F = levels_[l];
+  const Level& C = levels_[l + 1];
+  const Field r = F.r, cb = C.b;
+  const int f0 = F.factor[0], f1 = F.factor[1], f2 = F.factor[2];
+  const int n0 = F.n[0], n1 = F.n[1], n2 = F.n[2];
+  const bool p0 = periodic_[0], p1 = periodic_[1], p2 = periodic_[2];
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::restrict",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {C.n[0], C.n[1], C.n[2]}),
+      KOKKOS_LAMBDA(const int I, const int J, const int K) {
+        int a[4], b[4], c[4];
+        double wa[4], wb[4], wc[4];
+        const int na = restrict_axis(I, f0, n0, p0, a, wa);
+        const int nb = restrict_axis(J, f1, n1, p1, b, wb);
+        const int nc = restrict_axis(K, f2, n2, p2, c, wc);
+        double sum = 0;
+        for (int s = 0; s < na; ++s)
+          for (int t = 0; t < nb; ++t) {
+            double line = 0;
+            for (int u = 0; u < nc; ++u) line += wc[u] * r(a[s], b[t], c[u]);
+            sum += wa[s] * wb[t] * line;
+          }
+        cb(I, J, K) = sum;
+      });
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::prolong_add(int l) {
+  const Level& F = levels_[l];
+  const Level& C = levels_[l + 1];
+  const Field x = F.x, xc = C.x;
+  const int f0 = F.factor[0], f1 = F.factor[1], f2 = F.factor[2];
+  const int N0 = C.n[0], N1 = C.n[1], N2 = C.n[2];
+  const bool p0 = periodic_[0], p1 = periodic_[1], p2 = periodic_[2];
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::prolong",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {F.n[0], F.n[1], F.n[2]}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        int a[2], b[2], c[2];
+        double wa[2], wb[2], wc[2];
+        prolong_axis(i, f0, N0, p0, a[0], a[1], wa[0], wa[1]);
+        prolong_axis(j, f1, N1, p1, b[0], b[1], wb[0], wb[1]);
+        prolong_axis(k, f2, N2, p2, c[0], c[1], wc[0], wc[1]);
+        double sum = 0;
+        for (int s = 0; s < 2; ++s)
+          for (int t = 0; t < 2; ++t)
+            for (int u = 0; u < 2; ++u) sum += wa[s] * wb[t] * wc[u] * xc(a[s], b[t], c[u]);
+        x(i, j, k) += sum;
+      });
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::vcycle(int l) {
+  Level& L = levels_[l];
+  Kokkos::deep_copy(space_, L.x, 0.0);
+  if (l + 1 == int(levels_.size())) {
+    // Coarsest level: symmetric sweeps until nearly exact.
+    for (int s = 0; s < settings_.coarse_sweeps; ++s) smooth(l, L.x, L.b, 1, s % 2 == 0);
+    if (settings_.coarse_sweeps % 2) smooth(l, L.x, L.b, 1, false);
+    return;
+  }
+  smooth(l, L.x, L.b, settings_.pre_smooth, true);
+  residual(l, L.x, L.b, L.r);
+  restrict_to(l);
+  vcycle(l + 1);
+  prolong_add(l);
+  smooth(l, L.x, L.b, settings_.post_smooth, false);
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z) {
+  if (!settings_.multigrid) {
+    const Field diag = levels_[0].diag;
+    const auto& n = levels_[0].n;
+    Kokkos::parallel_for(
+        "shoal::cfd::poisson::jacobi",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {n[0], n[1], n[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          const double d = diag(i, j, k);
+          z(i, j, k) = d > 0 ? r(i, j, k) / d : 0.0;
+        });
+    return;
+  }
+  levels_[0].x = z;
+  levels_[0].b = r;
+  vcycle(0);
+  levels_[0].x = Field();
+  levels_[0].b = Field();
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::remove_mean(const Field& f) const {
+  const Flat flat(f.data(), f.size());
+  double sum = 0;
+  Kokkos::parallel_reduce(
+      "shoal::cfd::poisson::mean", Kokkos::RangePolicy<ExecSpace>(space_, 0, flat.extent(0)),
+      KOKKOS_LAMBDA(const int i, double& acc) { acc += flat(i); }, sum);
+  const double mean = sum / double(flat.extent(0));
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::remove_mean", Kokkos::RangePolicy<ExecSpace>(space_, 0, flat.extent(0)),
+      KOKKOS_LAMBDA(const int i) { flat(i) -= mean; });
+}
+
+template <class ExecSpace>
+PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
+  PoissonResult result;
+  const std::size_t size = b.size();
+  const Flat fx(x.data(), size), fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size),
+      fp(p_.data(), size), fq(q_.data(), size);
+  if (singular_) remove_mean(b);
+  const double bnorm = std::sqrt(blas::dot(fb, fb));
+  if (!(bnorm > 0)) {
+    Kokkos::deep_copy(space_, x, 0.0);
+    result.converged = true;
+    return result;
+  }
+  residual(0, x, b, r_);
+  double rnorm = std::sqrt(blas::dot(fr, fr));
+  result.relative_residual = rnorm / bnorm;
+  if (result.relative_residual <= settings_.tolerance) {
+    result.converged = true;
+    return result;
+  }
+  precondition(r_, z_);
+  Kokkos::deep_copy(space_, p_, z_);
+  double rz = blas::dot(fr, fz);
+  for (int it = 1; it <= settings_.max_iterations; ++it) {
+    apply(p_, q_);
+    const double pq = blas::dot(fp, fq);
+    if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
+    const double alpha = rz / pq;
+    blas::axpby(alpha, fp, 1.0, fx);
+    blas::axpby(-alpha, fq, 1.0, fr);
+    rnorm = std::sqrt(blas::dot(fr, fr));
+    result.iterations = it;
+    result.relative_residual = rnorm / bnorm;
+    if (result.relative_residual <= settings_.tolerance) {
+      result.converged = true;
+      break;
+    }
+    precondition(r_, z_);
+    const double rz_new = blas::dot(fr, fz);
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    blas::axpby(1.0, fz, beta, fp);
+  }
+  if (singular_) remove_mean(x);
+  return result;
+}
+
+#define SHOAL_INSTANTIATE_POISSON(SPACE) template class PoissonSolver<SPACE>;
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_POISSON)
+
+}  // namespace shoal::cfd

@@ -1,0 +1,97 @@
+// Variable-coefficient Poisson solver for the projection step:
+//   A x = b,   (A x)_c = sum over the six faces f of c of  beta_f (x_c - x_nb(f)),
+// i.e. A = -div(beta grad) on cell centres, with beta_f = (eps_f / rho_f) / h^2 on a
+// face (see FluidSolver::build_pressure_operator). A face on a non-periodic boundary
+// has neighbour value 0: beta_f = 0 there makes it a Neumann face, beta_f > 0 a
+// Dirichlet face (value 0 at the wall). A is symmetric positive (semi-)definite; with
+// no Dirichlet face its null space is the constants, which the solver removes.
+//
+// Solver: conjugate gradients preconditioned by one geometric multigrid V-cycle
+// (red-black Gauss-Seidel smoothing, symmetric; cell-averaged restriction,
+// trilinear prolongation; face coefficients averaged onto coarse faces; axes coarsened
+// only while their spacing is within 1.5x of the finest, so anisotropic cells are
+// semi-coarsened until they are nearly isotropic).
+#pragma once
+
+#include <Kokkos_Core.hpp>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+namespace shoal::cfd {
+
+struct PoissonSettings {
+  double tolerance = 1e-10;  // relative residual |b - A x| / |b|
+  int max_iterations = 200;
+  int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side
+  int coarse_sweeps = 40;
+  bool multigrid = true;  // false: Jacobi-preconditioned CG (for comparison)
+};
+
+struct PoissonResult {
+  int iterations = 0;
+  double relative_residual = 0;
+  bool converged = false;
+};
+
+template <class ExecSpace>
+class PoissonSolver {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+  using device_type = Kokkos::Device<ExecSpace, memory_space>;
+  using Field = Kokkos::View<double***, Kokkos::LayoutRight, device_type>;
+  using Flat = Kokkos::View<double*, Kokkos::LayoutRight, device_type, Kokkos::MemoryTraits<Kokkos::Unmanaged>>;
+
+  struct Level {
+    std::array<int, 3> n{};
+    std::array<int, 3> factor{1, 1, 1};  // coarsening factor to the next level
+    Field bx, by, bz, diag;               // face coefficients (n+1 along their axis), diagonal
+    Field x, b, r;
+  };
+
+  /// n: cells; h: spacing; periodic: per axis. Coefficients are set afterwards.
+  PoissonSolver(ExecSpace space, std::array<int, 3> n, std::array<double, 3> h,
+                std::array<bool, 3> periodic, PoissonSettings settings = {});
+
+  /// Fine-level face coefficients, to be filled by the caller (shape n+1 along the axis;
+  /// for a periodic axis entries 0 and n must be equal), then call update_coefficients().
+  Field coefficient(int axis) const;
+  /// Rebuilds the diagonal and every coarse level from the fine coefficients.
+  void update_coefficients();
+
+  /// Solves A x = b; x holds the initial guess on entry. b is modified (its mean
+  /// is removed when A is singular). Returns iterations and the final residual.
+  PoissonResult solve(Field x, Field b);
+
+  /// y = A x on the finest level (for tests and residual checks).
+  void apply(const Field& x, const Field& y) const;
+  /// One symmetric multigrid V-cycle as a preconditioner: z = M r.
+  void precondition(const Field& r, const Field& z);
+  /// One red-black Gauss-Seidel sweep on level 0 (the work unit of perf/poisson).
+  void smooth_once(const Field& x, const Field& b);
+
+  int levels() const { return int(levels_.size()); }
+  const Level& level(int l) const { return levels_[l]; }
+  bool singular() const { return singular_; }
+  const PoissonSettings& settings() const { return settings_; }
+  PoissonSettings& settings() { return settings_; }
+
+ private:
+  void vcycle(int l);
+  void smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first);
+  void residual(int l, const Field& x, const Field& b, const Field& r) const;
+  void restrict_to(int l);   // r of level l -> b of level l+1
+  void prolong_add(int l);   // x of level l+1 added into x of level l
+  void remove_mean(const Field& f) const;
+
+  ExecSpace space_;
+  std::array<double, 3> h_;
+  std::array<bool, 3> periodic_;
+  PoissonSettings settings_;
+  std::vector<Level> levels_;
+  bool singular_ = true;
+  Field r_, z_, p_, q_;  // Krylov vectors on the fine level
+};
+
+}  // namespace shoal::cfd

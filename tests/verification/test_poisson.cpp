@@ -1,0 +1,219 @@
+// Pressure solver: second-order accuracy on manufactured solutions (constant and
+// variable coefficient, walls and periodic axes), and a multigrid-preconditioned CG
+// whose iteration count to 1e-10 does not grow with the grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+
+#include "cfd/poisson.hpp"
+#include "harness/exec_space.hpp"
+#include "kernels/kokkos_compat.hpp"
+
+namespace {
+
+using shoal::test::ExecSpace;
+using Solver = shoal::cfd::PoissonSolver<ExecSpace>;
+using Field = Solver::Field;
+constexpr double kPi = shoal::pi;
+
+using Fn = std::function<double(double, double, double)>;
+
+struct Problem {
+  std::array<int, 3> n;
+  std::array<double, 3> length{1, 1, 1};
+  std::array<bool, 3> periodic{false, false, false};
+  Fn coefficient;  // eps(x, y, z), on faces
+  Fn exact;        // p
+  Fn source;       // -div(eps grad p)
+};
+
+struct Outcome {
+  double max_error = 0;
+  shoal::cfd::PoissonResult solve;
+};
+
+Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
+  std::array<double, 3> h;
+  for (int d = 0; d < 3; ++d) h[d] = pb.length[d] / pb.n[d];
+  Solver solver(ExecSpace(), pb.n, h, pb.periodic, settings);
+  for (int axis = 0; axis < 3; ++axis) {
+    auto b = Kokkos::create_mirror_view(solver.coefficient(axis));
+    for (int i = 0; i < int(b.extent(0)); ++i)
+      for (int j = 0; j < int(b.extent(1)); ++j)
+        for (int k = 0; k < int(b.extent(2)); ++k) {
+          const int idx[3] = {i, j, k};
+          double x[3];
+          bool boundary = false;
+          for (int d = 0; d < 3; ++d) {
+            x[d] = (idx[d] + (d == axis ? 0.0 : 0.5)) * h[d];
+            if (d == axis && !pb.periodic[d] && (idx[d] == 0 || idx[d] == pb.n[d])) boundary = true;
+          }
+          b(i, j, k) = boundary ? 0.0 : pb.coefficient(x[0], x[1], x[2]) / (h[axis] * h[axis]);
+        }
+    Kokkos::deep_copy(solver.coefficient(axis), b);
+  }
+  solver.update_coefficients();
+  Field x("x", pb.n[0], pb.n[1], pb.n[2]), rhs("rhs", pb.n[0], pb.n[1], pb.n[2]);
+  auto hr = Kokkos::create_mirror_view(rhs);
+  for (int i = 0; i < pb.n[0]; ++i)
+    for (int j = 0; j < pb.n[1]; ++j)
+      for (int k = 0; k < pb.n[2]; ++k)
+        hr(i, j, k) = pb.source((i + 0.5) * h[0], (j + 0.5) * h[1], (k + 0.5) * h[2]);
+  Kokkos::deep_copy(rhs, hr);
+  Outcome out;
+  out.solve = solver.solve(x, rhs);
+  auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), x);
+  // Compare up to the constant of a singular problem.
+  double mean_num = 0, mean_exact = 0;
+  const double cells = double(pb.n[0]) * pb.n[1] * pb.n[2];
+  for (int i = 0; i < pb.n[0]; ++i)
+    for (int j = 0; j < pb.n[1]; ++j)
+      for (int k = 0; k < pb.n[2]; ++k) {
+        mean_num += hx(i, j, k) / cells;
+        mean_exact += pb.exact((i + 0.5) * h[0], (j + 0.5) * h[1], (k + 0.5) * h[2]) / cells;
+      }
+  for (int i = 0; i < pb.n[0]; ++i)
+    for (int j = 0; j < pb.n[1]; ++j)
+      for (int k = 0; k < pb.n[2]; ++k) {
+        const double e = (hx(i, j, k) - mean_num) -
+                         (pb.exact((i + 0.5) * h[0], (j + 0.5) * h[1], (k + 0.5) * h[2]) - mean_exact);
+        out.max_error = std::max(out.max_error, std::fabs(e));
+      }
+  return out;
+}
+
+// p = cos(pi x) cos(pi y) cos(pi z) satisfies the wall (Neumann) condition;
+// eps = 1 + x/2 varies across the box.
+Problem variable_walls(int n) {
+  Problem pb;
+  pb.n = {n, n, n};
+  pb.coefficient = [](double x, double, double) { return 1 + 0.5 * x; };
+  pb.exact = [](double x, double y, double z) { return std::cos(kPi * x) * std::cos(kPi * y) * std::cos(kPi * z); };
+  pb.source = [](double x, double y, double z) {
+    const double p = std::cos(kPi * x) * std::cos(kPi * y) * std::cos(kPi * z);
+    return (1 + 0.5 * x) * 3 * kPi * kPi * p + 0.5 * kPi * std::sin(kPi * x) * std::cos(kPi * y) * std::cos(kPi * z);
+  };
+  return pb;
+}
+
+TEST(Poisson, ManufacturedVariableCoefficientIsSecondOrder) {
+  double previous = 0;
+  for (int n : {8, 16, 32}) {
+    const Outcome o = run(variable_walls(n));
+    ASSERT_TRUE(o.solve.converged) << n;
+    std::printf("  variable eps, walls, %d^3: max error %.3e, %d iterations\n", n, o.max_error, o.solve.iterations);
+    if (previous > 0) {
+      const double order = std::log2(previous / o.max_error);
+      EXPECT_GT(order, 1.85) << "n = " << n;
+      EXPECT_LT(order, 2.3) << "n = " << n;
+    }
+    previous = o.max_error;
+  }
+}
+
+TEST(Poisson, PeriodicAnisotropicIsSecondOrder) {
+  // Spacing ratio 3 : 2 : 1 like the study's 9d x 6d x 3d cells; x, z periodic, y walls.
+  double previous = 0;
+  for (int m : {4, 8, 16}) {
+    Problem pb;
+    pb.n = {2 * m, 3 * m, 6 * m};
+    pb.periodic = {true, false, true};
+    pb.coefficient = [](double, double y, double) { return 0.5 + 0.4 * y; };
+    pb.exact = [](double x, double y, double z) {
+      return std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+    };
+    pb.source = [](double x, double y, double z) {
+      const double p = std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+      const double dpdy = -kPi * std::sin(2 * kPi * x) * std::sin(kPi * y) * std::cos(2 * kPi * z);
+      return (0.5 + 0.4 * y) * 9 * kPi * kPi * p - 0.4 * dpdy;
+    };
+    const Outcome o = run(pb);
+    ASSERT_TRUE(o.solve.converged);
+    std::printf("  anisotropic periodic %dx%dx%d: max error %.3e, %d iterations\n", pb.n[0], pb.n[1], pb.n[2],
+                o.max_error, o.solve.iterations);
+    if (previous > 0) {
+      EXPECT_GT(std::log2(previous / o.max_error), 1.85);
+    }
+    previous = o.max_error;
+  }
+}
+
+TEST(Poisson, DirichletOutletFaceIsNonSingular) {
+  // p = sin(pi y / 2): p = 0 on y = 0 (Dirichlet, beta = 2 eps / h^2 at that face),
+  // dp/dy = 0 on y = 1 (wall).
+  for (int n : {16, 32}) {
+    Problem pb;
+    pb.n = {2, n, 2};
+    pb.periodic = {true, false, true};
+    pb.coefficient = [](double, double, double) { return 1.0; };
+    pb.exact = [](double, double y, double) { return std::sin(0.5 * kPi * y); };
+    pb.source = [](double, double y, double) { return 0.25 * kPi * kPi * std::sin(0.5 * kPi * y); };
+    std::array<double, 3> h{1.0 / 2, 1.0 / n, 1.0 / 2};
+    Solver solver(ExecSpace(), pb.n, h, pb.periodic);
+    for (int axis = 0; axis < 3; ++axis) {
+      auto b = Kokkos::create_mirror_view(solver.coefficient(axis));
+      Kokkos::deep_copy(b, 1.0 / (h[axis] * h[axis]));
+      if (axis == 1)
+        for (int i = 0; i < 2; ++i)
+          for (int k = 0; k < 2; ++k) {
+            b(i, 0, k) = 2.0 / (h[1] * h[1]);
+            b(i, n, k) = 0.0;
+          }
+      Kokkos::deep_copy(solver.coefficient(axis), b);
+    }
+    solver.update_coefficients();
+    EXPECT_FALSE(solver.singular());
+    Field x("x", 2, n, 2), rhs("rhs", 2, n, 2);
+    auto hr = Kokkos::create_mirror_view(rhs);
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < 2; ++k) hr(i, j, k) = pb.source(0, (j + 0.5) * h[1], 0);
+    Kokkos::deep_copy(rhs, hr);
+    const auto res = solver.solve(x, rhs);
+    ASSERT_TRUE(res.converged);
+    auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), x);
+    double err = 0;
+    for (int j = 0; j < n; ++j) err = std::max(err, std::fabs(hx(0, j, 0) - pb.exact(0, (j + 0.5) * h[1], 0)));
+    std::printf("  Dirichlet face, n = %d: max error %.3e (absolute, no constant removed)\n", n, err);
+    EXPECT_LT(err, 2.0 / (n * n));
+  }
+}
+
+TEST(Poisson, MultigridIterationsDoNotGrowWithTheGrid) {
+  // A packed-bed-like field: eps between 0.4 and 1, variable in all directions.
+  auto bed = [](int n) {
+    Problem pb = variable_walls(n);
+    pb.coefficient = [](double x, double y, double z) {
+      return 0.7 + 0.3 * std::sin(2 * kPi * x) * std::cos(3 * kPi * y) * std::sin(kPi * z + 0.3);
+    };
+    return pb;
+  };
+  int first = 0, last = 0;
+  const int largest = std::is_same<ExecSpace, Kokkos::Serial>::value ? 64 : 128;
+  for (int n = 16; n <= largest; n *= 2) {
+    const Outcome o = run(bed(n));
+    ASSERT_TRUE(o.solve.converged) << n;
+    EXPECT_LE(o.solve.relative_residual, 1e-10);
+    std::printf("  %d^3: %d MG-CG iterations to %.1e\n", n, o.solve.iterations, o.solve.relative_residual);
+    if (n == 16) first = o.solve.iterations;
+    last = o.solve.iterations;
+    EXPECT_LE(o.solve.iterations, 20) << n;
+  }
+  EXPECT_LE(last, first + 2) << "iteration count grows with the grid";
+}
+
+TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
+  shoal::cfd::PoissonSettings jacobi;
+  jacobi.multigrid = false;
+  jacobi.max_iterations = 2000;
+  const Outcome mg = run(variable_walls(32));
+  const Outcome plain = run(variable_walls(32), jacobi);
+  ASSERT_TRUE(plain.solve.converged);
+  std::printf("  32^3: MG-CG %d vs Jacobi-CG %d iterations\n", mg.solve.iterations, plain.solve.iterations);
+  EXPECT_GT(plain.solve.iterations, 4 * mg.solve.iterations);
+  EXPECT_NEAR(plain.max_error, mg.max_error, 1e-3 * mg.max_error + 1e-9);
+}
+
+}  // namespace
