@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Runout and cost of a dry column collapse vs Young's modulus (stiffness sweep).
+
+usage: /usr/bin/python3 tools/plot_stiffness_sweep.py RUN_DIR [RUN_DIR ...]
+           [--out docs/figures/stiffness_sweep.png] [--table]
+
+Each RUN_DIR is a `shoal run` output of the same collapse scene at a different
+`particles.material.youngs_modulus` (read back from scene.resolved.toml). Draws
+L_f/L_i and H_f/H_i vs E (left) and wall time and steps vs E (right). With
+--table, prints a Markdown table (E, dt, steps, simulated time, wall time,
+threads, L_f/L_i, H_f/H_i, and L_f/L_i recomputed from the last frame with
+deposit thresholds of 0.25, 0.5 and 1 mean diameters, to show how much the
+front definition moves the number).
+"""
+import argparse
+import glob
+import json
+import os
+import sys
+import tomllib
+
+import matplotlib
+
+matplotlib.use("Agg")
+import h5py  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def front_from_frame(path, ro, domain_lo, domain_hi, threshold):
+    """shoal's front (dem_system.cpp deposit_profile) recomputed from a frame."""
+    with h5py.File(path, "r") as h:
+        x = h["position"][:]
+        r = h["radius"][:]
+    lo, length = domain_lo[0], domain_hi[0] - domain_lo[0]
+    width = domain_hi[2] - domain_lo[2]
+    b = ro["bin_m"]
+    nb = max(1, int(np.ceil(length / b)))
+    k = np.clip(np.floor((x[:, 0] - lo) / b).astype(int), 0, nb - 1)
+    vol = np.bincount(k, weights=4.0 / 3.0 * np.pi * r ** 3, minlength=nb)
+    thick = vol / (b * width * ro["packing"])
+    i = int(np.argmax(thick))
+    while i < nb and thick[i] >= threshold:
+        i += 1
+    return (lo + i * b - ro["origin_m"]) / ro["column_length_m"]
+
+
+def load(d):
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    with open(os.path.join(d, "scene.resolved.toml"), "rb") as f:
+        sc = tomllib.load(f)
+    E = float(sc["particles"]["material"]["youngs_modulus"])
+    ro = s["runout"]
+    frames = sorted(glob.glob(os.path.join(d, "particles_*.h5")))
+    dmean = None
+    if frames:
+        with h5py.File(frames[-1], "r") as h:
+            dmean = 2.0 * float(np.mean(h["radius"][:]))
+    # the domain box, from the resolved scene ("N d" lengths in reference diameters)
+    ref = float(sc["scene"].get("reference_diameter", 1.0))
+    hi = [float(v.split()[0]) * ref if isinstance(v, str) else float(v) for v in sc["domain"]["hi"]]
+    lo = [float(v.split()[0]) * ref if isinstance(v, str) else float(v) for v in sc["domain"]["lo"]]
+    alt = {}
+    if frames:
+        for m in (0.25, 0.5, 1.0):
+            alt[m] = front_from_frame(frames[-1], ro, lo, hi, m * dmean)
+    return dict(E=E, dir=d, dt=s["dt_s"], steps=s["steps"], t=s["simulated_time_s"], wall=s["wall_time_s"],
+                threads=s["threads"], n=s["n_particles"], Lf=s["runout_Lf_over_Li"], Hf=s["height_Hf_over_Hi"],
+                stopped=s["stopped_by"], alt=alt)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--out", default="docs/figures/stiffness_sweep.png")
+    ap.add_argument("--table", action="store_true")
+    args = ap.parse_args()
+    rows = sorted((load(d) for d in args.runs), key=lambda r: r["E"])
+    E = np.array([r["E"] for r in rows])
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    a1.semilogx(E, [r["Lf"] for r in rows], "o-", label="L_f / L_i")
+    a1.semilogx(E, [r["Hf"] for r in rows], "s-", label="H_f / H_i")
+    a1.axvline(1e10, color="0.6", ls=":", label="study's E (10 GPa)")
+    a1.set_xlabel("Young's modulus E [Pa]")
+    a1.set_ylabel("final runout / height")
+    a1.set_title("dry collapse, %d grains, aspect 0.8" % rows[0]["n"])
+    a1.legend(fontsize=8)
+    a2.loglog(E, [r["wall"] for r in rows], "o-", label="wall time [s]")
+    a2.loglog(E, [r["steps"] / 1e3 for r in rows], "s--", label="steps / 1000")
+    a2.set_xlabel("Young's modulus E [Pa]")
+    a2.set_title("cost (%d OpenMP thread%s)" % (rows[0]["threads"], "" if rows[0]["threads"] == 1 else "s"))
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    fig.savefig(args.out, dpi=110)
+    print(args.out)
+    if args.table:
+        print("| E [Pa] | dt [s] | steps | simulated [s] | wall [s] | threads | L_f/L_i | H_f/H_i |"
+              " L_f/L_i at threshold 0.25 / 0.5 / 1 d | stopped by |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            alt = " / ".join("%.2f" % r["alt"][m] for m in (0.25, 0.5, 1.0)) if r["alt"] else "-"
+            print("| %.0e | %.3g | %d | %.3f | %.0f | %d | %.2f | %.2f | %s | %s |" % (
+                r["E"], r["dt"], r["steps"], r["t"], r["wall"], r["threads"], r["Lf"], r["Hf"], alt, r["stopped"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
