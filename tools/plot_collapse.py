@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Plots of a column-collapse run (a scene with a [runout] section).
 
-usage: /usr/bin/python3 tools/plot_collapse.py RESULTS_DIR [--times 0.04 0.4]
+usage: /usr/bin/python3 tools/plot_collapse.py RESULTS_DIR [--times 0.04 0.4] [--figures DIR]
 
 Writes into RESULTS_DIR:
   front.png    front position and deposit height vs time (timeseries.csv)
   deposit.png  final deposit thickness vs x, from the last particle frame
                (binned like shoal's own front: grain volume / (bin area * packing))
   snapshot_<t>.png  side views coloured by speed at the frames nearest the given times
+With --figures DIR, also copies each of them to DIR/<scene name>_<file> (e.g.
+docs/figures/quick_dry_dense_front.png).
 """
 import argparse
 import csv
@@ -15,6 +17,7 @@ import glob
 import json
 import os
 import re
+import shutil
 import sys
 
 import matplotlib
@@ -37,6 +40,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results")
     ap.add_argument("--times", type=float, nargs="*", default=[0.04, 0.4])
+    ap.add_argument("--figures", help="also copy the PNGs here, prefixed with the scene name")
     args = ap.parse_args()
     d = args.results
     with open(os.path.join(d, "summary.json")) as f:
@@ -96,6 +100,12 @@ def main():
             fig.tight_layout()
             written.append(os.path.join(d, "snapshot_%s.png" % re.sub(r"\W", "_", "%.3f" % want)))
             fig.savefig(written[-1], dpi=110)
+    if args.figures:
+        os.makedirs(args.figures, exist_ok=True)
+        for w in list(written):
+            copy = os.path.join(args.figures, "%s_%s" % (summary["scene"], os.path.basename(w)))
+            shutil.copyfile(w, copy)
+            written.append(copy)
     for w in written:
         print(w)
     return 0

@@ -80,7 +80,10 @@ def main():
     E = np.array([r["E"] for r in rows])
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    a1.semilogx(E, [r["Lf"] for r in rows], "o-", label="L_f / L_i")
+    a1.semilogx(E, [r["Lf"] for r in rows], "o-", label="L_f / L_i (threshold 0.5 d)")
+    if all(r["alt"] for r in rows):
+        a1.fill_between(E, [r["alt"][1.0] for r in rows], [r["alt"][0.25] for r in rows], color="C0", alpha=0.15,
+                        label="L_f / L_i, threshold 1 d ... 0.25 d")
     a1.semilogx(E, [r["Hf"] for r in rows], "s-", label="H_f / H_i")
     a1.axvline(1e10, color="0.6", ls=":", label="study's E (10 GPa)")
     a1.set_xlabel("Young's modulus E [Pa]")
@@ -88,7 +91,9 @@ def main():
     a1.set_title("dry collapse, %d grains, aspect 0.8" % rows[0]["n"])
     a1.legend(fontsize=8)
     a2.loglog(E, [r["wall"] for r in rows], "o-", label="wall time [s]")
-    a2.loglog(E, [r["steps"] / 1e3 for r in rows], "s--", label="steps / 1000")
+    a2.loglog(E, [r["steps"] / 1e3 for r in rows], "s--", label="steps / 1000 (to the stop)")
+    a2.loglog(E, [1.0 / r["dt"] / 1e3 for r in rows], "^:",
+              label="steps per simulated second / 1000")
     a2.set_xlabel("Young's modulus E [Pa]")
     a2.set_title("cost (%d OpenMP thread%s)" % (rows[0]["threads"], "" if rows[0]["threads"] == 1 else "s"))
     a2.legend(fontsize=8)

@@ -1,0 +1,294 @@
+#!/usr/bin/env python3
+"""Column preparation + dry collapse, end to end, through the real shoal binary.
+
+Usage:
+    /usr/bin/python3 tests/regression/test_collapse.py PATH/TO/shoal SOURCE_DIR [unittest options]
+
+Prepares a tiny dense and a tiny loose column (aspect ratio 0.8, as in the study:
+L_i = 10 d, H_i = 8 d, W = 6 d, a few hundred grains, E = 1 MPa: stiffness-scaled so
+that both preparations and both collapses run in about a minute), removes the gate,
+lets both collapse in air and checks: no grain lost, the runout inside a band
+justified for aspect ratio 0.8, loose runout >= dense runout, the run stops on
+its own (deposit at rest) before t_end, and the packing file round-trips.
+Needs Python >= 3.11 (tomllib) with numpy and h5py: Debian's /usr/bin/python3.
+Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+try:
+    import h5py
+    import numpy as np
+except ImportError as error:
+    sys.stderr.write("test_collapse.py: needs numpy and h5py (%s); run it with /usr/bin/python3\n" % error)
+    sys.exit(2)
+
+SHOAL = None
+SOURCE_DIR = None
+TIMEOUT_S = 300  # per shoal invocation
+T_END = 1.5
+
+# The protocols of cases/column_collapse/quick_prepare_small.toml (dense: rain in
+# at 0.5 m/s, mu = 0.5) and quick_prepare_loose.toml (loose: inlet 0 with the
+# preparation aids mu = 1.0 and rolling resistance 0.5, which the collapse
+# removes: it runs both columns with mu = 0.5 and no rolling resistance).
+# With mu = 0.5 alone the inlet velocity hardly changes the packing of so small
+# a column (docs/validation.md), and the loose/dense comparison would test noise.
+PREPARE = """\
+[scene]
+name = "tiny_prepare_{kind}"
+reference_diameter = 1e-3
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["10 d", "36 d", "6 d"]
+
+[particles]
+count = {count}
+diameter = "1 d"
+diameter_std = 0.1
+diameter_truncation = 2.0
+region_lo = [0.0, "0.5 d", 0.0]
+spacing_factor = {spacing}
+jitter = 0.5
+velocity = [0.0, {inlet}, 0.0]
+velocity_noise = {noise}
+seed = {seed}
+
+[particles.material]
+density = 2500.0
+youngs_modulus = 1.0e6
+poisson_ratio = 0.23
+
+[contact]
+restitution = 0.2
+friction = {friction}
+rolling_friction = {rolling}
+
+[time]
+t_end = 1.0
+impact_velocity = 1.0
+
+[preparation]
+trim_height = "8 d"
+rest_kinetic_energy = 2e-9   # total (a few grains spin in place without rolling resistance)
+rest_check_after = 0.08
+packing_region_lo = [0.0, 0.0, 0.0]
+packing_region_hi = ["10 d", "8 d", "6 d"]
+bulk_margin = "2 d"
+
+[output]
+interval = 0
+log_interval = 0.005
+"""
+
+COLLAPSE = """\
+[scene]
+name = "tiny_collapse_{kind}"
+reference_diameter = 1e-3
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["60 d", "12 d", "6 d"]
+
+[particles]
+generator = "file"
+from = "{packing}"
+
+[particles.material]
+density = 2500.0
+youngs_modulus = 1.0e6
+poisson_ratio = 0.23
+
+[contact]
+restitution = 0.2
+friction = 0.5
+
+[neighbors]
+skin = "0.12 d"
+
+[[wall]]
+name = "gate"
+kind = "plate"
+axis = "x"
+position = "10 d"
+open_time = 0.0
+
+[time]
+t_end = {t_end}
+impact_velocity = 1.0
+
+[runout]
+flow_axis = "x"
+up_axis = "y"
+column_length = "10 d"
+column_height = "8 d"
+bin = "1 d"
+threshold = "0.5 d"
+stop_when_still = 0.1
+still_after = 0.2
+
+[output]
+interval = 0
+log_interval = 0.005
+"""
+
+PROTOCOLS = {
+    "dense": dict(count=700, spacing=1.05, inlet=-0.5, noise=0.05, friction=0.5, rolling=0.0, seed=5),
+    "loose": dict(count=700, spacing=1.05, inlet=0.0, noise=0.05, friction=1.0, rolling=0.5, seed=5),
+}
+
+# L_f/L_i band for aspect ratio a = H_i/L_i = 0.8 (FORMULAS.md, "Granular column collapse"):
+#  * Lube et al. (2005), a < 1.8: (L_f - L_i)/L_i = 1.6 a -> L_f/L_i = 2.28;
+#  * Bougouin & Lacaze (2018), inertial regime: (2.7 +- 0.3) a -> L_f/L_i = 2.9-3.4;
+#  * Balmforth & Kerswell (2005): narrow channels run out less (exponent 0.65 instead
+#    of 0.9 and a material-dependent prefactor), and this column is only 6 d wide
+#    between frictional side walls;
+#  * the study itself (MFiX, 25 d wide): 3.69 dense, 4.01 loose.
+# So the deposit must lie well beyond the column (a column that did not collapse, or a
+# gate that stayed shut, gives 1.0; a barely slumped one < 1.5) and must not exceed the
+# largest published value by much (grains blown out by bad contact forces, or a front
+# that follows lone rolling grains, give > 5). Band: 1.5 <= L_f/L_i <= 4.5.
+# The height: a < 1.15 keeps an undisturbed top (Lube: H_f/L_i ~ a, i.e. H_f/H_i ~ 1);
+# it must not grow (the column cannot rise) and must not drop below half.
+LF_BAND = (1.5, 4.5)
+HF_BAND = (0.5, 1.1)
+
+
+def run(args, cwd):
+    return subprocess.run([SHOAL] + [str(a) for a in args], cwd=cwd, capture_output=True, text=True,
+                          timeout=TIMEOUT_S)
+
+
+class ColumnCollapse(unittest.TestCase):
+    tmp = None
+    prep = {}
+    coll = {}
+    packing = {}
+    start = {}
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="shoal_collapse_")
+        if os.environ.get("SHOAL_KEEP"):
+            print("test_collapse: keeping %s" % cls.tmp, file=sys.stderr)
+        for kind, proto in PROTOCOLS.items():
+            scene = os.path.join(cls.tmp, "prepare_%s.toml" % kind)
+            with open(scene, "w") as f:
+                f.write(PREPARE.format(kind=kind, **proto))
+            out = os.path.join(cls.tmp, "prepare_%s" % kind)
+            t0 = time.time()
+            p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+            if p.returncode != 0:
+                raise AssertionError("preparation %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
+            with open(os.path.join(out, "summary.json")) as f:
+                cls.prep[kind] = json.load(f)
+            cls.packing[kind] = os.path.join(out, "packing.h5")
+            with h5py.File(cls.packing[kind], "r") as h:
+                cls.start[kind] = (h["position"][:], h["radius"][:], h["id"][:])
+            scene = os.path.join(cls.tmp, "collapse_%s.toml" % kind)
+            with open(scene, "w") as f:
+                f.write(COLLAPSE.format(kind=kind, packing=cls.packing[kind], t_end=T_END))
+            out = os.path.join(cls.tmp, "collapse_%s" % kind)
+            p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+            if p.returncode != 0:
+                raise AssertionError("collapse %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
+            with open(os.path.join(out, "summary.json")) as f:
+                cls.coll[kind] = json.load(f)
+            cls.coll[kind]["_dir"] = out
+            c, pr = cls.coll[kind], cls.prep[kind]["preparation"]
+            print("test_collapse: %s: phi = %.3f (bulk %.3f), %d grains, L_f/L_i = %.3f, H_f/H_i = %.3f, "
+                  "t_stop = %.3f s, %.1f s wall" % (kind, pr["packing_fraction"], pr["packing_fraction_bulk"],
+                                                    pr["n_particles"], c["runout_Lf_over_Li"],
+                                                    c["height_Hf_over_Hi"], c["t_stop_s"], time.time() - t0),
+                  file=sys.stderr)
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.tmp and not os.environ.get("SHOAL_KEEP"):
+            shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def test_preparation_completes_and_is_a_column(self):
+        for kind in PROTOCOLS:
+            pr = self.prep[kind]["preparation"]
+            self.assertTrue(pr["completed"], kind)
+            self.assertEqual(self.prep[kind]["stopped_by"], "prepared", kind)
+            self.assertGreater(pr["trimmed_grains"], 0, kind)  # the pour overfilled the column, then was cut
+            # a random packing of frictional spheres, with wall deficits (a 6 d wide column)
+            self.assertGreater(pr["packing_fraction"], 0.45, kind)
+            self.assertLess(pr["packing_fraction"], 0.64, kind)
+            self.assertLessEqual(self.start[kind][0][:, 1].max(), 8e-3 + 1e-12, kind)  # trimmed at H_i
+
+    def test_dense_is_denser_than_loose(self):
+        # nominal (the study's definition): the bulk region of so small a column is only
+        # 6 d x 4 d x 2 d and too noisy; both columns have the same walls
+        self.assertGreater(self.prep["dense"]["preparation"]["packing_fraction"],
+                           self.prep["loose"]["preparation"]["packing_fraction"] + 0.05)
+
+    def test_packing_file_round_trips(self):
+        # the collapse starts from exactly the packing the preparation wrote: its first
+        # frame holds the same grains (ids, radii, positions) as packing.h5
+        for kind in PROTOCOLS:
+            x0, r0, id0 = self.start[kind]
+            self.assertEqual(len(r0), self.prep[kind]["preparation"]["n_particles"])
+            first = os.path.join(self.coll[kind]["_dir"], "particles_000000.h5")
+            with h5py.File(first, "r") as h:
+                self.assertEqual(float(h.attrs["time"]), 0.0)
+                x, r, ids = h["position"][:], h["radius"][:], h["id"][:]
+            o0, o = np.argsort(id0), np.argsort(ids)
+            np.testing.assert_array_equal(id0[o0], ids[o])
+            np.testing.assert_array_equal(r0[o0], r[o])
+            np.testing.assert_array_equal(x0[o0], x[o])
+
+    def test_no_grain_lost(self):
+        for kind in PROTOCOLS:
+            n0 = self.prep[kind]["preparation"]["n_particles"]
+            self.assertEqual(self.coll[kind]["n_particles"], n0, kind)
+            last = sorted(f for f in os.listdir(self.coll[kind]["_dir"]) if f.startswith("particles_"))[-1]
+            with h5py.File(os.path.join(self.coll[kind]["_dir"], last), "r") as h:
+                x, r = h["position"][:], h["radius"][:]
+            self.assertEqual(len(r), n0, kind)
+            lo, hi = np.zeros(3), np.array([60e-3, 12e-3, 6e-3])
+            inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]),
+                            axis=1)
+            self.assertTrue(inside.all(), "%s: %d grains outside the domain" % (kind, (~inside).sum()))
+
+    def test_stops_before_t_end(self):
+        for kind in PROTOCOLS:
+            c = self.coll[kind]
+            self.assertEqual(c["stopped_by"], "deposit_at_rest", kind)
+            self.assertLess(c["t_stop_s"], T_END, kind)
+            self.assertLess(c["final"]["max_speed_m_per_s"], 0.5, kind)
+
+    def test_runout_in_band(self):
+        for kind in PROTOCOLS:
+            c = self.coll[kind]
+            self.assertGreaterEqual(c["runout_Lf_over_Li"], LF_BAND[0], kind)
+            self.assertLessEqual(c["runout_Lf_over_Li"], LF_BAND[1], kind)
+            self.assertGreaterEqual(c["height_Hf_over_Hi"], HF_BAND[0], kind)
+            self.assertLessEqual(c["height_Hf_over_Hi"], HF_BAND[1], kind)
+
+    def test_loose_runs_out_at_least_as_far_as_dense(self):
+        self.assertGreaterEqual(self.coll["loose"]["runout_Lf_over_Li"], self.coll["dense"]["runout_Lf_over_Li"])
+
+
+def main():
+    global SHOAL, SOURCE_DIR
+    if len(sys.argv) < 3:
+        sys.stderr.write(__doc__)
+        return 2
+    SHOAL = os.path.abspath(sys.argv[1])
+    SOURCE_DIR = os.path.abspath(sys.argv[2])
+    prog = unittest.main(argv=[sys.argv[0]] + sys.argv[3:], exit=False)
+    return 0 if prog.result.wasSuccessful() else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
