@@ -8,11 +8,13 @@ Each RUN_DIR is a `shoal run` output of the same collapse scene at a different
 `particles.material.youngs_modulus` (read back from scene.resolved.toml). Draws
 L_f/L_i and H_f/H_i vs E (left) and wall time and steps vs E (right). With
 --table, prints a Markdown table (E, dt, steps, simulated time, wall time,
-threads, L_f/L_i, H_f/H_i, and L_f/L_i recomputed from the last frame with
+threads, L_f/L_i, H_f/H_i, the front's mean and range over the last 0.1 s, and
+L_f/L_i recomputed from the last frame with
 deposit thresholds of 0.25, 0.5 and 1 mean diameters, to show how much the
 front definition moves the number).
 """
 import argparse
+import csv
 import glob
 import json
 import os
@@ -65,7 +67,13 @@ def load(d):
     if frames:
         for m in (0.25, 0.5, 1.0):
             alt[m] = front_from_frame(frames[-1], ro, lo, hi, m * dmean)
-    return dict(E=E, dir=d, dt=s["dt_s"], steps=s["steps"], t=s["simulated_time_s"], wall=s["wall_time_s"],
+    # the front over the last 0.1 s before the stop (stop_when_still's window): it
+    # flickers by a few bins as grains at the tip start and stop rolling
+    rows = list(csv.DictReader(open(os.path.join(d, "timeseries.csv"))))
+    t_last = float(rows[-1]["time_s"])
+    tail = [(float(r["front_position_m"]) - ro["origin_m"]) / ro["column_length_m"] for r in rows
+            if float(r["time_s"]) >= t_last - 0.1]
+    return dict(E=E, dir=d, tail=(float(np.mean(tail)), min(tail), max(tail)), dt=s["dt_s"], steps=s["steps"], t=s["simulated_time_s"], wall=s["wall_time_s"],
                 threads=s["threads"], n=s["n_particles"], Lf=s["runout_Lf_over_Li"], Hf=s["height_Hf_over_Hi"],
                 stopped=s["stopped_by"], alt=alt)
 
@@ -103,12 +111,13 @@ def main():
     print(args.out)
     if args.table:
         print("| E [Pa] | dt [s] | steps | simulated [s] | wall [s] | threads | L_f/L_i | H_f/H_i |"
-              " L_f/L_i at threshold 0.25 / 0.5 / 1 d | stopped by |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+              " L_f/L_i mean [min, max] over the last 0.1 s | L_f/L_i at threshold 0.25 / 0.5 / 1 d | stopped by |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
             alt = " / ".join("%.2f" % r["alt"][m] for m in (0.25, 0.5, 1.0)) if r["alt"] else "-"
-            print("| %.0e | %.3g | %d | %.3f | %.0f | %d | %.2f | %.2f | %s | %s |" % (
-                r["E"], r["dt"], r["steps"], r["t"], r["wall"], r["threads"], r["Lf"], r["Hf"], alt, r["stopped"]))
+            print("| %.0e | %.3g | %d | %.3f | %.0f | %d | %.2f | %.2f | %.2f [%.2f, %.2f] | %s | %s |" % (
+                r["E"], r["dt"], r["steps"], r["t"], r["wall"], r["threads"], r["Lf"], r["Hf"], r["tail"][0],
+                r["tail"][1], r["tail"][2], alt, r["stopped"]))
     return 0
 
 

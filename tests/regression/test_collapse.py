@@ -37,7 +37,7 @@ T_END = 1.5
 
 # The protocols of cases/column_collapse/quick_prepare_small.toml (dense: rain in
 # at 0.5 m/s, mu = 0.5) and quick_prepare_loose.toml (loose: inlet 0 with the
-# preparation aids mu = 1.0 and rolling resistance 0.5, which the collapse
+# preparation aids mu = 2.0 and rolling resistance 1.0, which the collapse
 # removes: it runs both columns with mu = 0.5 and no rolling resistance).
 # With mu = 0.5 alone the inlet velocity hardly changes the packing of so small
 # a column (docs/validation.md), and the loose/dense comparison would test noise.
@@ -142,7 +142,7 @@ log_interval = 0.005
 
 PROTOCOLS = {
     "dense": dict(count=700, spacing=1.05, inlet=-0.5, noise=0.05, friction=0.5, rolling=0.0, seed=5),
-    "loose": dict(count=700, spacing=1.05, inlet=0.0, noise=0.05, friction=1.0, rolling=0.5, seed=5),
+    "loose": dict(count=700, spacing=1.05, inlet=0.0, noise=0.05, friction=2.0, rolling=1.0, seed=5),
 }
 
 # L_f/L_i band for aspect ratio a = H_i/L_i = 0.8 (FORMULAS.md, "Granular column collapse"):
