@@ -3,3 +3,9 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_contact bench_contact.cpp)
 target_link_libraries(bench_contact PRIVATE shoal_core benchmark::benchmark)
+
+# Fluid layer: pressure solve and full fluid step on n^3 grids (CSV on stdout).
+add_executable(perf_poisson poisson.cpp)
+target_link_libraries(perf_poisson PRIVATE shoal_core)
+add_executable(perf_fluid_step fluid_step.cpp)
+target_link_libraries(perf_fluid_step PRIVATE shoal_core)

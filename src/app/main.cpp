@@ -68,11 +68,18 @@ int main(int argc, char** argv) {
       options.out_dir = out_dir.empty() ? "results/" + scene.name : out_dir;
       options.quiet = quiet;
       const auto summary = shoal::sim::run_scene(scene, options);
-      std::cout << "shoal: " << summary["n_particles"] << " grains, " << summary["steps"] << " steps, "
-                << summary["simulated_time_s"] << " s simulated in " << summary["wall_time_s"]
-                << " s wall (" << summary["particle_steps_per_second"] << " particle-steps/s)\n"
-                << "shoal: results in " << options.out_dir
-                << "/ (summary.json, timeseries.csv, particles.xmf for ParaView)\n";
+      if (scene.has_particles)
+        std::cout << "shoal: " << summary["n_particles"] << " grains, " << summary["steps"] << " steps, "
+                  << summary["simulated_time_s"] << " s simulated in " << summary["wall_time_s"]
+                  << " s wall (" << summary["particle_steps_per_second"] << " particle-steps/s)\n"
+                  << "shoal: results in " << options.out_dir
+                  << "/ (summary.json, timeseries.csv, particles.xmf for ParaView)\n";
+      else
+        std::cout << "shoal: " << summary["fluid_cells"] << " fluid cells, " << summary["steps"] << " steps, "
+                  << summary["simulated_time_s"] << " s simulated in " << summary["wall_time_s"]
+                  << " s wall (" << summary["cell_steps_per_second"] << " cell-steps/s)\n"
+                  << "shoal: results in " << options.out_dir
+                  << "/ (summary.json, timeseries.csv, fields.xmf for ParaView)\n";
       return 0;
     }
   } catch (const shoal::core::SceneError& e) {

@@ -189,6 +189,7 @@ void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int
   const auto st = stencil_of<Level, Field>(L, periodic_);
   const int n2 = L.n[2];
   const int half2 = (n2 + 1) / 2;
+  const double omega = settings_.relaxation;
   for (int s = 0; s < sweeps; ++s)
     for (int pass = 0; pass < 2; ++pass) {
       const int color = (red_first ? pass : 1 - pass);
@@ -199,7 +200,7 @@ void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int
             const int k = 2 * kk + ((i + j + color) & 1);
             if (k >= n2) return;
             const double d = st.diag(i, j, k);
-            if (d > 0) x(i, j, k) = (b(i, j, k) + st.neighbours(x, i, j, k)) / d;
+            if (d > 0) x(i, j, k) += omega * ((b(i, j, k) + st.neighbours(x, i, j, k)) / d - x(i, j, k));
           });
     }
 }

@@ -25,7 +25,8 @@ struct PoissonSettings {
   double tolerance = 1e-10;  // relative residual |b - A x| / |b|
   int max_iterations = 200;
   int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side
-  int coarse_sweeps = 40;
+  int coarse_sweeps = 8;
+  double relaxation = 1.0;  // SOR factor of the red-black sweeps (symmetric either way)
   bool multigrid = true;  // false: Jacobi-preconditioned CG (for comparison)
 };
 

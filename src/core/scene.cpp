@@ -68,6 +68,8 @@ Scene build(SceneReader& reader, const std::string& file) {
   sc.gravity = domain.vec3("gravity", std::array<double, 3>{0, -9.81, 0});
   sc.domain_walls = domain.boolean("walls", true);
 
+  sc.has_particles = root.has("particles") || !root.has("fluid");
+  if (sc.has_particles) {
   // [particles]
   Section particles = root.table("particles");
   ParticleSpec& p = sc.particles;
@@ -254,10 +256,64 @@ Scene build(SceneReader& reader, const std::string& file) {
     rs.still_after = ro.real("still_after", 0.0, Range::non_negative());
   }
 
+  }
+
+  // [fluid] (optional)
+  if (root.has("fluid")) {
+    Section fl = root.table("fluid");
+    FluidSpec& f = sc.fluid;
+    f.enabled = true;
+    const auto cells = fl.vec3("cells", std::nullopt, false, Range::positive());
+    for (int a = 0; a < 3; ++a) {
+      f.cells[static_cast<std::size_t>(a)] = static_cast<int>(std::lround(cells[static_cast<std::size_t>(a)]));
+      if (std::fabs(cells[static_cast<std::size_t>(a)] - f.cells[static_cast<std::size_t>(a)]) > 1e-9)
+        fl.fail("cells", "cell counts must be whole numbers");
+    }
+    f.density = fl.real("density", 1000.0, Range::positive());
+    f.viscosity = fl.real("viscosity", 1.0e-3, Range::non_negative());
+    f.body_acceleration = fl.vec3("body_acceleration", std::array<double, 3>{0, 0, 0});
+    f.limiter = fl.string("limiter", std::string("van_leer"),
+                          {"van_leer", "minmod", "monotonized_central", "none", "first_order"});
+    f.cfl = fl.real("cfl", 0.5, Range::left_open(0, 1));
+    f.viscous_number = fl.real("viscous_number", 0.4, Range::left_open(0, 0.5));
+    f.max_dt = fl.real("max_dt", 0.0, Range::non_negative());
+    f.pressure_tolerance = fl.real("pressure_tolerance", 1e-8, Range::left_open(0, 1e-2));
+    f.pressure_max_iterations =
+        static_cast<int>(fl.integer("pressure_max_iterations", 200, Range::closed(1, 100000)));
+    f.initial = fl.string("initial", std::string("rest"), {"rest", "taylor_green"});
+    f.steady_rate = fl.real("steady_rate", 0.0, Range::non_negative());
+    f.field_interval = fl.real("field_interval", 0.0, Range::non_negative());
+    Section bnd = fl.table("boundary");
+    static const char* face_names[6] = {"x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi"};
+    for (int face = 0; face < 6; ++face) {
+      const int axis = face / 2;
+      FluidFaceSpec& fs = f.faces[static_cast<std::size_t>(face)];
+      const bool periodic = sc.periodic[static_cast<std::size_t>(axis)];
+      Section fsec = bnd.table(face_names[face]);
+      fs.kind = fsec.string("kind", std::string(periodic ? "periodic" : "wall"),
+                            {"wall", "slip", "inflow", "outlet", "periodic"});
+      if ((fs.kind == "periodic") != periodic)
+        fsec.fail("kind", std::string("periodic fluid faces go with domain.periodic (axis ") + "xyz"[axis] + ")");
+      fs.velocity = fsec.vec3("velocity", std::array<double, 3>{0, 0, 0});
+      const int n = f.cells[static_cast<std::size_t>(axis)];
+      if (periodic && n > 1 && n % 2)
+        fl.fail("cells", std::string("a periodic axis needs an even cell count (axis ") + "xyz"[axis] + ")");
+      if (!periodic && n < 2)
+        fl.fail("cells", std::string("a bounded axis needs at least two cells (axis ") + "xyz"[axis] + ")");
+    }
+  }
+  if (sc.has_particles && sc.fluid.enabled)
+    root.table("fluid").fail("", "[fluid] together with [particles] needs the CFD-DEM coupling, which is not "
+                                 "implemented yet; a scene has either [particles] (DEM) or [fluid] (fluid alone)");
+  if (!sc.has_particles) {
+    Section time = root.table("time");
+    sc.time.t_end = time.real("t_end", std::nullopt, Range::positive());
+  }
+
   // [output]
   Section out = root.table("output");
-  sc.output.interval = out.real("interval", t.t_end / 20, Range::non_negative());
-  sc.output.log_interval = out.real("log_interval", t.t_end / 200, Range::positive());
+  sc.output.interval = out.real("interval", sc.time.t_end / 20, Range::non_negative());
+  sc.output.log_interval = out.real("log_interval", sc.time.t_end / 200, Range::positive());
   sc.output.particles = out.boolean("particles", true);
   sc.output.progress = out.string("progress", std::string("auto"), {"auto", "always", "never"});
 

@@ -111,6 +111,27 @@ struct RunoutSpec {
   double still_after = 0;      // [s] ... but not before this time
 };
 
+/// [fluid]: the volume-averaged Navier-Stokes solver on a Cartesian grid over the domain
+/// (cfd::FluidSolver). A scene with [fluid] and no [particles] runs the fluid alone.
+struct FluidFaceSpec {
+  std::string kind = "wall";  // wall | slip | inflow | outlet | periodic
+  std::array<double, 3> velocity{};
+};
+struct FluidSpec {
+  bool enabled = false;
+  std::array<int, 3> cells{};
+  double density = 1000.0, viscosity = 1.0e-3;
+  std::array<FluidFaceSpec, 6> faces{};  // x_lo, x_hi, y_lo, y_hi, z_lo, z_hi
+  std::array<double, 3> body_acceleration{};
+  std::string limiter = "van_leer";
+  double cfl = 0.5, viscous_number = 0.4, max_dt = 0;
+  double pressure_tolerance = 1e-8;
+  int pressure_max_iterations = 200;
+  std::string initial = "rest";    // rest | taylor_green
+  double steady_rate = 0;          // stop once max |du/dt| falls below this [m/s^2] (0: off)
+  double field_interval = 0;       // between fields_*.h5 frames [s] (0: first and last only)
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -135,6 +156,8 @@ struct Scene {
   OutputSpec output;
   PreparationSpec preparation;
   RunoutSpec runout;
+  FluidSpec fluid;
+  bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 
   /// The axis most aligned with gravity (-1 without gravity).

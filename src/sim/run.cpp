@@ -145,6 +145,20 @@ nlohmann::json runtime_info() {
 
 nlohmann::json describe_scene(const core::Scene& scene) {
   nlohmann::json j;
+  if (!scene.has_particles) {
+    const auto& f = scene.fluid;
+    const double cells = double(f.cells[0]) * f.cells[1] * f.cells[2];
+    j["scene"] = scene.name;
+    j["n_particles"] = 0;
+    j["fluid_cells"] = cells;
+    j["fluid_spacing_m"] = {(scene.hi[0] - scene.lo[0]) / f.cells[0], (scene.hi[1] - scene.lo[1]) / f.cells[1],
+                            (scene.hi[2] - scene.lo[2]) / f.cells[2]};
+    // 17 ghosted staggered arrays plus the multigrid hierarchy (about 1/7 more).
+    j["memory_estimate_bytes"] = cells * 8.0 * (17 + 11 * 8.0 / 7.0);
+    j["physics"] = {{"fluid", true}, {"particles", false}, {"limiter", f.limiter}};
+    j["dt_source"] = "adaptive: fluid.cfl and fluid.viscous_number";
+    return j;
+  }
   const auto& p = scene.particles;
   const auto n = static_cast<std::size_t>(p.count);
   j["scene"] = scene.name;
@@ -164,7 +178,7 @@ nlohmann::json describe_scene(const core::Scene& scene) {
   physics["contact"] = scene.contact.model + " (damping " + scene.contact.damping + ")";
   physics["gravity"] = scene.gravity;
   physics["rolling_resistance"] = scene.contact.rolling_friction > 0;
-  physics["fluid"] = false;
+  physics["fluid"] = scene.fluid.enabled;
   physics["periodic"] = scene.periodic;
   nlohmann::json walls = nlohmann::json::array();
   for (const auto& w : scene.walls) {
@@ -193,6 +207,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
+  if (!scene.has_particles) return run_fluid_scene(scene, options);
 
   Kokkos::Timer setup_timer;
   const dem::HostParticles initial = dem::make_initial_particles(scene);

@@ -18,6 +18,10 @@ struct RunOptions {
 /// Runs the scene on Kokkos' default execution space; returns summary.json's content.
 nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options);
 
+/// The fluid-only path of run_scene ([fluid] without [particles]); out_dir exists and holds
+/// scene.resolved.toml already.
+nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& options);
+
 /// Estimates printed by `shoal check`: particle count, memory, derived steps.
 nlohmann::json describe_scene(const core::Scene& scene);
 

@@ -858,6 +858,110 @@ class PreparationTest(TempDirTest):
 
 
 
+FLUID_SCENE = """\
+[scene]
+name = "cli_fluid"
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [1.0, 1.0, 0.125]
+periodic = [false, false, true]
+gravity = [0.0, -9.81, 0.0]
+
+[fluid]
+cells = [16, 16, 1]
+density = 1.0
+viscosity = 0.01
+field_interval = 0.25
+
+[fluid.boundary.y_hi]
+velocity = [1.0, 0.0, 0.0]
+
+[time]
+t_end = 1.0
+
+[output]
+log_interval = 0.1
+"""
+
+
+class FluidRunTest(unittest.TestCase):
+    """A fluid-only scene ([fluid], no [particles]): a 16^2 lid-driven cavity for 1 s."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="shoal_cli_fluid_")
+        cls.scene = os.path.join(cls.tmp, "cavity.toml")
+        with open(cls.scene, "w") as f:
+            f.write(FLUID_SCENE)
+        cls.out = os.path.join(cls.tmp, "out")
+        cls.proc = shoal("run", cls.scene, "--out", cls.out, "--quiet")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def test_run_succeeds_and_reports_cells(self):
+        self.assertEqual(self.proc.returncode, 0, describe(self.proc))
+        self.assertIn("256 fluid cells", self.proc.stdout)
+
+    def test_summary(self):
+        with open(os.path.join(self.out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["fluid_cells"], 256)
+        self.assertAlmostEqual(s["simulated_time_s"], 1.0, places=9)
+        self.assertTrue(s["pressure_converged_every_step"])
+        self.assertLess(s["continuity_residual_max_per_s"], 1e-5)
+        self.assertGreater(s["kinetic_energy_final_J"], 0.0)
+
+    def test_fields_and_xdmf(self):
+        fields = sorted(glob.glob(os.path.join(self.out, "fields_*.h5")))
+        self.assertEqual(len(fields), 5)  # t = 0, 0.25, 0.5, 0.75 and the end
+        xmf = os.path.join(self.out, "fields.xmf")
+        self.assertEqual(xmf_referenced_files(xmf), [os.path.basename(f) for f in fields])
+        with h5py.File(fields[-1], "r") as h:
+            for name in ("velocity", "pressure", "pressure_excess", "volume_fraction", "vorticity_magnitude",
+                         "viscous_dissipation"):
+                self.assertIn(name, h)
+            u = np.asarray(h["velocity"])
+            self.assertEqual(u.shape, (1, 16, 16, 3))
+            # The lid drags the top row to the right; the return flow below runs left.
+            self.assertGreater(u[0, 15, 8, 0], 0.2)
+            self.assertLess(u[0, 4, 8, 0], 0.0)
+            p = np.asarray(h["pressure"]) - np.asarray(h["pressure_excess"])
+            # total minus excess is hydrostatic: rho g (top - y), rho = 1
+            y = (np.arange(16) + 0.5) / 16
+            self.assertTrue(np.allclose(p[0, :, 3], 9.81 * (1.0 - y)))
+        q = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "tools", "check_xdmf.py"), xmf],
+                           capture_output=True, text=True, timeout=TIMEOUT_S)
+        self.assertEqual(q.returncode, 0, q.stdout + q.stderr)
+
+    def test_timeseries(self):
+        with open(os.path.join(self.out, "timeseries.csv")) as f:
+            rows = list(csv.DictReader(f))
+        self.assertGreaterEqual(len(rows), 10)
+        self.assertAlmostEqual(float(rows[-1]["time"]), 1.0, places=9)
+        self.assertTrue(all(float(r["pressure_residual"]) <= 1e-8 for r in rows))
+
+    def test_particles_and_fluid_together_is_a_clear_error(self):
+        scene = os.path.join(self.tmp, "both.toml")
+        with open(os.path.join(SOURCE_DIR, "cases", "demo", "settling_box.toml")) as f:
+            text = f.read()
+        with open(scene, "w") as f:
+            f.write(text + "\n[fluid]\ncells = [4, 4, 4]\n")
+        q = shoal("check", scene)
+        self.assertEqual(q.returncode, 2, describe(q))
+        self.assertIn("coupling", q.stderr)
+
+    def test_odd_periodic_cell_count_is_rejected(self):
+        scene = os.path.join(self.tmp, "odd.toml")
+        with open(scene, "w") as f:
+            f.write(FLUID_SCENE.replace("cells = [16, 16, 1]", "cells = [16, 16, 3]"))
+        q = shoal("check", scene)
+        self.assertEqual(q.returncode, 2, describe(q))
+        self.assertIn("even cell count", q.stderr)
+
+
 
 def main():
     global SHOAL, SOURCE_DIR

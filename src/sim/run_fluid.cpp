@@ -1,0 +1,202 @@
+// `shoal run` for a fluid-only scene ([fluid] without [particles]): the
+// volume-averaged Navier-Stokes solver alone, with the same results contract as
+// a particle run (scene.resolved.toml, summary.json, timeseries.csv, fields_*.h5 +
+// fields.xmf for ParaView).
+#include <Kokkos_Timer.hpp>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "cfd/fluid_solver.hpp"
+#include "core/progress.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_io.hpp"
+#include "io/xdmf.hpp"
+#include "sim/run.hpp"
+
+namespace shoal::sim {
+
+namespace {
+volatile std::sig_atomic_t g_fluid_stop = 0;
+extern "C" void on_fluid_stop(int sig) { g_fluid_stop = sig; }
+
+fluid::Limiter limiter_from(const std::string& name) {
+  if (name == "minmod") return fluid::Limiter::minmod;
+  if (name == "monotonized_central") return fluid::Limiter::monotonized_central;
+  if (name == "none") return fluid::Limiter::none;
+  if (name == "first_order") return fluid::Limiter::first_order;
+  return fluid::Limiter::van_leer;
+}
+}  // namespace
+
+cfd::Grid fluid_grid(const core::Scene& scene) {
+  cfd::Grid g;
+  for (int a = 0; a < 3; ++a) {
+    g.n[a] = scene.fluid.cells[a];
+    g.lo[a] = scene.lo[a];
+    g.h[a] = (scene.hi[a] - scene.lo[a]) / g.n[a];
+  }
+  for (int f = 0; f < 6; ++f) {
+    g.bc[f].kind = cfd::parse_face_kind(scene.fluid.faces[f].kind);
+    g.bc[f].velocity = scene.fluid.faces[f].velocity;
+  }
+  return g;
+}
+
+cfd::FluidSettings fluid_settings(const core::Scene& scene) {
+  const auto& f = scene.fluid;
+  cfd::FluidSettings s;
+  s.density = f.density;
+  s.viscosity = f.viscosity;
+  s.gravity = scene.gravity;
+  s.body_acceleration = f.body_acceleration;
+  s.limiter = limiter_from(f.limiter);
+  s.cfl = f.cfl;
+  s.viscous_number = f.viscous_number;
+  if (f.max_dt > 0) s.max_dt = f.max_dt;
+  s.poisson.tolerance = f.pressure_tolerance;
+  s.poisson.max_iterations = f.pressure_max_iterations;
+  return s;
+}
+
+nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& options) {
+  using ExecSpace = Kokkos::DefaultExecutionSpace;
+  namespace fs = std::filesystem;
+  const fs::path out(options.out_dir);
+  Kokkos::Timer setup_timer;
+  const cfd::Grid grid = fluid_grid(scene);
+  cfd::FluidSolver<ExecSpace> solver(ExecSpace(), grid, fluid_settings(scene));
+  if (scene.fluid.initial == "taylor_green") {
+    // u = U sin(kx x) cos(ky y), v = -U (kx/ky) cos(kx x) sin(ky y) over one period of the box.
+    const double kx = 2 * shoal::pi / (scene.hi[0] - scene.lo[0]), ky = 2 * shoal::pi / (scene.hi[1] - scene.lo[1]);
+    const double x0 = scene.lo[0], y0 = scene.lo[1];
+    solver.set_velocity([=](int axis, double x, double y, double) {
+      if (axis == 0) return std::sin(kx * (x - x0)) * std::cos(ky * (y - y0));
+      if (axis == 1) return -(kx / ky) * std::cos(kx * (x - x0)) * std::sin(ky * (y - y0));
+      return 0.0;
+    });
+  }
+  const double setup_s = setup_timer.seconds();
+
+  std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
+  if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
+  csv << "time,step,dt,kinetic_energy,pressure_iterations,pressure_residual,continuity_residual,max_du_dt\n";
+  csv << std::setprecision(10);
+
+  io::XdmfGridSeries xdmf((out / "fields.xmf").string());
+  int frames = 0;
+  double output_s = 0;
+  auto write_fields = [&]() {
+    Kokkos::Timer t;
+    char name[64];
+    std::snprintf(name, sizeof name, "fields_%06d.h5", frames++);
+    const io::GridFrame frame = solver.grid_frame();
+    io::write_grid_frame((out / name).string(), frame);
+    xdmf.add(name, frame);
+    xdmf.write();
+    output_s += t.seconds();
+  };
+  // Host copy of u for the steady-state rate (a separate allocation: a host mirror would alias).
+  using HostField = Kokkos::View<double***, Kokkos::LayoutRight, Kokkos::HostSpace>;
+  const auto ext = solver.velocity(0).layout();
+  std::array<HostField, 3> previous;
+  for (int d = 0; d < 3; ++d) {
+    previous[d] = HostField("previous", ext.dimension[0], ext.dimension[1], ext.dimension[2]);
+    Kokkos::deep_copy(previous[d], solver.velocity(d));
+  }
+  double t_previous = 0, rate = std::numeric_limits<double>::infinity();
+  auto velocity_rate = [&]() {
+    double change = 0;
+    for (int d = 0; d < 3; ++d) {
+      HostField now("now", ext.dimension[0], ext.dimension[1], ext.dimension[2]);
+      Kokkos::deep_copy(now, solver.velocity(d));
+      for (std::size_t i = 0; i < now.size(); ++i) change = std::max(change, std::fabs(now.data()[i] - previous[d].data()[i]));
+      Kokkos::deep_copy(previous[d], now);
+    }
+    const double r = change / std::max(solver.time() - t_previous, 1e-300);
+    t_previous = solver.time();
+    return r;
+  };
+
+  write_fields();
+  const double t_end = scene.time.t_end;
+  const double log_interval = scene.output.log_interval;
+  const double field_interval = scene.fluid.field_interval;
+  double next_log = log_interval, next_field = field_interval > 0 ? field_interval : t_end * 2;
+  g_fluid_stop = 0;
+  auto previous_int = std::signal(SIGINT, on_fluid_stop);
+  auto previous_term = std::signal(SIGTERM, on_fluid_stop);
+  core::Progress progress(options.quiet ? "never" : scene.output.progress, t_end);
+  std::string stopped_by = "t_end";
+  long iterations = 0;
+  double worst_continuity = 0, last_residual = 0;
+  bool all_converged = true;
+  Kokkos::Timer run_timer;
+  while (solver.time() < t_end * (1 - 1e-12)) {
+    const double dt = std::min(solver.stable_dt(), t_end - solver.time());
+    const cfd::FluidStepInfo info = solver.step(dt);
+    iterations += info.pressure_iterations;
+    worst_continuity = std::max(worst_continuity, info.continuity_residual);
+    last_residual = info.pressure_residual;
+    all_converged = all_converged && info.converged;
+    if (!info.converged && !options.quiet)
+      std::fprintf(stderr, "[shoal] warning: pressure solve stopped at relative residual %.2e (step %ld)\n",
+                   info.pressure_residual, solver.steps());
+    const bool last_step = solver.time() >= t_end * (1 - 1e-12);
+    if (solver.time() >= next_log || last_step) {
+      Kokkos::Timer t;
+      rate = velocity_rate();
+      csv << solver.time() << ',' << solver.steps() << ',' << dt << ',' << solver.kinetic_energy() << ','
+          << info.pressure_iterations << ',' << info.pressure_residual << ',' << info.continuity_residual << ','
+          << rate << '\n';
+      csv.flush();
+      output_s += t.seconds();
+      next_log += log_interval;
+      if (scene.fluid.steady_rate > 0 && rate < scene.fluid.steady_rate) stopped_by = "steady";
+    }
+    if (solver.time() >= next_field && !last_step) {
+      write_fields();
+      next_field += field_interval;
+    }
+    progress.update(solver.time(), solver.steps());
+    if (g_fluid_stop) stopped_by = "interrupted";
+    if (stopped_by != "t_end") break;
+  }
+  const double run_s = run_timer.seconds();
+  std::signal(SIGINT, previous_int);
+  std::signal(SIGTERM, previous_term);
+  write_fields();
+  progress.finish(solver.time(), solver.steps(), stopped_by);
+
+  const double stepping_s = std::max(run_s - output_s, 1e-12);
+  nlohmann::json j = runtime_info();
+  j["scene"] = scene.name;
+  j["scene_file"] = scene.file;
+  j["backend"] = ExecSpace::name();
+  j["fluid_cells"] = grid.cells();
+  j["grid"] = {{"cells", grid.n}, {"spacing_m", grid.h}, {"origin_m", grid.lo}};
+  j["steps"] = solver.steps();
+  j["simulated_time_s"] = solver.time();
+  j["wall_time_s"] = setup_s + run_s;
+  j["setup_time_s"] = setup_s;
+  j["stepping_time_s"] = stepping_s;
+  j["output_time_s"] = output_s;
+  j["cell_steps_per_second"] = double(grid.cells()) * double(solver.steps()) / stepping_s;
+  j["pressure_iterations_per_step"] = solver.steps() > 0 ? double(iterations) / double(solver.steps()) : 0.0;
+  j["pressure_converged_every_step"] = all_converged;
+  j["pressure_residual_last"] = last_residual;
+  j["continuity_residual_max_per_s"] = worst_continuity;
+  j["kinetic_energy_final_J"] = solver.kinetic_energy();
+  j["max_du_dt_final"] = rate;
+  j["stopped_by"] = stopped_by;
+  j["frames"] = frames;
+  io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
+  return j;
+}
+
+}  // namespace shoal::sim
