@@ -18,7 +18,7 @@ struct Stencil {
   bool p0, p1, p2;
 
   /// sum over faces of beta_f x_nb(f), neighbour 0 outside a non-periodic boundary
-  KOKKOS_INLINE_FUNCTION double neighbours(const Field& x, int i, int j, int k) const {
+  KOKKOS_FORCEINLINE_FUNCTION double neighbours(const Field& x, int i, int j, int k) const {
     double s = 0;
     if (i > 0) s += bx(i, j, k) * x(i - 1, j, k);
     else if (p0) s += bx(i, j, k) * x(n0 - 1, j, k);
@@ -67,10 +67,15 @@ PoissonSolver<ExecSpace>::PoissonSolver(ExecSpace space, std::array<int, 3> n, s
       L.b = Field(tag + "::b", nl[0], nl[1], nl[2]);
     }
     // Which axes to coarsen: even counts, spacing within 1.5x of the finest eligible.
+    // A periodic axis must stay even (or become one cell): red-black colouring across the wrap.
+    auto eligible = [&](int d) {
+      if (nl[d] < 2 || nl[d] % 2) return false;
+      return !periodic[d] || (nl[d] / 2) % 2 == 0 || nl[d] / 2 == 1;
+    };
     double hmin = 1e300;
     bool any = false;
     for (int d = 0; d < 3; ++d)
-      if (nl[d] >= 2 && nl[d] % 2 == 0) {
+      if (eligible(d)) {
         hmin = std::min(hmin, hl[d]);
         any = true;
       }
@@ -80,7 +85,7 @@ PoissonSolver<ExecSpace>::PoissonSolver(ExecSpace space, std::array<int, 3> n, s
       break;
     }
     for (int d = 0; d < 3; ++d)
-      if (nl[d] >= 2 && nl[d] % 2 == 0 && hl[d] <= 1.5 * hmin) L.factor[d] = 2;
+      if (eligible(d) && hl[d] <= 1.5 * hmin) L.factor[d] = 2;
     levels_.push_back(L);
     for (int d = 0; d < 3; ++d) {
       nl[d] /= L.factor[d];
@@ -172,19 +177,25 @@ void PoissonSolver<ExecSpace>::apply(const Field& x, const Field& y) const {
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r) const {
+void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
   Kokkos::parallel_for(
       "shoal::cfd::poisson::residual",
       Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
       KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        // Right after an exact (omega = 1) Gauss-Seidel pass over one colour its residual is zero.
+        if (only_color >= 0 && ((i + j + k + only_color) & 1)) {
+          r(i, j, k) = 0;
+          return;
+        }
         r(i, j, k) = b(i, j, k) - (st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k));
       });
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first) {
+void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first,
+                                      bool zero_guess) {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
   const int n2 = L.n[2];
@@ -193,6 +204,10 @@ void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int
   for (int s = 0; s < sweeps; ++s)
     for (int pass = 0; pass < 2; ++pass) {
       const int color = (red_first ? pass : 1 - pass);
+      // From a zero guess the first colour sees zero neighbours and no old value,
+      // the second only neighbours of the first colour: x need not be cleared first.
+      const bool first = zero_guess && s == 0 && pass == 0;
+      const bool second = zero_guess && s == 0 && pass == 1;
       Kokkos::parallel_for(
           "shoal::cfd::poisson::gauss_seidel",
           Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], half2}),
@@ -200,14 +215,23 @@ void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int
             const int k = 2 * kk + ((i + j + color) & 1);
             if (k >= n2) return;
             const double d = st.diag(i, j, k);
-            if (d > 0) x(i, j, k) += omega * ((b(i, j, k) + st.neighbours(x, i, j, k)) / d - x(i, j, k));
+            if (!(d > 0)) {
+              if (first || second) x(i, j, k) = 0;
+              return;
+            }
+            if (first) {
+              x(i, j, k) = omega * b(i, j, k) / d;
+            } else {
+              const double old = second ? 0.0 : x(i, j, k);
+              x(i, j, k) = old + omega * ((b(i, j, k) + st.neighbours(x, i, j, k)) / d - old);
+            }
           });
     }
 }
 
 template <class ExecSpace>
 void PoissonSolver<ExecSpace>::smooth_once(const Field& x, const Field& b) {
-  smooth(0, x, b, 1, true);
+  smooth(0, x, b, 1, true, false);
 }
 
 namespace {
@@ -320,19 +344,27 @@ void PoissonSolver<ExecSpace>::prolong_add(int l) {
 template <class ExecSpace>
 void PoissonSolver<ExecSpace>::vcycle(int l) {
   Level& L = levels_[l];
-  Kokkos::deep_copy(space_, L.x, 0.0);
   if (l + 1 == int(levels_.size())) {
     // Coarsest level: symmetric sweeps until nearly exact.
-    for (int s = 0; s < settings_.coarse_sweeps; ++s) smooth(l, L.x, L.b, 1, s % 2 == 0);
-    if (settings_.coarse_sweeps % 2) smooth(l, L.x, L.b, 1, false);
+    // (at least four sweeps per cell across: a coarsest level left large by odd counts needs them)
+    const int across = std::max(L.n[0], std::max(L.n[1], L.n[2]));
+    int sweeps = std::max(settings_.coarse_sweeps, 4 * across);
+    sweeps += sweeps % 2;
+    for (int s = 0; s < sweeps; ++s) smooth(l, L.x, L.b, 1, s % 2 == 0, s == 0);
     return;
   }
-  smooth(l, L.x, L.b, settings_.pre_smooth, true);
-  residual(l, L.x, L.b, L.r);
+  if (settings_.pre_smooth > 0) {
+    smooth(l, L.x, L.b, settings_.pre_smooth, true, true);
+  } else {
+    Kokkos::deep_copy(space_, L.x, 0.0);
+  }
+  // Red first then black: the black residual vanishes when the sweep is exact.
+  const bool exact_sweep = settings_.pre_smooth > 0 && settings_.relaxation == 1.0;
+  residual(l, L.x, L.b, L.r, exact_sweep ? 0 : -1);
   restrict_to(l);
   vcycle(l + 1);
   prolong_add(l);
-  smooth(l, L.x, L.b, settings_.post_smooth, false);
+  smooth(l, L.x, L.b, settings_.post_smooth, false, false);
 }
 
 template <class ExecSpace>
@@ -382,7 +414,7 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
     result.converged = true;
     return result;
   }
-  residual(0, x, b, r_);
+  residual(0, x, b, r_, -1);
   double rnorm = std::sqrt(blas::dot(fr, fr));
   result.relative_residual = rnorm / bnorm;
   if (result.relative_residual <= settings_.tolerance) {

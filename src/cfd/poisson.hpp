@@ -80,8 +80,9 @@ class PoissonSolver {
 
  private:
   void vcycle(int l);
-  void smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first);
-  void residual(int l, const Field& x, const Field& b, const Field& r) const;
+  void smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first, bool zero_guess);
+  /// r = b - A x; only_color >= 0 computes that colour and writes 0 on the other.
+  void residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const;
   void restrict_to(int l);   // r of level l -> b of level l+1
   void prolong_add(int l);   // x of level l+1 added into x of level l
   void remove_mean(const Field& f) const;

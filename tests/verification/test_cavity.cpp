@@ -11,6 +11,7 @@
 
 #include "cfd/fluid_solver.hpp"
 #include "harness/exec_space.hpp"
+#include "harness/record.hpp"
 
 namespace {
 
@@ -80,6 +81,7 @@ CavityResult cavity(int n, double reynolds, const std::vector<double>& ghia_u, c
   s.density = 1.0;
   s.viscosity = 1.0 / reynolds;
   s.poisson.tolerance = 1e-8;
+  s.cfl = 0.8;  // only the steady state is compared: the largest stable step
   Solver solver(ExecSpace(), g, s);
   if (start_from && start_from->n > 0) {
     const Coarse& c = *start_from;
@@ -125,6 +127,16 @@ CavityResult cavity(int n, double reynolds, const std::vector<double>& ghia_u, c
   std::vector<double> ucol(n), vrow(n);
   for (int j = 0; j < n; ++j) ucol[j] = u(n / 2 + G, j + G, G);  // face x = 0.5, cells along y
   for (int i = 0; i < n; ++i) vrow[i] = v(i + G, n / 2 + G, G);  // face y = 0.5, cells along x
+  if (n == 128) {
+    const std::string table = "cavity_re" + std::to_string(int(reynolds));
+    const char* header = "line,coordinate,shoal,ghia";
+    for (int j = 0; j < n; ++j) shoal::test::record(table, header, shoal::test::row("u_vertical,%.6f,%.6f,", (j + 0.5) / n, ucol[j]));
+    for (int i = 0; i < n; ++i) shoal::test::record(table, header, shoal::test::row("v_horizontal,%.6f,%.6f,", (i + 0.5) / n, vrow[i]));
+    for (std::size_t p = 0; p < kGhiaY.size(); ++p)
+      shoal::test::record(table, header, shoal::test::row("u_vertical,%.4f,,%.5f", kGhiaY[p], ghia_u[p]));
+    for (std::size_t p = 0; p < kGhiaX.size(); ++p)
+      shoal::test::record(table, header, shoal::test::row("v_horizontal,%.4f,,%.5f", kGhiaX[p], ghia_v[p]));
+  }
   for (std::size_t p = 0; p < kGhiaY.size(); ++p)
     r.u_error = std::max(r.u_error, std::fabs(sample(ucol, 0.0, 1.0, kGhiaY[p]) - ghia_u[p]));
   for (std::size_t p = 0; p < kGhiaX.size(); ++p)
@@ -140,7 +152,7 @@ CavityResult sequenced_cavity(double reynolds, const std::vector<double>& ghia_u
   Coarse a, b;
   cavity(32, reynolds, ghia_u, ghia_v, t_max, 1e-3, nullptr, &a);
   cavity(64, reynolds, ghia_u, ghia_v, t_max, 1e-3, &a, &b);
-  return cavity(128, reynolds, ghia_u, ghia_v, t_max, 1e-4, &b, nullptr);
+  return cavity(128, reynolds, ghia_u, ghia_v, t_max, 3e-4, &b, nullptr);
 }
 
 // The 128^2 runs take minutes on one core: they run on the parallel backends only.

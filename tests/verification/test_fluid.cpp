@@ -9,6 +9,7 @@
 
 #include "cfd/fluid_solver.hpp"
 #include "harness/exec_space.hpp"
+#include "harness/record.hpp"
 
 namespace {
 
@@ -61,6 +62,8 @@ double poiseuille_error(int n) {
 TEST(Fluid, PlanePoiseuilleIsSecondOrderAndWithin1e3At32Cells) {
   const double e16 = poiseuille_error(16), e32 = poiseuille_error(32), e64 = poiseuille_error(64);
   std::printf("  Poiseuille max error / u_max: 16 %.3e, 32 %.3e, 64 %.3e\n", e16, e32, e64);
+  for (auto [n, e] : {std::pair<int, double>{16, e16}, {32, e32}, {64, e64}})
+    shoal::test::record("poiseuille", "n,max_error_over_umax", shoal::test::row("%d,%.6e", n, e));
   EXPECT_LT(e32, 1e-3);
   EXPECT_NEAR(std::log2(e16 / e32), 2.0, 0.1);
   EXPECT_NEAR(std::log2(e32 / e64), 2.0, 0.1);
@@ -115,6 +118,10 @@ TEST(Fluid, TaylorGreenConvergesAtSecondOrderInSpaceAndTime) {
     std::printf("  Taylor-Green (limiter %d) velocity error 16/32/64: %.3e %.3e %.3e; decay-rate error %.3e %.3e %.3e\n",
                 int(limiter), a.velocity_error, b.velocity_error, c.velocity_error, a.decay_rate_error,
                 b.decay_rate_error, c.decay_rate_error);
+    const char* name = limiter == shoal::fluid::Limiter::van_leer ? "van_leer" : "none";
+    for (auto [n, r] : {std::pair<int, const TaylorGreen*>{16, &a}, {32, &b}, {64, &c}})
+      shoal::test::record("taylor_green", "limiter,n,velocity_error,decay_rate_error",
+                          shoal::test::row("%s,%d,%.6e,%.6e", name, n, r->velocity_error, r->decay_rate_error));
     EXPECT_GT(std::log2(b.velocity_error / c.velocity_error), 1.8);
     EXPECT_GT(std::log2(b.decay_rate_error / c.decay_rate_error), 1.8);
     EXPECT_LT(c.decay_rate_error, 0.01);
@@ -133,6 +140,8 @@ TEST(Fluid, TaylorGreenTimeErrorIsSecondOrder) {
   }
   std::printf("  Taylor-Green time refinement: |u(dt)-u(dt/2)| %.3e, |u(dt/2)-u(dt/4)| %.3e (dt = 0.05), order %.2f\n", dab, dbc,
               std::log2(dab / dbc));
+  shoal::test::record("taylor_green_time", "dt,difference_to_half_step",
+                      shoal::test::row("0.05,%.6e\n0.025,%.6e", dab, dbc));
   EXPECT_NEAR(std::log2(dab / dbc), 2.0, 0.25);
 }
 

@@ -9,6 +9,7 @@
 
 #include "cfd/poisson.hpp"
 #include "harness/exec_space.hpp"
+#include "harness/record.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 namespace {
@@ -104,6 +105,8 @@ TEST(Poisson, ManufacturedVariableCoefficientIsSecondOrder) {
     const Outcome o = run(variable_walls(n));
     ASSERT_TRUE(o.solve.converged) << n;
     std::printf("  variable eps, walls, %d^3: max error %.3e, %d iterations\n", n, o.max_error, o.solve.iterations);
+    shoal::test::record("poisson_convergence", "case,n,h,max_error,iterations",
+                        shoal::test::row("variable_eps_walls,%d,%.6e,%.6e,%d", n, 1.0 / n, o.max_error, o.solve.iterations));
     if (previous > 0) {
       const double order = std::log2(previous / o.max_error);
       EXPECT_GT(order, 1.85) << "n = " << n;
@@ -131,8 +134,12 @@ TEST(Poisson, PeriodicAnisotropicIsSecondOrder) {
     };
     const Outcome o = run(pb);
     ASSERT_TRUE(o.solve.converged);
+    EXPECT_LE(o.solve.iterations, 20) << "semi-coarsening of anisotropic cells should keep MG-CG fast";
     std::printf("  anisotropic periodic %dx%dx%d: max error %.3e, %d iterations\n", pb.n[0], pb.n[1], pb.n[2],
                 o.max_error, o.solve.iterations);
+    shoal::test::record("poisson_convergence", "case,n,h,max_error,iterations",
+                        shoal::test::row("anisotropic_periodic,%d,%.6e,%.6e,%d", pb.n[0], 1.0 / pb.n[0], o.max_error,
+                                         o.solve.iterations));
     if (previous > 0) {
       EXPECT_GT(std::log2(previous / o.max_error), 1.85);
     }
@@ -197,6 +204,8 @@ TEST(Poisson, MultigridIterationsDoNotGrowWithTheGrid) {
     ASSERT_TRUE(o.solve.converged) << n;
     EXPECT_LE(o.solve.relative_residual, 1e-10);
     std::printf("  %d^3: %d MG-CG iterations to %.1e\n", n, o.solve.iterations, o.solve.relative_residual);
+    shoal::test::record("poisson_iterations", "n,iterations,relative_residual",
+                        shoal::test::row("%d,%d,%.3e", n, o.solve.iterations, o.solve.relative_residual));
     if (n == 16) first = o.solve.iterations;
     last = o.solve.iterations;
     EXPECT_LE(o.solve.iterations, 20) << n;
@@ -212,6 +221,8 @@ TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
   const Outcome plain = run(variable_walls(32), jacobi);
   ASSERT_TRUE(plain.solve.converged);
   std::printf("  32^3: MG-CG %d vs Jacobi-CG %d iterations\n", mg.solve.iterations, plain.solve.iterations);
+  shoal::test::record("poisson_jacobi", "n,mg_cg_iterations,jacobi_cg_iterations",
+                      shoal::test::row("32,%d,%d", mg.solve.iterations, plain.solve.iterations));
   EXPECT_GT(plain.solve.iterations, 4 * mg.solve.iterations);
   EXPECT_NEAR(plain.max_error, mg.max_error, 1e-3 * mg.max_error + 1e-9);
 }
