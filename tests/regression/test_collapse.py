@@ -276,6 +276,11 @@ class ColumnCollapse(unittest.TestCase):
             self.assertLessEqual(c["height_Hf_over_Hi"], HF_BAND[1], kind)
 
     def test_loose_runs_out_at_least_as_far_as_dense(self):
+        # The study's dry result (4.01 loose vs 3.69 dense). Measured 2026-12-12 with these
+        # scenes, seeds 5-8: dense 2.3, 2.2, 2.7, 2.3; loose 1.9, 2.3, 2.1, 2.0 -- shoal's
+        # loose column compacts when the preparation aids are removed and runs out LESS
+        # (also on the 20 d column: 2.15 vs 2.60, docs/validation.md). This check is kept
+        # strict on purpose: it fails until that is understood, rather than being weakened.
         self.assertGreaterEqual(self.coll["loose"]["runout_Lf_over_Li"], self.coll["dense"]["runout_Lf_over_Li"])
 
 
