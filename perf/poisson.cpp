@@ -1,8 +1,10 @@
 // perf/poisson: time of one pressure solve (MG-preconditioned CG to a relative
 // residual of 1e-8, variable eps between 0.4 and 1, walls on every face) on n^3
 // grids, and the same solve expressed in fine-grid smoother sweeps (one red-black
-// Gauss-Seidel sweep over every cell = 1). CSV on stdout.
+// Gauss-Seidel sweep over every cell = 1); both timings are the minimum over
+// repeats. CSV on stdout.
 //   perf_poisson [n ...]        default: 32 64 128 256
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -62,9 +64,10 @@ int main(int argc, char** argv) {
                               std::cos(shoal::pi * (k + 0.5) * h) +
                           0.1 * std::sin(12.9898 * i + 78.233 * j + 37.719 * k);
       Kokkos::deep_copy(rhs0, hr);
+      // Minimum over repeats: on a shared machine the fastest run is the one least disturbed.
       const int repeats = n <= 64 ? 10 : (n <= 128 ? 3 : 1);
       shoal::cfd::PoissonResult res;
-      double solve_s = 0;
+      double solve_s = 1e300;
       for (int r = 0; r <= repeats; ++r) {  // first solve warms up
         Kokkos::deep_copy(x, 0.0);
         Kokkos::deep_copy(rhs, rhs0);
@@ -72,15 +75,18 @@ int main(int argc, char** argv) {
         const auto t0 = std::chrono::steady_clock::now();
         res = solver.solve(x, rhs);
         Kokkos::fence();
-        if (r > 0) solve_s += seconds_since(t0) / repeats;
+        if (r > 0) solve_s = std::min(solve_s, seconds_since(t0));
       }
       const int sweeps = n <= 64 ? 50 : 10;
       solver.smooth_once(x, rhs);
-      Kokkos::fence();
-      const auto t1 = std::chrono::steady_clock::now();
-      for (int s = 0; s < sweeps; ++s) solver.smooth_once(x, rhs);
-      Kokkos::fence();
-      const double sweep_s = seconds_since(t1) / sweeps;
+      double sweep_s = 1e300;
+      for (int r = 0; r < 3; ++r) {
+        Kokkos::fence();
+        const auto t1 = std::chrono::steady_clock::now();
+        for (int s = 0; s < sweeps; ++s) solver.smooth_once(x, rhs);
+        Kokkos::fence();
+        sweep_s = std::min(sweep_s, seconds_since(t1) / sweeps);
+      }
       const double cells = double(n) * n * n;
       std::printf("%s,%d,%d,%.0f,%d,%d,%.2e,%.5f,%.6f,%.1f,%.3e\n", Space::name(), Space::concurrency(), n, cells,
                   solver.levels(), res.iterations, res.relative_residual, solve_s, sweep_s, solve_s / sweep_s,

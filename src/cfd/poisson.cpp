@@ -177,6 +177,40 @@ void PoissonSolver<ExecSpace>::apply(const Field& x, const Field& y) const {
 }
 
 template <class ExecSpace>
+double PoissonSolver<ExecSpace>::apply_dot(const Field& x, const Field& y) const {
+  // y = A x and x . y in one pass (the CG step length needs both).
+  const Level& L = levels_[0];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  double sum = 0;
+  Kokkos::parallel_reduce(
+      "shoal::cfd::poisson::apply_dot",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+        const double v = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
+        y(i, j, k) = v;
+        acc += v * x(i, j, k);
+      },
+      sum);
+  return sum;
+}
+
+template <class ExecSpace>
+double PoissonSolver<ExecSpace>::update_residual(double alpha, const Field& q, const Field& r) const {
+  // r -= alpha q and |r|^2 in one pass.
+  const Flat fq(q.data(), q.size()), fr(r.data(), r.size());
+  double sum = 0;
+  Kokkos::parallel_reduce(
+      "shoal::cfd::poisson::update_residual", Kokkos::RangePolicy<ExecSpace>(space_, 0, fr.extent(0)),
+      KOKKOS_LAMBDA(const int i, double& acc) {
+        const double v = fr(i) - alpha * fq(i);
+        fr(i) = v;
+        acc += v * v;
+      },
+      sum);
+  return sum;
+}
+
+template <class ExecSpace>
 void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
@@ -406,7 +440,7 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   PoissonResult result;
   const std::size_t size = b.size();
   const Flat fx(x.data(), size), fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size),
-      fp(p_.data(), size), fq(q_.data(), size);
+      fp(p_.data(), size);
   if (singular_) remove_mean(b);
   const double bnorm = std::sqrt(blas::dot(fb, fb));
   if (!(bnorm > 0)) {
@@ -425,13 +459,13 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   Kokkos::deep_copy(space_, p_, z_);
   double rz = blas::dot(fr, fz);
   for (int it = 1; it <= settings_.max_iterations; ++it) {
-    apply(p_, q_);
-    const double pq = blas::dot(fp, fq);
+    // Stencil passes fused with the reductions they feed; the remaining vector
+    // updates and dot products go through Kokkos Kernels.
+    const double pq = apply_dot(p_, q_);
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;
     blas::axpby(alpha, fp, 1.0, fx);
-    blas::axpby(-alpha, fq, 1.0, fr);
-    rnorm = std::sqrt(blas::dot(fr, fr));
+    rnorm = std::sqrt(update_residual(alpha, q_, r_));
     result.iterations = it;
     result.relative_residual = rnorm / bnorm;
     if (result.relative_residual <= settings_.tolerance) {

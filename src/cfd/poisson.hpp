@@ -86,6 +86,8 @@ class PoissonSolver {
   void restrict_to(int l);   // r of level l -> b of level l+1
   void prolong_add(int l);   // x of level l+1 added into x of level l
   void remove_mean(const Field& f) const;
+  double apply_dot(const Field& x, const Field& y) const;                  // y = A x; returns x.y
+  double update_residual(double alpha, const Field& q, const Field& r) const;  // r -= alpha q; returns r.r
 
   ExecSpace space_;
   std::array<double, 3> h_;

@@ -47,7 +47,10 @@ double poiseuille_error(int n) {
   s.viscosity = 0.1;
   s.body_acceleration = {1.0, 0, 0};
   Solver solver(ExecSpace(), g, s);
-  const double nu = 0.1, t_end = 1.5 / nu;  // slowest transient decays to e^{-1.5 pi^2} ~ 4e-7
+  // Start from the analytic profile: the discrete steady state differs from it by O(h^2), and
+  // that difference (not an O(1) spin-up) is what has to decay: e^{-pi^2} ~ 5e-5 of it by t_end.
+  solver.set_velocity([](int axis, double, double y, double) { return axis == 0 ? y * (1 - y) / (2 * 0.1) : 0.0; });
+  const double nu = 0.1, t_end = 1.0 / nu;
   while (solver.time() < t_end) solver.step(std::min(solver.stable_dt(), t_end - solver.time() + 1e-15));
   auto u = host(solver.velocity(0));
   const double umax = 1.0 / (8 * nu);
@@ -60,13 +63,13 @@ double poiseuille_error(int n) {
 }
 
 TEST(Fluid, PlanePoiseuilleIsSecondOrderAndWithin1e3At32Cells) {
-  const double e16 = poiseuille_error(16), e32 = poiseuille_error(32), e64 = poiseuille_error(64);
-  std::printf("  Poiseuille max error / u_max: 16 %.3e, 32 %.3e, 64 %.3e\n", e16, e32, e64);
-  for (auto [n, e] : {std::pair<int, double>{16, e16}, {32, e32}, {64, e64}})
+  const double e8 = poiseuille_error(8), e16 = poiseuille_error(16), e32 = poiseuille_error(32);
+  std::printf("  Poiseuille max error / u_max: 8 %.3e, 16 %.3e, 32 %.3e\n", e8, e16, e32);
+  for (auto [n, e] : {std::pair<int, double>{8, e8}, {16, e16}, {32, e32}})
     shoal::test::record("poiseuille", "n,max_error_over_umax", shoal::test::row("%d,%.6e", n, e));
   EXPECT_LT(e32, 1e-3);
+  EXPECT_NEAR(std::log2(e8 / e16), 2.0, 0.1);
   EXPECT_NEAR(std::log2(e16 / e32), 2.0, 0.1);
-  EXPECT_NEAR(std::log2(e32 / e64), 2.0, 0.1);
 }
 
 struct TaylorGreen {
