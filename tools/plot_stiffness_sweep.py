@@ -8,7 +8,8 @@ Each RUN_DIR is a `shoal run` output of the same collapse scene at a different
 `particles.material.youngs_modulus` (read back from scene.resolved.toml). Draws
 L_f/L_i and H_f/H_i vs E (left) and wall time and steps vs E (right). With
 --table, prints a Markdown table (E, dt, steps, simulated time, wall time,
-threads, L_f/L_i, H_f/H_i, the front's mean and range over the last 0.1 s, and
+threads, L_f/L_i, H_f/H_i, the front's mean and range over the last 0.1 s, front
+and height at a common time (--at, default 0.3 s: runs capped by t_end), and
 L_f/L_i recomputed from the last frame with
 deposit thresholds of 0.25, 0.5 and 1 mean diameters, to show how much the
 front definition moves the number).
@@ -47,7 +48,7 @@ def front_from_frame(path, ro, domain_lo, domain_hi, threshold):
     return (lo + i * b - ro["origin_m"]) / ro["column_length_m"]
 
 
-def load(d):
+def load(d, at):
     with open(os.path.join(d, "summary.json")) as f:
         s = json.load(f)
     with open(os.path.join(d, "scene.resolved.toml"), "rb") as f:
@@ -73,7 +74,10 @@ def load(d):
     t_last = float(rows[-1]["time_s"])
     tail = [(float(r["front_position_m"]) - ro["origin_m"]) / ro["column_length_m"] for r in rows
             if float(r["time_s"]) >= t_last - 0.1]
-    return dict(E=E, dir=d, tail=(float(np.mean(tail)), min(tail), max(tail)), dt=s["dt_s"], steps=s["steps"], t=s["simulated_time_s"], wall=s["wall_time_s"],
+    near = min(rows, key=lambda r: abs(float(r["time_s"]) - at))
+    at_t = ((float(near["front_position_m"]) - ro["origin_m"]) / ro["column_length_m"],
+            float(near["deposit_height_m"]) / ro["column_height_m"])
+    return dict(E=E, dir=d, at=at_t, tail=(float(np.mean(tail)), min(tail), max(tail)), dt=s["dt_s"], steps=s["steps"], t=s["simulated_time_s"], wall=s["wall_time_s"],
                 threads=s["threads"], n=s["n_particles"], Lf=s["runout_Lf_over_Li"], Hf=s["height_Hf_over_Hi"],
                 stopped=s["stopped_by"], alt=alt)
 
@@ -83,8 +87,9 @@ def main():
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--out", default="docs/figures/stiffness_sweep.png")
     ap.add_argument("--table", action="store_true")
+    ap.add_argument("--at", type=float, default=0.3, help="also tabulate the front and height at this time [s]")
     args = ap.parse_args()
-    rows = sorted((load(d) for d in args.runs), key=lambda r: r["E"])
+    rows = sorted((load(d, args.at) for d in args.runs), key=lambda r: r["E"])
     E = np.array([r["E"] for r in rows])
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -97,7 +102,8 @@ def main():
     a1.set_xlabel("Young's modulus E [Pa]")
     a1.set_ylabel("final runout / height")
     a1.set_title("dry collapse, %d grains, aspect 0.8" % rows[0]["n"])
-    a1.legend(fontsize=8)
+    a1.set_ylim(0.6, 3.6)
+    a1.legend(fontsize=8, loc="center right")
     a2.loglog(E, [r["wall"] for r in rows], "o-", label="wall time [s]")
     a2.loglog(E, [r["steps"] / 1e3 for r in rows], "s--", label="steps / 1000 (to the stop)")
     a2.loglog(E, [1.0 / r["dt"] / 1e3 for r in rows], "^:",
@@ -111,13 +117,14 @@ def main():
     print(args.out)
     if args.table:
         print("| E [Pa] | dt [s] | steps | simulated [s] | wall [s] | threads | L_f/L_i | H_f/H_i |"
-              " L_f/L_i mean [min, max] over the last 0.1 s | L_f/L_i at threshold 0.25 / 0.5 / 1 d | stopped by |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
+              " L_f/L_i mean [min, max] over the last 0.1 s | L_f/L_i, H_f/H_i at t = %g s |"
+              " L_f/L_i at threshold 0.25 / 0.5 / 1 d | stopped by |" % args.at)
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
             alt = " / ".join("%.2f" % r["alt"][m] for m in (0.25, 0.5, 1.0)) if r["alt"] else "-"
-            print("| %.0e | %.3g | %d | %.3f | %.0f | %d | %.2f | %.2f | %.2f [%.2f, %.2f] | %s | %s |" % (
+            print("| %.0e | %.3g | %d | %.3f | %.0f | %d | %.2f | %.2f | %.2f [%.2f, %.2f] | %.2f, %.2f | %s | %s |" % (
                 r["E"], r["dt"], r["steps"], r["t"], r["wall"], r["threads"], r["Lf"], r["Hf"], r["tail"][0],
-                r["tail"][1], r["tail"][2], alt, r["stopped"]))
+                r["tail"][1], r["tail"][2], r["at"][0], r["at"][1], alt, r["stopped"]))
     return 0
 
 

@@ -221,8 +221,12 @@ class ColumnCollapse(unittest.TestCase):
             self.assertTrue(pr["completed"], kind)
             self.assertEqual(self.prep[kind]["stopped_by"], "prepared", kind)
             self.assertGreater(pr["trimmed_grains"], 0, kind)  # the pour overfilled the column, then was cut
-            # a random packing of frictional spheres, with wall deficits (a 6 d wide column)
-            self.assertGreater(pr["packing_fraction"], 0.45, kind)
+            # a random packing, not a crystal and not a half-empty box: below random close
+            # packing (0.64); above 0.33 nominal and in the bulk (measured: dense 0.532-0.537,
+            # loose with aids 0.38-0.40 nominal in so narrow a column; a lattice that landed
+            # in stacked columns once gave 0.36 nominal with a 0.20 bulk)
+            self.assertGreater(pr["packing_fraction"], 0.33, kind)
+            self.assertGreater(pr["packing_fraction_bulk"], 0.33, kind)
             self.assertLess(pr["packing_fraction"], 0.64, kind)
             self.assertLessEqual(self.start[kind][0][:, 1].max(), 8e-3 + 1e-12, kind)  # trimmed at H_i
 
