@@ -50,7 +50,7 @@ configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/versi
 file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/dem/*.cpp
      ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp
-     ${CMAKE_SOURCE_DIR}/src/cfd/*.cpp
+     ${CMAKE_SOURCE_DIR}/src/cfd/*.cpp ${CMAKE_SOURCE_DIR}/src/coupling/*.cpp
      ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
 add_library(shoal_core ${SHOAL_CORE_SOURCES})
 # The scene parser is plain host C++ (toml++, no Kokkos). With a CUDA Kokkos the

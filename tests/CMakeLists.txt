@@ -72,3 +72,14 @@ add_test(NAME regression.cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_cli.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 set_tests_properties(regression.cli PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT "${SHOAL_TEST_ENV}")
+
+# Scenes end to end: column preparation + dry collapse (issue 4), CFD-DEM settling grain (issue 6).
+add_test(NAME regression.collapse
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_collapse.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT "${SHOAL_TEST_ENV}")
+add_test(NAME regression.coupling
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_coupling.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.coupling PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")

@@ -140,6 +140,18 @@ FluidSolver<ExecSpace>::FluidSolver(ExecSpace space, const Grid& grid, const Flu
 }
 
 template <class ExecSpace>
+void FluidSolver<ExecSpace>::enable_drag() {
+  if (drag_enabled_) return;
+  const int e0 = grid_.n[0] + 2 * G + 1, e1 = grid_.n[1] + 2 * G + 1, e2 = grid_.n[2] + 2 * G + 1;
+  const char* names = "uvw";
+  for (int d = 0; d < 3; ++d) {
+    drag_beta_[d] = Field(std::string("shoal::cfd::drag_beta_") + names[d], e0, e1, e2);
+    drag_beta_v_[d] = Field(std::string("shoal::cfd::drag_beta_v_") + names[d], e0, e1, e2);
+  }
+  drag_enabled_ = true;
+}
+
+template <class ExecSpace>
 void FluidSolver<ExecSpace>::active_range(int axis, std::array<int, 3>& lo, std::array<int, 3>& hi) const {
   for (int a = 0; a < 3; ++a) {
     lo[a] = G;
@@ -260,14 +272,19 @@ void FluidSolver<ExecSpace>::set_volume_fraction(const std::function<double(doub
 }
 
 template <class ExecSpace>
-void FluidSolver<ExecSpace>::update_pressure_coefficients() {
+void FluidSolver<ExecSpace>::update_pressure_coefficients(double dt, double drag_weight) {
   // beta / h^2 = eps_face / (rho h^2) on interior and periodic faces; at a wall,
   // slip or inflow face 0 (Neumann: the normal velocity is given); at an outlet
-  // 2 eps / (rho h^2) (p' = 0 half a cell away).
+  // 2 eps / (rho h^2) (p' = 0 half a cell away). With implicit drag the pressure
+  // gradient moves the face velocity by eps/(eps + c dt beta/rho) of the drag-free
+  // amount, so the coefficient is eps^2 / ((eps + c dt beta/rho) rho h^2).
   const Field eps = eps_next_;
   const double inv_rho = 1.0 / settings_.density;
+  const bool drag = drag_enabled_ && drag_weight > 0;
+  const double cdt = drag_weight * dt * inv_rho;
   for (int a = 0; a < 3; ++a) {
     Field b = poisson_->coefficient(a);
+    const Field beta = drag ? drag_beta_[a] : Field();
     const int n = grid_.n[a];
     const double scale = inv_rho / (grid_.h[a] * grid_.h[a]);
     const int klo = int(grid_.bc[2 * a].kind), khi = int(grid_.bc[2 * a + 1].kind);
@@ -281,11 +298,16 @@ void FluidSolver<ExecSpace>::update_pressure_coefficients() {
           const double e_hi = eps(ci, cj, ck);
           const double e_lo = shifted(eps, ci, cj, ck, a, -1);
           // Ghost cells hold the periodic images, so a wrap face averages like an interior one.
-          double value = 0.5 * (e_hi + e_lo) * scale;
-          if (f == 0 && klo != int(FaceKind::periodic))
-            value = klo == int(FaceKind::outlet) ? 2 * e_hi * scale : 0.0;
-          else if (f == n && khi != int(FaceKind::periodic))
-            value = khi == int(FaceKind::outlet) ? 2 * e_lo * scale : 0.0;
+          double e_face = 0.5 * (e_hi + e_lo), factor = 1;
+          if (f == 0 && klo != int(FaceKind::periodic)) {
+            e_face = klo == int(FaceKind::outlet) ? e_hi : 0.0;
+            factor = 2;
+          } else if (f == n && khi != int(FaceKind::periodic)) {
+            e_face = khi == int(FaceKind::outlet) ? e_lo : 0.0;
+            factor = 2;
+          }
+          double value = factor * e_face * scale;
+          if (drag && value > 0) value *= e_face / (e_face + cdt * beta(ci, cj, ck));
           b(i, j, k) = value;
         });
   }
@@ -307,7 +329,7 @@ void FluidSolver<ExecSpace>::momentum_rhs(int axis, const Field& eps, const Fiel
 }
 
 template <class ExecSpace>
-PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step) {
+PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step, double drag_weight) {
   // A p' = -(div(eps u*) + (eps_next - eps)/dt) / dt_stage, then u -= dt_stage/rho grad p'.
   const Field u = vel_[0], v = vel_[1], w = vel_[2], eps = eps_, epsn = eps_next_, rhs = pressure_rhs_;
   const double ih0 = 1 / grid_.h[0], ih1 = 1 / grid_.h[1], ih2 = 1 / grid_.h[2];
@@ -333,6 +355,10 @@ PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step) {
     const int n = grid_.n[a];
     const double coef = dt_stage * inv_rho / grid_.h[a];
     const bool periodic = grid_.periodic(a);
+    const bool drag = drag_enabled_ && drag_weight > 0;
+    const Field beta = drag ? drag_beta_[a] : Field();
+    const Field epsn_face = eps_next_;
+    const double cdt = drag_weight * dt_step * inv_rho;
     Kokkos::parallel_for(
         "shoal::cfd::correct_velocity",
         Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
@@ -358,7 +384,12 @@ PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step) {
             p_hi = p(c[0], c[1], c[2]);
             p_lo = p(m[0], m[1], m[2]);
           }
-          q(i, j, k) -= coef * (p_hi - p_lo);
+          double damping = 1;
+          if (drag) {
+            const double e = 0.5 * (epsn_face(i, j, k) + shifted(epsn_face, i, j, k, a, -1));
+            damping = e / (e + cdt * beta(i, j, k));
+          }
+          q(i, j, k) -= coef * damping * (p_hi - p_lo);
         });
   }
   fill_ghosts();
@@ -371,9 +402,12 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
   FluidStepInfo info;
   info.dt = dt;
   fill_ghosts(eps_next_, 3);
-  update_pressure_coefficients();
+  if (!drag_enabled_) update_pressure_coefficients();
   for (int d = 0; d < 3; ++d) Kokkos::deep_copy(space_, vel_old_[d], vel_[d]);
   for (int stage = 0; stage < 2; ++stage) {
+    // Implicit drag: weight 1 in the first stage, 1/2 in the second (Heun's average).
+    const double drag_weight = drag_enabled_ ? (stage == 0 ? 1.0 : 0.5) : 0.0;
+    if (drag_enabled_) update_pressure_coefficients(dt, drag_weight);
     const Field eps_rhs = stage == 0 ? eps_ : eps_next_;
     for (int d = 0; d < 3; ++d) momentum_rhs(d, eps_rhs, rhs_[d]);
     for (int d = 0; d < 3; ++d) {
@@ -381,6 +415,9 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
       active_range(d, lo, hi);
       const Field q = vel_[d], q0 = vel_old_[d], r = rhs_[d], e0 = eps_, e1 = eps_next_;
       const int s = stage;
+      const bool drag = drag_weight > 0;
+      const Field beta = drag ? drag_beta_[d] : Field(), beta_v = drag ? drag_beta_v_[d] : Field();
+      const double cdt = drag_weight * dt / settings_.density;
       Kokkos::parallel_for(
           "shoal::cfd::advance_momentum",
           Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
@@ -389,11 +426,14 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
             const double f_new = 0.5 * (e1(i, j, k) + shifted(e1, i, j, k, d, -1));
             const double m = s == 0 ? f_old * q0(i, j, k) + dt * r(i, j, k)
                                     : 0.5 * f_old * q0(i, j, k) + 0.5 * (f_new * q(i, j, k) + dt * r(i, j, k));
-            q(i, j, k) = m / f_new;
+            if (drag)
+              q(i, j, k) = (m + cdt * beta_v(i, j, k)) / (f_new + cdt * beta(i, j, k));
+            else
+              q(i, j, k) = m / f_new;
           });
     }
     for (int d = 0; d < 3; ++d) fill_ghosts(vel_[d], d);
-    const PoissonResult res = project(stage == 0 ? dt : 0.5 * dt, dt);
+    const PoissonResult res = project(stage == 0 ? dt : 0.5 * dt, dt, drag_weight);
     info.pressure_iterations += res.iterations;
     info.pressure_residual = res.relative_residual;
     info.converged = info.converged && res.converged;

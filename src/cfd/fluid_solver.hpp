@@ -68,6 +68,15 @@ class FluidSolver {
   /// Dynamic pressure p - rho g.x [Pa] (up to a constant when no face is an outlet), cells only.
   Field dynamic_pressure() const { return pressure_; }
 
+  /// Drag from grains, treated implicitly on the fluid side (as MFiX does): on the faces of
+  /// component d, the exchange coefficient beta [kg/(m^3 s)] and beta times the grains' velocity,
+  /// so the fluid feels beta (v_p - u) with u at the new time. Allocated by enable_drag();
+  /// written by the coupling before each step. Stable for any beta dt / rho.
+  void enable_drag();
+  bool drag_enabled() const { return drag_enabled_; }
+  Field drag_coefficient(int axis) const { return drag_beta_[axis]; }
+  Field drag_target(int axis) const { return drag_beta_v_[axis]; }
+
   /// Host-side initialisation helpers (not for the time-step path).
   void set_velocity(const std::function<double(int axis, double x, double y, double z)>& u);
   void set_volume_fraction(const std::function<double(double x, double y, double z)>& eps);
@@ -92,8 +101,9 @@ class FluidSolver {
 
  private:
   void momentum_rhs(int axis, const Field& eps, const Field& out) const;
-  PoissonResult project(double dt_stage, double dt_step);
-  void update_pressure_coefficients();
+  PoissonResult project(double dt_stage, double dt_step, double drag_weight);
+  /// drag_weight c: the stage's implicit drag, denominators eps_face + c dt beta / rho (0: none).
+  void update_pressure_coefficients(double dt = 0, double drag_weight = 0);
   void fill_ghosts(const Field& f, int component) const;  // component 3: scalar (eps)
   void active_range(int axis, std::array<int, 3>& lo, std::array<int, 3>& hi) const;
 
@@ -102,6 +112,8 @@ class FluidSolver {
   FluidSettings settings_;
   std::array<Field, 3> vel_, vel_old_, rhs_, src_;
   Field eps_, eps_next_, pressure_, pressure_rhs_;
+  bool drag_enabled_ = false;
+  std::array<Field, 3> drag_beta_, drag_beta_v_;
   std::unique_ptr<PoissonSolver<ExecSpace>> poisson_;
   double time_ = 0;
   long steps_ = 0;

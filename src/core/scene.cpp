@@ -302,9 +302,21 @@ Scene build(SceneReader& reader, const std::string& file) {
         fl.fail("cells", std::string("a bounded axis needs at least two cells (axis ") + "xyz"[axis] + ")");
     }
   }
-  if (sc.has_particles && sc.fluid.enabled)
-    root.table("fluid").fail("", "[fluid] together with [particles] needs the CFD-DEM coupling, which is not "
-                                 "implemented yet; a scene has either [particles] (DEM) or [fluid] (fluid alone)");
+  // [coupling]: only with both phases
+  if (sc.has_particles && sc.fluid.enabled) {
+    Section cp = root.table("coupling");
+    CouplingSpec& c = sc.coupling;
+    c.enabled = true;
+    c.drag_law = cp.string("drag_law", std::string("syamlal_obrien"),
+                           {"syamlal_obrien", "wen_yu", "gidaspow", "di_felice", "bvk", "stokes"});
+    c.kernel_width = cp.real("kernel_width", 1.0, Range::closed(1.0, 3.5));
+    c.min_fluid_fraction = cp.real("min_fluid_fraction", 0.25, Range::left_open(0.0, 1.0));
+    c.two_way = cp.boolean("two_way", true);
+    c.fluid_dt = cp.real("fluid_dt", 0.0, Range::non_negative());
+    c.max_subcycles = static_cast<int>(cp.integer("max_subcycles", 1000, Range::closed(1, 1000000)));
+  } else if (root.has("coupling")) {
+    root.table("coupling").fail("", "[coupling] needs both [particles] and [fluid]");
+  }
   if (!sc.has_particles) {
     Section time = root.table("time");
     sc.time.t_end = time.real("t_end", std::nullopt, Range::positive());

@@ -132,6 +132,17 @@ struct FluidSpec {
   double field_interval = 0;       // between fields_*.h5 frames [s] (0: first and last only)
 };
 
+/// [coupling]: CFD-DEM coupling, for a scene with both [particles] and [fluid].
+struct CouplingSpec {
+  bool enabled = false;
+  std::string drag_law = "syamlal_obrien";  // syamlal_obrien | wen_yu | gidaspow | di_felice | bvk | stokes
+  double kernel_width = 1.0;                // transfer kernel half-width in cells
+  double min_fluid_fraction = 0.25;
+  bool two_way = true;
+  double fluid_dt = 0;   // largest fluid step [s] (0: the fluid's own CFL/viscous limit)
+  int max_subcycles = 1000;
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -157,6 +168,7 @@ struct Scene {
   PreparationSpec preparation;
   RunoutSpec runout;
   FluidSpec fluid;
+  CouplingSpec coupling;
   bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 

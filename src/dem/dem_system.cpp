@@ -240,6 +240,11 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
   permute_rows(space_, p.id, old_of_new);
   permute_rows(space_, wall_mask_, old_of_new);
   permute_rows(space_, wall_history_, old_of_new);
+  if (hydro_enabled_) {
+    permute_rows(space_, hydro_.force, old_of_new);
+    permute_rows(space_, hydro_.fluid_velocity, old_of_new);
+    permute_rows(space_, hydro_.drag, old_of_new);
+  }
   if (old_of_new.extent(0) != p.n) {
     p.n = old_of_new.extent(0);
     x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", p.n);
@@ -315,6 +320,8 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const double dt = dt_;
   const bool update = advance_springs;  // false: re-evaluate, leave every spring as it is
   const double time = time_;
+  const bool hydro = hydro_enabled_;
+  const auto hydro_force = hydro_.force;
   Kokkos::deep_copy(space_, wall_force_, 0.0);
 
   // Body forces and walls: each grain writes only its own force, so this pass
@@ -323,6 +330,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
       "shoal::dem::walls_and_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
         const double m = p.mass(i), r = p.radius(i);
         Vec3 f{m * g0, m * g1, m * g2};
+        if (hydro) f = f + Vec3{hydro_force(i, 0), hydro_force(i, 1), hydro_force(i, 2)};
         Vec3 tq{};
         const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
         // Springs of walls not touched last step are stale and never read.
@@ -400,11 +408,17 @@ void DemSystem<ExecSpace>::kick(double fraction) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   const double h = fraction * dt_;
+  const bool hydro = hydro_enabled_;
+  const auto drag = hydro_.drag;
+  const auto uf = hydro_.fluid_velocity;
   Kokkos::parallel_for(
       "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
         const double a = h / p.mass(i), b = h / p.inertia(i);
+        // Semi-implicit drag: v' = (v + h F/m + h beta/m u_f) / (1 + h beta/m).
+        const double k = hydro ? a * drag(i) : 0.0;
         for (int c = 0; c < 3; ++c) {
-          p.v(i, c) += a * p.f(i, c);
+          const double target = hydro ? k * uf(i, c) : 0.0;
+          p.v(i, c) = (p.v(i, c) + a * p.f(i, c) + target) / (1 + k);
           p.w(i, c) += b * p.t(i, c);
         }
       });
@@ -420,14 +434,19 @@ double DemSystem<ExecSpace>::kick_drift() {
   const double h = (euler_ || velocities_lag_ ? 1.0 : 0.5) * dt_;
   velocities_lag_ = false;
   const double dt = dt_;
+  const bool hydro = hydro_enabled_;
+  const auto drag = hydro_.drag;
+  const auto uf = hydro_.fluid_velocity;
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
         const double a = h / p.mass(i), b = h / p.inertia(i);
+        const double k = hydro ? a * drag(i) : 0.0;  // semi-implicit drag, as in kick()
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
-          p.v(i, c) += a * p.f(i, c);
+          const double target = hydro ? k * uf(i, c) : 0.0;
+          p.v(i, c) = (p.v(i, c) + a * p.f(i, c) + target) / (1 + k);
           p.w(i, c) += b * p.t(i, c);
           p.x(i, c) += dt * p.v(i, c);
           const double d = p.x(i, c) - x0(i, c);
@@ -643,12 +662,23 @@ HostParticles DemSystem<ExecSpace>::to_host() {
 }
 
 template <class ExecSpace>
+void DemSystem<ExecSpace>::enable_hydrodynamics() {
+  if (hydro_enabled_) return;
+  const std::size_t n = particles_.n;
+  hydro_.force = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_force", n);
+  hydro_.fluid_velocity = Kokkos::View<double* [3], memory_space>("shoal::dem::fluid_velocity_at_grain", n);
+  hydro_.drag = Kokkos::View<double*, memory_space>("shoal::dem::drag_coefficient", n);
+  hydro_enabled_ = true;
+}
+
+template <class ExecSpace>
 double DemSystem<ExecSpace>::bytes_per_particle() const {
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
   bytes += static_cast<double>(x_at_build_.span() * sizeof(float));
   bytes += static_cast<double>(wall_history_.span() * sizeof(float) + wall_mask_.span() * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
+  if (hydro_enabled_) bytes += 7.0 * sizeof(double) * n;
   if (list_.half) {
     // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).
     const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;

@@ -89,6 +89,19 @@ class DemSystem {
   /// Device memory of the DEM state, neighbour list and histories, per grain.
   double bytes_per_particle() const;
 
+  /// Hydrodynamic forces from the fluid (CFD-DEM), frozen over the DEM substeps of a fluid
+  /// step: an explicit force (pressure gradient and buoyancy) added to every grain's force,
+  /// and a drag toward `fluid_velocity` with coefficient `drag` = DgA V_p [kg/s], integrated
+  /// semi-implicitly in the velocity update (stable for any particle relaxation time).
+  /// Allocated by enable_hydrodynamics(); a dry scene has none and pays nothing.
+  struct Hydrodynamics {
+    Kokkos::View<double* [3], memory_space> force, fluid_velocity;
+    Kokkos::View<double*, memory_space> drag;
+  };
+  void enable_hydrodynamics();
+  bool hydrodynamics_enabled() const { return hydro_enabled_; }
+  Hydrodynamics& hydrodynamics() { return hydro_; }
+
   ParticleSet<memory_space>& particles() {
     synchronize();
     return particles_;
@@ -118,6 +131,8 @@ class DemSystem {
   std::vector<std::string> wall_names_;
   Kokkos::View<float** [3], memory_space> wall_history_;
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
+  bool hydro_enabled_ = false;
+  Hydrodynamics hydro_;
   Kokkos::View<double* [3], memory_space> wall_force_;
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;

@@ -12,6 +12,8 @@
 
 #include "core/progress.hpp"
 #include "dem/dem_system.hpp"
+#include "cfd/fluid_solver.hpp"
+#include "coupling/coupler.hpp"
 #include "dem/packing.hpp"
 #include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
@@ -212,6 +214,24 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   Kokkos::Timer setup_timer;
   const dem::HostParticles initial = dem::make_initial_particles(scene);
   dem::DemSystem<ExecSpace> system(scene, initial);
+  // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
+  std::unique_ptr<cfd::FluidSolver<ExecSpace>> fluid;
+  std::unique_ptr<coupling::Coupler<ExecSpace>> coupler;
+  if (scene.coupling.enabled) {
+    fluid = std::make_unique<cfd::FluidSolver<ExecSpace>>(ExecSpace(), fluid_grid(scene), fluid_settings(scene));
+    coupler = std::make_unique<coupling::Coupler<ExecSpace>>(ExecSpace(), *fluid, coupling_settings(scene));
+    system.enable_hydrodynamics();
+    auto& hy = system.hydrodynamics();
+    coupler->deposit_volume(system.particles(), *fluid);
+    Kokkos::deep_copy(fluid->volume_fraction(), fluid->volume_fraction_next());
+    fluid->fill_ghosts();
+    coupler->particle_forces(system.particles(), *fluid, hy.force, hy.fluid_velocity, hy.drag);
+    system.compute_forces(false);  // the first kick sees buoyancy and the pressure force
+  }
+  std::int64_t steps_to_fluid = 0, fluid_steps = 0, subcycles_total = 0, pressure_iterations = 0;
+  double fluid_s = 0, coupling_s = 0, max_continuity = 0;
+  io::XdmfGridSeries fields_xdmf((out / "fields.xmf").string());
+  int field_frames = 0;
   const double setup_s = setup_timer.seconds();
 
   const auto& walls = system.wall_names();
@@ -232,6 +252,14 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     io::write_particle_frame((out / name).string(), frame);
     xdmf.add(name, frame);
     xdmf.write();
+    if (fluid) {
+      char fname[64];
+      std::snprintf(fname, sizeof fname, "fields_%06d.h5", field_frames++);
+      const io::GridFrame grid = fluid->grid_frame();
+      io::write_grid_frame((out / fname).string(), grid);
+      fields_xdmf.add(fname, grid);
+      fields_xdmf.write();
+    }
     output_s += t.seconds();
   };
   auto log_row = [&]() {
@@ -269,6 +297,31 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   std::size_t trimmed = 0;
   Kokkos::Timer run_timer;
   for (std::int64_t s = 1; s <= total_steps; ++s) {
+    if (fluid && steps_to_fluid == 0) {
+      Kokkos::Timer t;
+      double dt_fluid = fluid->stable_dt();
+      if (scene.coupling.fluid_dt > 0) dt_fluid = std::min(dt_fluid, scene.coupling.fluid_dt);
+      const std::int64_t sub = std::min<std::int64_t>(
+          total_steps - s + 1,
+          std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(dt_fluid / dt)), 1, scene.coupling.max_subcycles));
+      auto& hy = system.hydrodynamics();
+      const auto& grains = system.particles();
+      coupler->deposit_volume(grains, *fluid);
+      coupler->deposit_drag(grains, hy.drag, *fluid);
+      coupling_s += t.seconds();
+      t.reset();
+      const cfd::FluidStepInfo info = fluid->step(static_cast<double>(sub) * dt);
+      pressure_iterations += info.pressure_iterations;
+      max_continuity = std::max(max_continuity, info.continuity_residual);
+      fluid_s += t.seconds();
+      t.reset();
+      coupler->particle_forces(grains, *fluid, hy.force, hy.fluid_velocity, hy.drag);
+      coupling_s += t.seconds();
+      steps_to_fluid = sub;
+      subcycles_total += sub;
+      ++fluid_steps;
+    }
+    if (fluid) --steps_to_fluid;
     system.step();
     const bool log_now = s % log_every == 0 || s == total_steps;
     if (log_now) {
@@ -339,6 +392,18 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["stopped_by"] = stopped_by;
   j["frames"] = frames;
   j["final"] = diagnostics_json(last, walls);
+  if (fluid) {
+    j["fluid_cells"] = fluid->grid().cells();
+    j["fluid_steps"] = fluid_steps;
+    j["dem_substeps_per_fluid_step"] = fluid_steps > 0 ? double(subcycles_total) / double(fluid_steps) : 0.0;
+    j["pressure_iterations_per_fluid_step"] = fluid_steps > 0 ? double(pressure_iterations) / double(fluid_steps) : 0.0;
+    j["continuity_residual_max_per_s"] = max_continuity;
+    j["fluid_time_s"] = fluid_s;
+    j["coupling_time_s"] = coupling_s;
+    j["fluid_and_coupling_share"] = (fluid_s + coupling_s) / std::max(stepping_s, 1e-12);
+    j["cells_clamped_at_min_fluid_fraction"] = coupler->clamped_cells();
+    j["fluid_kinetic_energy_J"] = fluid->kinetic_energy();
+  }
   if (ro.enabled) {
     const double front = deposit.front;
     j["front_position_final_m"] = front;

@@ -6,7 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cfd/fluid_solver.hpp"
 #include "core/scene.hpp"
+#include "coupling/coupler.hpp"
 
 namespace shoal::sim {
 
@@ -17,6 +19,11 @@ struct RunOptions {
 
 /// Runs the scene on Kokkos' default execution space; returns summary.json's content.
 nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options);
+
+/// Grid, fluid settings and coupling settings of a scene with [fluid] (run_fluid.cpp).
+cfd::Grid fluid_grid(const core::Scene& scene);
+cfd::FluidSettings fluid_settings(const core::Scene& scene);
+coupling::CouplingSettings coupling_settings(const core::Scene& scene);
 
 /// The fluid-only path of run_scene ([fluid] without [particles]); out_dir exists and holds
 /// scene.resolved.toml already.

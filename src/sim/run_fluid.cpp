@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "cfd/fluid_solver.hpp"
+#include "coupling/coupler.hpp"
 #include "core/progress.hpp"
 #include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
@@ -61,6 +62,22 @@ cfd::FluidSettings fluid_settings(const core::Scene& scene) {
   if (f.max_dt > 0) s.max_dt = f.max_dt;
   s.poisson.tolerance = f.pressure_tolerance;
   s.poisson.max_iterations = f.pressure_max_iterations;
+  return s;
+}
+
+coupling::CouplingSettings coupling_settings(const core::Scene& scene) {
+  const auto& c = scene.coupling;
+  coupling::CouplingSettings s;
+  const std::string& law = c.drag_law;
+  s.law.law = law == "wen_yu"      ? drag::Law::wen_yu
+              : law == "gidaspow"  ? drag::Law::gidaspow
+              : law == "di_felice" ? drag::Law::di_felice
+              : law == "bvk"       ? drag::Law::bvk
+              : law == "stokes"    ? drag::Law::stokes
+                                   : drag::Law::syamlal_obrien;
+  s.kernel_width = c.kernel_width;
+  s.min_fluid_fraction = c.min_fluid_fraction;
+  s.two_way = c.two_way;
   return s;
 }
 

@@ -302,7 +302,7 @@ def _malformed_cases():
     b = BASE_SCENE
     cases = [
         ("unknown_key", insert_after(b, "t_end", "t_ned = 1"), "time.t_ned", "t_ned", ["unknown key"]),
-        ("unknown_section", append(b, "[fluid]\nviscosity = 1e-3"), "fluid", "[fluid]", ["unknown"]),
+        ("unknown_section", append(b, "[fluids]\nviscosity = 1e-3"), "fluids", "[fluids]", ["unknown"]),
         ("unknown_subsection", append(b, "[particles.colour]\nred = 1"), "particles.colour",
          "[particles.colour]", ["unknown"]),
         ("wrong_type_string_for_number", replace_line(b, "friction", 'friction = "high"'),
@@ -943,15 +943,15 @@ class FluidRunTest(unittest.TestCase):
         self.assertAlmostEqual(float(rows[-1]["time"]), 1.0, places=9)
         self.assertTrue(all(float(r["pressure_residual"]) <= 1e-8 for r in rows))
 
-    def test_particles_and_fluid_together_is_a_clear_error(self):
-        scene = os.path.join(self.tmp, "both.toml")
+    def test_coupling_without_fluid_is_a_clear_error(self):
+        scene = os.path.join(self.tmp, "dry_coupling.toml")
         with open(os.path.join(SOURCE_DIR, "cases", "demo", "settling_box.toml")) as f:
             text = f.read()
         with open(scene, "w") as f:
-            f.write(text + "\n[fluid]\ncells = [4, 4, 4]\n")
+            f.write(text + "\n[coupling]\ndrag_law = \"stokes\"\n")
         q = shoal("check", scene)
         self.assertEqual(q.returncode, 2, describe(q))
-        self.assertIn("coupling", q.stderr)
+        self.assertIn("needs both [particles] and [fluid]", q.stderr)
 
     def test_odd_periodic_cell_count_is_rejected(self):
         scene = os.path.join(self.tmp, "odd.toml")

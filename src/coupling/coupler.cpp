@@ -1,0 +1,236 @@
+#include "coupling/coupler.hpp"
+
+#include <Kokkos_ScatterView.hpp>
+
+#include "kernels/kokkos_compat.hpp"
+#include "kernels/transfer/weights.hpp"
+
+namespace shoal::coupling {
+
+namespace {
+constexpr int G = cfd::ghost;
+
+struct GridGeometry {
+  double lo[3], h[3];
+  int n[3];
+  bool periodic[3];
+  double width;
+};
+
+GridGeometry geometry_of(const cfd::Grid& g, double width) {
+  GridGeometry q;
+  for (int a = 0; a < 3; ++a) {
+    q.lo[a] = g.lo[a];
+    q.h[a] = g.h[a];
+    q.n[a] = g.n[a];
+    q.periodic[a] = g.periodic(a);
+  }
+  q.width = width;
+  return q;
+}
+
+KOKKOS_INLINE_FUNCTION void weights_of(const GridGeometry& q, double x, double y, double z, transfer::AxisWeights& wx,
+                                       transfer::AxisWeights& wy, transfer::AxisWeights& wz) {
+  wx = transfer::axis_weights(x, q.lo[0], q.h[0], q.n[0], q.periodic[0], q.width);
+  wy = transfer::axis_weights(y, q.lo[1], q.h[1], q.n[1], q.periodic[1], q.width);
+  wz = transfer::axis_weights(z, q.lo[2], q.h[2], q.n[2], q.periodic[2], q.width);
+}
+}  // namespace
+
+template <class ExecSpace>
+Coupler<ExecSpace>::Coupler(ExecSpace space, const Fluid& fluid, const CouplingSettings& settings)
+    : space_(space),
+      grid_(fluid.grid()),
+      settings_(settings),
+      rho_f_(fluid.settings().density),
+      mu_f_(fluid.settings().viscosity),
+      gravity_(fluid.settings().gravity) {
+  const auto& n = grid_.n;
+  solid_ = Field("shoal::coupling::solid_volume", n[0], n[1], n[2]);
+  beta_ = Field("shoal::coupling::beta", n[0], n[1], n[2]);
+  for (int d = 0; d < 3; ++d) beta_v_[d] = Field("shoal::coupling::beta_v", n[0], n[1], n[2]);
+}
+
+template <class ExecSpace>
+double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid) {
+  const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
+  Kokkos::deep_copy(space_, solid_, 0.0);
+  auto scatter = Kokkos::Experimental::create_scatter_view(solid_);
+  const auto x = p.x;
+  const auto radius = p.radius;
+  Kokkos::parallel_for(
+      "shoal::coupling::deposit_volume", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
+        transfer::AxisWeights wx, wy, wz;
+        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+        const double r = radius(i);
+        const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
+        auto acc = scatter.access();
+        for (int a = 0; a < wx.count; ++a)
+          for (int b = 0; b < wy.count; ++b)
+            for (int c = 0; c < wz.count; ++c)
+              acc(wx.cell[a], wy.cell[b], wz.cell[c]) += volume * wx.weight[a] * wy.weight[b] * wz.weight[c];
+      });
+  Kokkos::Experimental::contribute(solid_, scatter);
+  const Field solid = solid_, eps = fluid.volume_fraction_next();
+  const double inv_volume = 1.0 / grid_.cell_volume(), eps_min = settings_.min_fluid_fraction;
+  double total = 0;
+  long clamped = 0;
+  Kokkos::parallel_reduce(
+      "shoal::coupling::fluid_fraction",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {grid_.n[0], grid_.n[1], grid_.n[2]}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, double& sum, long& count) {
+        const double s = solid(i, j, k);
+        sum += s;
+        double e = 1 - s * inv_volume;
+        if (e < eps_min) {
+          e = eps_min;
+          ++count;
+        }
+        eps(i + G, j + G, k + G) = e;
+      },
+      total, clamped);
+  clamped_ = clamped;
+  return total;
+}
+
+template <class ExecSpace>
+void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid, const VectorView& force,
+                                         const VectorView& fluid_velocity, const ScalarView& drag) {
+  const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
+  const Field u = fluid.velocity(0), v = fluid.velocity(1), w = fluid.velocity(2);
+  const Field eps = fluid.volume_fraction_next(), pr = fluid.dynamic_pressure();
+  const auto x = p.x, vp = p.v;
+  const auto radius = p.radius;
+  const drag::DragLaw law = settings_.law;
+  const double rho = rho_f_, mu = mu_f_, eps_min = settings_.min_fluid_fraction;
+  const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  // Face kinds for the pressure gradient at cell centres.
+  int kind[6];
+  for (int f = 0; f < 6; ++f) kind[f] = int(grid_.bc[f].kind);
+  const int k0lo = kind[0], k0hi = kind[1], k1lo = kind[2], k1hi = kind[3], k2lo = kind[4], k2hi = kind[5];
+  Kokkos::parallel_for(
+      "shoal::coupling::particle_forces", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
+        transfer::AxisWeights wx, wy, wz;
+        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+        // grad p' at a cell centre: mean of the two face gradients; a wall face has none,
+        // an outlet face sees p' = 0 half a cell out, a periodic one wraps.
+        auto face_gradient = [&](int a, int ci, int cj, int ck, int side) {
+          const int c[3] = {ci, cj, ck};
+          const int nb_index = c[a] + (side ? 1 : -1);
+          const int klo = a == 0 ? k0lo : (a == 1 ? k1lo : k2lo), khi = a == 0 ? k0hi : (a == 1 ? k1hi : k2hi);
+          const double pc = pr(ci, cj, ck);
+          double pn;
+          if (nb_index < 0 || nb_index >= q.n[a]) {
+            const int kb = nb_index < 0 ? klo : khi;
+            if (kb == int(cfd::FaceKind::periodic)) {
+              int m[3] = {ci, cj, ck};
+              m[a] = nb_index < 0 ? q.n[a] - 1 : 0;
+              pn = pr(m[0], m[1], m[2]);
+            } else if (kb == int(cfd::FaceKind::outlet)) {
+              pn = -pc;
+            } else {
+              return 0.0;
+            }
+          } else {
+            int m[3] = {ci, cj, ck};
+            m[a] = nb_index;
+            pn = pr(m[0], m[1], m[2]);
+          }
+          return side ? (pn - pc) / q.h[a] : (pc - pn) / q.h[a];
+        };
+        double uf[3] = {0, 0, 0}, gp[3] = {0, 0, 0}, e = 0;
+        for (int a = 0; a < wx.count; ++a)
+          for (int b = 0; b < wy.count; ++b)
+            for (int c = 0; c < wz.count; ++c) {
+              const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
+              const int I = wx.cell[a], J = wy.cell[b], K = wz.cell[c];
+              const int gi = I + G, gj = J + G, gk = K + G;
+              uf[0] += wt * 0.5 * (u(gi, gj, gk) + u(gi + 1, gj, gk));
+              uf[1] += wt * 0.5 * (v(gi, gj, gk) + v(gi, gj + 1, gk));
+              uf[2] += wt * 0.5 * (w(gi, gj, gk) + w(gi, gj, gk + 1));
+              e += wt * eps(gi, gj, gk);
+              for (int d = 0; d < 3; ++d)
+                gp[d] += wt * 0.5 * (face_gradient(d, I, J, K, 0) + face_gradient(d, I, J, K, 1));
+            }
+        e = max(e, eps_min);
+        const double r = radius(i), diameter = 2 * r;
+        const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
+        double slip2 = 0;
+        for (int d = 0; d < 3; ++d) {
+          const double s = uf[d] - vp(i, d);
+          slip2 += s * s;
+        }
+        drag(i) = law.coefficient(e, sqrt(slip2), diameter, rho, mu) * volume;
+        const double g[3] = {g0, g1, g2};
+        for (int d = 0; d < 3; ++d) {
+          fluid_velocity(i, d) = uf[d];
+          force(i, d) = -volume * (gp[d] + rho * g[d]);  // -V grad p, p = p' + rho g.x
+        }
+      });
+}
+
+template <class ExecSpace>
+void Coupler<ExecSpace>::deposit_drag(const Particles& p, const ScalarView& drag, Fluid& fluid) {
+  const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
+  for (auto* f : {&beta_, &beta_v_[0], &beta_v_[1], &beta_v_[2]}) Kokkos::deep_copy(space_, *f, 0.0);
+  if (settings_.two_way) {
+    auto sb = Kokkos::Experimental::create_scatter_view(beta_);
+    auto s0 = Kokkos::Experimental::create_scatter_view(beta_v_[0]);
+    auto s1 = Kokkos::Experimental::create_scatter_view(beta_v_[1]);
+    auto s2 = Kokkos::Experimental::create_scatter_view(beta_v_[2]);
+    const auto x = p.x, vp = p.v;
+    const double inv_volume = 1.0 / grid_.cell_volume();
+    Kokkos::parallel_for(
+        "shoal::coupling::deposit_drag", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
+          transfer::AxisWeights wx, wy, wz;
+          weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+          const double beta = drag(i) * inv_volume;
+          auto ab = sb.access();
+          auto a0 = s0.access();
+          auto a1 = s1.access();
+          auto a2 = s2.access();
+          for (int a = 0; a < wx.count; ++a)
+            for (int b = 0; b < wy.count; ++b)
+              for (int c = 0; c < wz.count; ++c) {
+                const double wt = beta * wx.weight[a] * wy.weight[b] * wz.weight[c];
+                const int I = wx.cell[a], J = wy.cell[b], K = wz.cell[c];
+                ab(I, J, K) += wt;
+                a0(I, J, K) += wt * vp(i, 0);
+                a1(I, J, K) += wt * vp(i, 1);
+                a2(I, J, K) += wt * vp(i, 2);
+              }
+        });
+    Kokkos::Experimental::contribute(beta_, sb);
+    Kokkos::Experimental::contribute(beta_v_[0], s0);
+    Kokkos::Experimental::contribute(beta_v_[1], s1);
+    Kokkos::Experimental::contribute(beta_v_[2], s2);
+  }
+  fluid.enable_drag();
+  // Face value = mean of the two cells it separates (one cell at a wall, the wrap on a periodic axis).
+  for (int d = 0; d < 3; ++d) {
+    const Field fb = fluid.drag_coefficient(d), fbv = fluid.drag_target(d);
+    const Field cb = beta_, cbv = beta_v_[d];
+    const int n = grid_.n[d];
+    const bool periodic = grid_.periodic(d);
+    int hi[3] = {grid_.n[0], grid_.n[1], grid_.n[2]};
+    hi[d] += 1;
+    Kokkos::parallel_for(
+        "shoal::coupling::drag_to_faces",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {hi[0], hi[1], hi[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          const int c[3] = {i, j, k};
+          const int f = c[d];
+          int up[3] = {i, j, k}, down[3] = {i, j, k};
+          down[d] = f - 1;
+          if (f == n) up[d] = periodic ? 0 : n - 1;
+          if (f == 0) down[d] = periodic ? n - 1 : 0;
+          fb(i + G, j + G, k + G) = 0.5 * (cb(up[0], up[1], up[2]) + cb(down[0], down[1], down[2]));
+          fbv(i + G, j + G, k + G) = 0.5 * (cbv(up[0], up[1], up[2]) + cbv(down[0], down[1], down[2]));
+        });
+  }
+}
+
+#define SHOAL_INSTANTIATE_COUPLER(SPACE) template class Coupler<SPACE>;
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_COUPLER)
+
+}  // namespace shoal::coupling

@@ -1,0 +1,61 @@
+// CFD-DEM coupling (unresolved, volume-averaged, MFiX "model A"):
+//  * deposition: grain volume -> fluid fraction eps = 1 - sum(w V_p)/V_cell, and the
+//    grains' drag coefficients -> the fluid's implicit drag on its faces;
+//  * interpolation: u_f, eps, grad p at each grain with the same weights
+//    (kernels/transfer/weights.hpp), so what a grain receives the fluid gives;
+//  * forces on a grain: drag DgA V_p (u_f - v_p) (semi-implicit in the DEM update) and
+//    the pressure force -V_p grad p, whose hydrostatic part is the buoyancy.
+#pragma once
+
+#include <Kokkos_Core.hpp>
+
+#include <array>
+
+#include "cfd/fluid_solver.hpp"
+#include "dem/particle_set.hpp"
+#include "kernels/drag/drag_laws.hpp"
+
+namespace shoal::coupling {
+
+struct CouplingSettings {
+  drag::DragLaw law{};
+  double kernel_width = 1.0;         // transfer kernel half-width in cells (1: trilinear)
+  double min_fluid_fraction = 0.25;  // eps is clamped from below (over-packed cells)
+  bool two_way = true;               // false: the fluid does not feel the grains' drag
+};
+
+template <class ExecSpace>
+class Coupler {
+ public:
+  using memory_space = typename ExecSpace::memory_space;
+  using Fluid = cfd::FluidSolver<ExecSpace>;
+  using Field = typename Fluid::Field;
+  using Particles = dem::ParticleSet<memory_space>;
+  using VectorView = Kokkos::View<double* [3], memory_space>;
+  using ScalarView = Kokkos::View<double*, memory_space>;
+
+  Coupler(ExecSpace space, const Fluid& fluid, const CouplingSettings& settings);
+
+  /// Writes the fluid's eps_next from the grains; returns the deposited solid volume and
+  /// counts the cells clamped at min_fluid_fraction.
+  double deposit_volume(const Particles& p, Fluid& fluid);
+  /// Drag coefficient and pressure force of every grain from the current fluid fields.
+  void particle_forces(const Particles& p, const Fluid& fluid, const VectorView& force, const VectorView& fluid_velocity,
+                       const ScalarView& drag);
+  /// The grains' drag, implicit on the fluid faces (two-way coupling).
+  void deposit_drag(const Particles& p, const ScalarView& drag, Fluid& fluid);
+
+  long clamped_cells() const { return clamped_; }
+  const CouplingSettings& settings() const { return settings_; }
+
+ private:
+  ExecSpace space_;
+  cfd::Grid grid_;
+  CouplingSettings settings_;
+  double rho_f_, mu_f_;
+  std::array<double, 3> gravity_;
+  Field solid_, beta_, beta_v_[3];  // cell-centred deposits (n0 x n1 x n2)
+  long clamped_ = 0;
+};
+
+}  // namespace shoal::coupling

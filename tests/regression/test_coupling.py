@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""CFD-DEM coupling end to end: one study grain settling in water.
+
+    /usr/bin/python3 tests/regression/test_coupling.py PATH/TO/shoal SOURCE_DIR
+
+Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
+3 d cells, Syamlal-O'Brien) through the real binary:
+  * one-way (the fluid is not dragged along): the final settling velocity equals
+    the drag law's terminal velocity at the fluid fraction the grain sees, within 1%
+    (the law is re-implemented here from FORMULAS.md, independently of the C++);
+  * one-way the fluid only makes way (it rises in the grain's cell); two-way it is
+    dragged down round the grain, gains kinetic energy, and the grain, in a
+    co-moving fluid, settles faster than one-way.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import h5py
+
+
+def so_coefficient(eps, slip, d, rho, mu):
+    """Syamlal-O'Brien DgA (per unit grain volume), MFiX constants C1 = 0.8, D1 = 2.65."""
+    re = max(d * slip * rho / mu, 1e-12)
+    a = eps ** 4.14
+    b = 0.8 * eps ** 1.28 if eps <= 0.85 else eps ** 2.65
+    vr = 0.5 * (a - 0.06 * re + math.sqrt((0.06 * re) ** 2 + 0.12 * re * (2 * b - a) + a * a))
+    cd = (0.63 + 4.8 / math.sqrt(re / vr)) ** 2
+    return 0.75 * mu * eps * cd * (re / vr) / (vr * d * d)
+
+
+def terminal_velocity(eps, d, rho_s, rho, mu, g):
+    weight = (rho_s - rho) * g
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if so_coefficient(eps, mid, d, rho, mu) * mid < weight:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def cic(x, h, n):
+    """Cloud-in-cell weights on cell centres along one axis, reflected at the walls."""
+    s = x / h - 0.5
+    i = math.floor(s)
+    w = s - i
+    out = {}
+    for c, wt in ((i, 1 - w), (i + 1, w)):
+        c = -1 - c if c < 0 else (2 * n - 1 - c if c >= n else c)
+        out[c] = out.get(c, 0.0) + wt
+    return out
+
+
+def run(shoal, scene, out, *sets):
+    args = [shoal, "run", scene, "--out", out, "--quiet"]
+    for s in sets:
+        args += ["--set", s]
+    env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
+    p = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
+    if p.returncode != 0:
+        raise AssertionError("shoal run failed:\n" + p.stdout + p.stderr)
+    with open(os.path.join(out, "summary.json")) as f:
+        summary = json.load(f)
+    frames = sorted(f for f in os.listdir(out) if f.startswith("particles_") and f.endswith(".h5"))
+    with h5py.File(os.path.join(out, frames[-1]), "r") as h:
+        x, v, r = h["position"][0].copy(), h["velocity"][0].copy(), h["radius"][0]
+    fields = sorted(f for f in os.listdir(out) if f.startswith("fields_") and f.endswith(".h5"))
+    with h5py.File(os.path.join(out, fields[-1]), "r") as h:
+        spacing = h.attrs["spacing"]
+        i, j, k = (int(x[a] // spacing[a]) for a in range(3))
+        summary["fluid_vy_at_grain"] = float(h["velocity"][k, j, i, 1])
+    return summary, x, v, r
+
+
+def main():
+    shoal, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+    scene = os.path.join(source, "cases", "verification", "settling_grain.toml")
+    failures = []
+    with tempfile.TemporaryDirectory(prefix="shoal_coupling_") as tmp:
+        one, x, v, r = run(shoal, scene, os.path.join(tmp, "one_way"), "time.t_end=0.12")
+        d, rho_s, rho, mu, g = 2 * r, 2500.0, 1000.0, 1e-3, 9.81
+        h = 3e-3  # 12 d / 4 cells
+        n = (4, 15, 4)
+        vp = 4.0 / 3.0 * math.pi * r ** 3
+        weights = [cic(x[a], h, n[a]) for a in range(3)]
+        eps_seen = 0.0
+        for i, wi in weights[0].items():
+            for j, wj in weights[1].items():
+                for k, wk in weights[2].items():
+                    w = wi * wj * wk
+                    eps_cell = 1 - vp * w / h ** 3
+                    eps_seen += w * eps_cell
+        vt = terminal_velocity(eps_seen, d, rho_s, rho, mu, g)
+        vt1 = terminal_velocity(1.0, d, rho_s, rho, mu, g)
+        err = abs(-v[1] - vt) / vt
+        print("one-way: v = %.5f m/s, law at eps %.4f: %.5f m/s (eps = 1: %.5f), error %.2f%%; "
+              "%d fluid steps, %.1f DEM substeps each" % (-v[1], eps_seen, vt, vt1, 100 * err, one["fluid_steps"],
+                                                          one["dem_substeps_per_fluid_step"]))
+        if err > 0.01:
+            failures.append("one-way terminal velocity off by %.2f%%" % (100 * err))
+        if abs(v[0]) > 1e-5 or abs(v[2]) > 1e-5:
+            failures.append("the grain drifts sideways: %s" % v)
+        two, x2, v2, _ = run(shoal, scene, os.path.join(tmp, "two_way"), "time.t_end=0.12", "coupling.two_way=true")
+        print("two-way: v = %.5f m/s, fluid kinetic energy %.3e J (one-way %.3e J); fluid v_y in the grain's "
+              "cell %.2e m/s (one-way %.2e m/s)" % (-v2[1], two["fluid_kinetic_energy_J"], one["fluid_kinetic_energy_J"],
+                                                  two["fluid_vy_at_grain"], one["fluid_vy_at_grain"]))
+        # One-way, the grain only displaces fluid: it rises in the grain's cell. Two-way, the grain's
+        # drag pulls the fluid round it down with it.
+        if not one["fluid_vy_at_grain"] > 0:
+            failures.append("one-way: no displacement flow in the grain's cell")
+        if not two["fluid_vy_at_grain"] < 0:
+            failures.append("two-way: the fluid in the grain's cell is not dragged down")
+        if not two["fluid_kinetic_energy_J"] > 5 * one["fluid_kinetic_energy_J"]:
+            failures.append("two-way coupling does not set the fluid in motion")
+        if not -v2[1] > -v[1]:
+            failures.append("a grain in fluid it drags along should settle faster than in still fluid")
+        for s in (one, two):
+            if s["continuity_residual_max_per_s"] > 1e-4:
+                failures.append("continuity residual %.2e" % s["continuity_residual_max_per_s"])
+    for f in failures:
+        print("FAIL:", f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
