@@ -82,29 +82,41 @@ def main():
     scene = os.path.join(source, "cases", "verification", "settling_grain.toml")
     failures = []
     with tempfile.TemporaryDirectory(prefix="shoal_coupling_") as tmp:
-        one, x, v, r = run(shoal, scene, os.path.join(tmp, "one_way"), "time.t_end=0.12")
-        d, rho_s, rho, mu, g = 2 * r, 2500.0, 1000.0, 1e-3, 9.81
+        rho_s, rho, g = 2500.0, 1000.0, 9.81
         h = 3e-3  # 12 d / 4 cells
         n = (4, 15, 4)
-        vp = 4.0 / 3.0 * math.pi * r ** 3
-        weights = [cic(x[a], h, n[a]) for a in range(3)]
-        eps_seen = 0.0
-        for i, wi in weights[0].items():
-            for j, wj in weights[1].items():
-                for k, wk in weights[2].items():
-                    w = wi * wj * wk
-                    eps_cell = 1 - vp * w / h ** 3
-                    eps_seen += w * eps_cell
-        vt = terminal_velocity(eps_seen, d, rho_s, rho, mu, g)
-        vt1 = terminal_velocity(1.0, d, rho_s, rho, mu, g)
-        err = abs(-v[1] - vt) / vt
-        print("one-way: v = %.5f m/s, law at eps %.4f: %.5f m/s (eps = 1: %.5f), error %.2f%%; "
-              "%d fluid steps, %.1f DEM substeps each" % (-v[1], eps_seen, vt, vt1, 100 * err, one["fluid_steps"],
-                                                          one["dem_substeps_per_fluid_step"]))
-        if err > 0.01:
-            failures.append("one-way terminal velocity off by %.2f%%" % (100 * err))
-        if abs(v[0]) > 1e-5 or abs(v[2]) > 1e-5:
-            failures.append("the grain drifts sideways: %s" % v)
+
+        def eps_seen_at(x, r):
+            vp = 4.0 / 3.0 * math.pi * r ** 3
+            weights = [cic(x[a], h, n[a]) for a in range(3)]
+            eps = 0.0
+            for i, wi in weights[0].items():
+                for j, wj in weights[1].items():
+                    for k, wk in weights[2].items():
+                        w = wi * wj * wk
+                        eps += w * (1 - vp * w / h ** 3)
+            return eps
+
+        # Terminal Reynolds numbers from ~0.2 to ~130: water, then more viscous fluids.
+        one = None
+        for mu, t_end in ((1e-3, 0.12), (1e-2, 0.06), (4e-2, 0.03), (2e-1, 0.02)):
+            summary, x, v, r = run(shoal, scene, os.path.join(tmp, "one_way_%g" % mu), "time.t_end=%g" % t_end,
+                                   "fluid.viscosity=%g" % mu, "output.interval=%g" % (t_end / 4))
+            d = 2 * r
+            eps_seen = eps_seen_at(x, r)
+            vt = terminal_velocity(eps_seen, d, rho_s, rho, mu, g)
+            err = abs(-v[1] - vt) / vt
+            print("one-way, mu %.0e: v = %.6f m/s, law at eps %.4f: %.6f m/s, Re_t %.2f, error %.2f%%; "
+                  "%d fluid steps, %.1f DEM substeps each" % (mu, -v[1], eps_seen, vt, rho * vt * d / mu, 100 * err,
+                                                              summary["fluid_steps"],
+                                                              summary["dem_substeps_per_fluid_step"]))
+            if err > 0.01:
+                failures.append("one-way terminal velocity off by %.2f%% at mu %g" % (100 * err, mu))
+            if abs(v[0]) > 1e-5 * vt / 0.13 or abs(v[2]) > 1e-5 * vt / 0.13:
+                failures.append("the grain drifts sideways: %s" % v)
+            if one is None:
+                one, v_one = summary, v
+        v = v_one
         two, x2, v2, _ = run(shoal, scene, os.path.join(tmp, "two_way"), "time.t_end=0.12", "coupling.two_way=true")
         print("two-way: v = %.5f m/s, fluid kinetic energy %.3e J (one-way %.3e J); fluid v_y in the grain's "
               "cell %.2e m/s (one-way %.2e m/s)" % (-v2[1], two["fluid_kinetic_energy_J"], one["fluid_kinetic_energy_J"],
