@@ -8,6 +8,8 @@ Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
   * one-way (the fluid is not dragged along): the final settling velocity equals
     the drag law's terminal velocity at the fluid fraction the grain sees, within 1%
     (the law is re-implemented here from FORMULAS.md, independently of the C++);
+  * a grain at rest on the floor weighs exactly its buoyant weight and the water
+    round it stays at rest;
   * one-way the fluid only makes way (it rises in the grain's cell); two-way it is
     dragged down round the grain, gains kinetic energy, and the grain, in a
     co-moving fluid, settles faster than one-way.
@@ -131,6 +133,18 @@ def main():
             failures.append("two-way coupling does not set the fluid in motion")
         if not -v2[1] > -v[1]:
             failures.append("a grain in fluid it drags along should settle faster than in still fluid")
+        # A grain resting on the floor in still water: the floor carries exactly its buoyant
+        # weight, and the fluid stays at rest (no spurious flow from the coupling).
+        rest, xr, vr, rr = run(shoal, scene, os.path.join(tmp, "rest"), "time.t_end=0.05", "coupling.two_way=true",
+                               'particles.region_lo=["5.5 d", 0.0, "5.5 d"]')
+        floor = -rest["final"]["wall_force_N"]["y_lo"][1]
+        buoyant = (rho_s - rho) * 4.0 / 3.0 * math.pi * rr ** 3 * g
+        print("at rest on the floor: floor force %.7e N, buoyant weight %.7e N (relative %.1e); fluid kinetic "
+              "energy %.1e J" % (floor, buoyant, abs(floor / buoyant - 1), rest["fluid_kinetic_energy_J"]))
+        if abs(floor / buoyant - 1) > 1e-5:
+            failures.append("a grain at rest in water does not weigh its buoyant weight")
+        if rest["fluid_kinetic_energy_J"] > 1e-12:
+            failures.append("spurious flow round a grain at rest")
         for s in (one, two):
             if s["continuity_residual_max_per_s"] > 1e-4:
                 failures.append("continuity residual %.2e" % s["continuity_residual_max_per_s"])
