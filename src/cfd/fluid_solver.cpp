@@ -32,6 +32,16 @@ KOKKOS_FORCEINLINE_FUNCTION double at2(const Field& f, int i, int j, int k, int 
 
 /// Right-hand side of d(eps u_D)/dt on the D-faces: -div(eps u u_D) + div(eps nu (grad u + grad u^T))_D
 /// + eps_face a_body + f_D / rho.
+/// div(eps u) of ghosted cell (i, j, k) with eps interpolated to the faces.
+template <class Field>
+KOKKOS_FORCEINLINE_FUNCTION double flux_divergence(const Field& u, const Field& v, const Field& w, const Field& eps,
+                                                   int i, int j, int k, double ih0, double ih1, double ih2) {
+  const double e = eps(i, j, k);
+  return (0.5 * (e + eps(i + 1, j, k)) * u(i + 1, j, k) - 0.5 * (e + eps(i - 1, j, k)) * u(i, j, k)) * ih0 +
+         (0.5 * (e + eps(i, j + 1, k)) * v(i, j + 1, k) - 0.5 * (e + eps(i, j - 1, k)) * v(i, j, k)) * ih1 +
+         (0.5 * (e + eps(i, j, k + 1)) * w(i, j, k + 1) - 0.5 * (e + eps(i, j, k - 1)) * w(i, j, k)) * ih2;
+}
+
 template <int D, class Field>
 struct MomentumRhs {
   Field u0, u1, u2, eps, src, out;
@@ -340,9 +350,7 @@ PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step, d
       KOKKOS_LAMBDA(const int i0, const int j0, const int k0) {
         const int i = i0 + G, j = j0 + G, k = k0 + G;
         const double e = epsn(i, j, k);
-        const double div = (0.5 * (e + epsn(i + 1, j, k)) * u(i + 1, j, k) - 0.5 * (e + epsn(i - 1, j, k)) * u(i, j, k)) * ih0 +
-                           (0.5 * (e + epsn(i, j + 1, k)) * v(i, j + 1, k) - 0.5 * (e + epsn(i, j - 1, k)) * v(i, j, k)) * ih1 +
-                           (0.5 * (e + epsn(i, j, k + 1)) * w(i, j, k + 1) - 0.5 * (e + epsn(i, j, k - 1)) * w(i, j, k)) * ih2;
+        const double div = flux_divergence(u, v, w, epsn, i, j, k, ih0, ih1, ih2);
         rhs(i0, j0, k0) = -(div + (e - eps(i, j, k)) * inv_step) * inv_stage;
       });
   const PoissonResult res = poisson_->solve(pressure_, pressure_rhs_);
@@ -456,9 +464,7 @@ double FluidSolver<ExecSpace>::continuity_residual(double dt) const {
                                                         {G + grid_.n[0], G + grid_.n[1], G + grid_.n[2]}),
       KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
         const double e = epsn(i, j, k);
-        const double div = (0.5 * (e + epsn(i + 1, j, k)) * u(i + 1, j, k) - 0.5 * (e + epsn(i - 1, j, k)) * u(i, j, k)) * ih0 +
-                           (0.5 * (e + epsn(i, j + 1, k)) * v(i, j + 1, k) - 0.5 * (e + epsn(i, j - 1, k)) * v(i, j, k)) * ih1 +
-                           (0.5 * (e + epsn(i, j, k + 1)) * w(i, j, k + 1) - 0.5 * (e + epsn(i, j, k - 1)) * w(i, j, k)) * ih2;
+        const double div = flux_divergence(u, v, w, epsn, i, j, k, ih0, ih1, ih2);
         const double r = fabs(div + (e - eps(i, j, k)) * inv_dt);
         if (r > acc) acc = r;
       },

@@ -52,16 +52,17 @@ Coupler<ExecSpace>::Coupler(ExecSpace space, const Fluid& fluid, const CouplingS
 }
 
 template <class ExecSpace>
-double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid) {
+double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, double lookahead) {
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   Kokkos::deep_copy(space_, solid_, 0.0);
   auto scatter = Kokkos::Experimental::create_scatter_view(solid_);
-  const auto x = p.x;
+  const auto x = p.x, v = p.v;
   const auto radius = p.radius;
+  const double ahead = lookahead;
   Kokkos::parallel_for(
       "shoal::coupling::deposit_volume", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
         transfer::AxisWeights wx, wy, wz;
-        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+        weights_of(q, x(i, 0) + ahead * v(i, 0), x(i, 1) + ahead * v(i, 1), x(i, 2) + ahead * v(i, 2), wx, wy, wz);
         const double r = radius(i);
         const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
         auto acc = scatter.access();

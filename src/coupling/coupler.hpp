@@ -36,9 +36,10 @@ class Coupler {
 
   Coupler(ExecSpace space, const Fluid& fluid, const CouplingSettings& settings);
 
-  /// Writes the fluid's eps_next from the grains; returns the deposited solid volume and
-  /// counts the cells clamped at min_fluid_fraction.
-  double deposit_volume(const Particles& p, Fluid& fluid);
+  /// Writes the fluid's eps_next from the grains at x + lookahead v (the fluid steps first:
+  /// its eps_next is the fraction at the end of the step the grains are about to make);
+  /// returns the deposited solid volume and counts the cells clamped at min_fluid_fraction.
+  double deposit_volume(const Particles& p, Fluid& fluid, double lookahead = 0);
   /// Drag coefficient and pressure force of every grain from the current fluid fields.
   void particle_forces(const Particles& p, const Fluid& fluid, const VectorView& force, const VectorView& fluid_velocity,
                        const ScalarView& drag);

@@ -672,6 +672,61 @@ void DemSystem<ExecSpace>::enable_hydrodynamics() {
 }
 
 template <class ExecSpace>
+HydroDiagnostics DemSystem<ExecSpace>::hydro_diagnostics() {
+  HydroDiagnostics d;
+  if (!hydro_enabled_ || particles_.n == 0) return d;
+  synchronize();
+  auto p = particles_;
+  auto hy = hydro_;
+  const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  double sums[3] = {0, 0, 0}, maxima[3] = {0, 0, 0};
+  Kokkos::parallel_reduce(
+      "shoal::dem::hydro_diagnostics", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)),
+      KOKKOS_LAMBDA(int i, double& s0, double& s1, double& s2, double& m0, double& m1, double& m2) {
+        const double m = p.mass(i), g[3] = {g0, g1, g2};
+        double drag2 = 0, pres2 = 0, rest2 = 0;
+        for (int c = 0; c < 3; ++c) {
+          const double dv = hy.drag(i) * (hy.fluid_velocity(i, c) - p.v(i, c));
+          const double pf = hy.force(i, c);
+          const double rest = p.f(i, c) - m * g[c] - pf;
+          drag2 += dv * dv;
+          pres2 += pf * pf;
+          rest2 += rest * rest;
+        }
+        const double a = sqrt(drag2), b = sqrt(pres2), c = sqrt(rest2);
+        s0 += a;
+        s1 += b;
+        s2 += c;
+        if (a > m0) m0 = a;
+        if (b > m1) m1 = b;
+        if (c > m2) m2 = c;
+      },
+      sums[0], sums[1], sums[2], Kokkos::Max<double>(maxima[0]), Kokkos::Max<double>(maxima[1]),
+      Kokkos::Max<double>(maxima[2]));
+  const double n = static_cast<double>(p.n);
+  d.drag_mean = sums[0] / n;
+  d.pressure_mean = sums[1] / n;
+  d.contact_mean = sums[2] / n;
+  d.drag_max = maxima[0];
+  d.pressure_max = maxima[1];
+  d.contact_max = maxima[2];
+  return d;
+}
+
+template <class ExecSpace>
+std::vector<double> DemSystem<ExecSpace>::drag_forces_host() {
+  std::vector<double> out(3 * particles_.n, 0.0);
+  if (!hydro_enabled_) return out;
+  synchronize();
+  auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.v);
+  auto hu = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), hydro_.fluid_velocity);
+  auto hb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), hydro_.drag);
+  for (std::size_t i = 0; i < particles_.n; ++i)
+    for (std::size_t c = 0; c < 3; ++c) out[3 * i + c] = hb(i) * (hu(i, c) - hv(i, c));
+  return out;
+}
+
+template <class ExecSpace>
 double DemSystem<ExecSpace>::bytes_per_particle() const {
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;

@@ -35,6 +35,14 @@ struct Diagnostics {
   }
 };
 
+/// Per-grain force magnitudes of a coupled run [N]: drag DgA V_p |u_f - v_p|, the
+/// pressure force |-V_p grad p| and the rest (contacts, walls) |f - m g - pressure force|.
+struct HydroDiagnostics {
+  double drag_mean = 0, drag_max = 0;
+  double pressure_mean = 0, pressure_max = 0;
+  double contact_mean = 0, contact_max = 0;
+};
+
 /// Wall time spent in each phase [s] (kernels are fenced around the timers).
 struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
@@ -99,6 +107,9 @@ class DemSystem {
     Kokkos::View<double*, memory_space> drag;
   };
   void enable_hydrodynamics();
+  HydroDiagnostics hydro_diagnostics();
+  /// Per-grain drag force vectors on the host (n*3), in the order of to_host().
+  std::vector<double> drag_forces_host();
   bool hydrodynamics_enabled() const { return hydro_enabled_; }
   Hydrodynamics& hydrodynamics() { return hydro_; }
 

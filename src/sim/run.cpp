@@ -51,18 +51,22 @@ io::ParticleFrame make_frame(const dem::HostParticles& h, double time, std::int6
   return f;
 }
 
-std::string csv_header(const std::vector<std::string>& walls, bool runout) {
+std::string csv_header(const std::vector<std::string>& walls, bool runout, bool fluid) {
   std::string s =
       "time_s,step,kinetic_translational_J,kinetic_rotational_J,potential_gravity_J,"
       "potential_elastic_J,total_energy_J,coordination,contacts,max_overlap_ratio,max_speed_m_per_s,"
       "neighbor_rebuilds";
   for (const auto& w : walls) s += ",wall_" + w + "_fx_N,wall_" + w + "_fy_N,wall_" + w + "_fz_N";
   if (runout) s += ",front_position_m,deposit_height_m";
+  if (fluid)
+    s += ",drag_mean_N,drag_max_N,pressure_force_mean_N,pressure_force_max_N,contact_force_mean_N,"
+         "contact_force_max_N,fluid_kinetic_energy_J";
   return s + "\n";
 }
 
 std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int rebuilds,
-                    const dem::DepositProfile* deposit) {
+                    const dem::DepositProfile* deposit, const dem::HydroDiagnostics* hydro = nullptr,
+                    double fluid_kinetic = 0) {
   std::ostringstream s;
   s << std::setprecision(10) << t << ',' << step << ',' << d.kinetic_translational << ','
     << d.kinetic_rotational << ',' << d.potential_gravity << ',' << d.potential_elastic << ','
@@ -70,6 +74,9 @@ std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int 
     << ',' << d.max_speed << ',' << rebuilds;
   for (const auto& f : d.wall_force) s << ',' << f[0] << ',' << f[1] << ',' << f[2];
   if (deposit) s << ',' << deposit->front << ',' << deposit->height;
+  if (hydro)
+    s << ',' << hydro->drag_mean << ',' << hydro->drag_max << ',' << hydro->pressure_mean << ','
+      << hydro->pressure_max << ',' << hydro->contact_mean << ',' << hydro->contact_max << ',' << fluid_kinetic;
   s << '\n';
   return s.str();
 }
@@ -237,7 +244,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const auto& walls = system.wall_names();
   std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
   if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
-  csv << csv_header(walls, scene.runout.enabled);
+  csv << csv_header(walls, scene.runout.enabled, scene.coupling.enabled);
   const auto& ro = scene.runout;
   dem::DepositProfile deposit;
 
@@ -248,7 +255,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     Kokkos::Timer t;
     char name[64];
     std::snprintf(name, sizeof name, "particles_%06d.h5", frames++);
-    const io::ParticleFrame frame = make_frame(system.to_host(), system.time(), system.steps(), scene.name);
+    io::ParticleFrame frame = make_frame(system.to_host(), system.time(), system.steps(), scene.name);
+    if (fluid) frame.reals.push_back({"drag_force", 3, system.drag_forces_host()});
     io::write_particle_frame((out / name).string(), frame);
     xdmf.add(name, frame);
     xdmf.write();
@@ -266,7 +274,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     Kokkos::Timer t;
     const dem::Diagnostics d = system.diagnostics();
     if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold);
-    csv << csv_row(system.time(), system.steps(), d, system.rebuilds(), ro.enabled ? &deposit : nullptr);
+    dem::HydroDiagnostics hd;
+    if (fluid) hd = system.hydro_diagnostics();
+    csv << csv_row(system.time(), system.steps(), d, system.rebuilds(), ro.enabled ? &deposit : nullptr,
+                   fluid ? &hd : nullptr, fluid ? fluid->kinetic_energy() : 0.0);
     csv.flush();
     output_s += t.seconds();
     return d;
@@ -306,7 +317,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
           std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(dt_fluid / dt)), 1, scene.coupling.max_subcycles));
       auto& hy = system.hydrodynamics();
       const auto& grains = system.particles();
-      coupler->deposit_volume(grains, *fluid);
+      coupler->deposit_volume(grains, *fluid, static_cast<double>(sub) * dt);
       coupler->deposit_drag(grains, hy.drag, *fluid);
       coupling_s += t.seconds();
       t.reset();

@@ -14,6 +14,7 @@ Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
     dragged down round the grain, gains kinetic energy, and the grain, in a
     co-moving fluid, settles faster than one-way.
 """
+import csv
 import json
 import math
 import os
@@ -71,6 +72,7 @@ def run(shoal, scene, out, *sets):
     frames = sorted(f for f in os.listdir(out) if f.startswith("particles_") and f.endswith(".h5"))
     with h5py.File(os.path.join(out, frames[-1]), "r") as h:
         x, v, r = h["position"][0].copy(), h["velocity"][0].copy(), h["radius"][0]
+        summary["particle_drag_y_last"] = float(h["drag_force"][0][1])
     fields = sorted(f for f in os.listdir(out) if f.startswith("fields_") and f.endswith(".h5"))
     with h5py.File(os.path.join(out, fields[-1]), "r") as h:
         spacing = h.attrs["spacing"]
@@ -118,6 +120,21 @@ def main():
                 failures.append("the grain drifts sideways: %s" % v)
             if one is None:
                 one, v_one = summary, v
+                # At terminal velocity the drag carries the buoyant weight and the pressure force is
+                # the buoyancy: both logged per grain in timeseries.csv, the drag also per grain in
+                # the particle frames.
+                with open(os.path.join(tmp, "one_way_%g" % mu, "timeseries.csv")) as f:
+                    last = list(csv.DictReader(f))[-1]
+                vp = 4.0 / 3.0 * math.pi * r ** 3
+                drag_expected, buoyancy = (rho_s - rho) * vp * g, rho * vp * g
+                print("  drag %.4e N (buoyant weight %.4e N), pressure force %.4e N (buoyancy %.4e N)" % (
+                    float(last["drag_mean_N"]), drag_expected, float(last["pressure_force_mean_N"]), buoyancy))
+                if abs(float(last["drag_mean_N"]) / drag_expected - 1) > 0.01:
+                    failures.append("drag in timeseries.csv does not carry the buoyant weight")
+                if abs(float(last["pressure_force_mean_N"]) / buoyancy - 1) > 0.01:
+                    failures.append("pressure force in timeseries.csv is not the buoyancy")
+                if abs(summary["particle_drag_y_last"] / drag_expected - 1) > 0.01:
+                    failures.append("drag_force in the particle frame does not carry the buoyant weight")
         v = v_one
         two, x2, v2, _ = run(shoal, scene, os.path.join(tmp, "two_way"), "time.t_end=0.12", "coupling.two_way=true")
         print("two-way: v = %.5f m/s, fluid kinetic energy %.3e J (one-way %.3e J); fluid v_y in the grain's "
