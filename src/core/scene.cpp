@@ -312,6 +312,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     c.kernel_width = cp.real("kernel_width", 1.0, Range::closed(1.0, 3.5));
     c.min_fluid_fraction = cp.real("min_fluid_fraction", 0.25, Range::left_open(0.0, 1.0));
     c.two_way = cp.boolean("two_way", true);
+    c.drag_update = cp.string("drag_update", std::string("semi_implicit"), {"semi_implicit", "explicit"});
     c.fluid_dt = cp.real("fluid_dt", 0.0, Range::non_negative());
     c.max_subcycles = static_cast<int>(cp.integer("max_subcycles", 1000, Range::closed(1, 1000000)));
   } else if (root.has("coupling")) {

@@ -139,6 +139,7 @@ struct CouplingSpec {
   double kernel_width = 1.0;                // transfer kernel half-width in cells
   double min_fluid_fraction = 0.25;
   bool two_way = true;
+  std::string drag_update = "semi_implicit";  // semi_implicit | explicit (for the stability map)
   double fluid_dt = 0;   // largest fluid step [s] (0: the fluid's own CFL/viscous limit)
   int max_subcycles = 1000;
 };

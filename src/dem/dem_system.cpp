@@ -320,8 +320,10 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const double dt = dt_;
   const bool update = advance_springs;  // false: re-evaluate, leave every spring as it is
   const double time = time_;
-  const bool hydro = hydro_enabled_;
+  const bool hydro = hydro_enabled_, explicit_drag = hydro_enabled_ && hydro_explicit_;
   const auto hydro_force = hydro_.force;
+  const auto hydro_drag = hydro_.drag;
+  const auto hydro_uf = hydro_.fluid_velocity;
   Kokkos::deep_copy(space_, wall_force_, 0.0);
 
   // Body forces and walls: each grain writes only its own force, so this pass
@@ -331,6 +333,10 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
         const double m = p.mass(i), r = p.radius(i);
         Vec3 f{m * g0, m * g1, m * g2};
         if (hydro) f = f + Vec3{hydro_force(i, 0), hydro_force(i, 1), hydro_force(i, 2)};
+        if (explicit_drag) {
+          const double b = hydro_drag(i);
+          f = f + Vec3{b * (hydro_uf(i, 0) - p.v(i, 0)), b * (hydro_uf(i, 1) - p.v(i, 1)), b * (hydro_uf(i, 2) - p.v(i, 2))};
+        }
         Vec3 tq{};
         const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
         // Springs of walls not touched last step are stale and never read.
@@ -408,7 +414,7 @@ void DemSystem<ExecSpace>::kick(double fraction) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   const double h = fraction * dt_;
-  const bool hydro = hydro_enabled_;
+  const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
   const auto drag = hydro_.drag;
   const auto uf = hydro_.fluid_velocity;
   Kokkos::parallel_for(
@@ -434,7 +440,7 @@ double DemSystem<ExecSpace>::kick_drift() {
   const double h = (euler_ || velocities_lag_ ? 1.0 : 0.5) * dt_;
   velocities_lag_ = false;
   const double dt = dt_;
-  const bool hydro = hydro_enabled_;
+  const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
   const auto drag = hydro_.drag;
   const auto uf = hydro_.fluid_velocity;
   double max_disp2 = 0;
@@ -662,7 +668,8 @@ HostParticles DemSystem<ExecSpace>::to_host() {
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::enable_hydrodynamics() {
+void DemSystem<ExecSpace>::enable_hydrodynamics(bool explicit_drag) {
+  hydro_explicit_ = explicit_drag;
   if (hydro_enabled_) return;
   const std::size_t n = particles_.n;
   hydro_.force = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_force", n);
@@ -679,6 +686,7 @@ HydroDiagnostics DemSystem<ExecSpace>::hydro_diagnostics() {
   auto p = particles_;
   auto hy = hydro_;
   const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  const bool drag_in_f = hydro_explicit_;
   double sums[3] = {0, 0, 0}, maxima[3] = {0, 0, 0};
   Kokkos::parallel_reduce(
       "shoal::dem::hydro_diagnostics", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)),
@@ -688,7 +696,7 @@ HydroDiagnostics DemSystem<ExecSpace>::hydro_diagnostics() {
         for (int c = 0; c < 3; ++c) {
           const double dv = hy.drag(i) * (hy.fluid_velocity(i, c) - p.v(i, c));
           const double pf = hy.force(i, c);
-          const double rest = p.f(i, c) - m * g[c] - pf;
+          const double rest = p.f(i, c) - m * g[c] - pf - (drag_in_f ? dv : 0.0);
           drag2 += dv * dv;
           pres2 += pf * pf;
           rest2 += rest * rest;

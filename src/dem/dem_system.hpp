@@ -106,7 +106,9 @@ class DemSystem {
     Kokkos::View<double* [3], memory_space> force, fluid_velocity;
     Kokkos::View<double*, memory_space> drag;
   };
-  void enable_hydrodynamics();
+  /// explicit_drag: the drag enters the force like any other (unstable once the step exceeds
+  /// about twice the particle relaxation time m/beta_p); default semi-implicit.
+  void enable_hydrodynamics(bool explicit_drag = false);
   HydroDiagnostics hydro_diagnostics();
   /// Per-grain drag force vectors on the host (n*3), in the order of to_host().
   std::vector<double> drag_forces_host();
@@ -142,7 +144,7 @@ class DemSystem {
   std::vector<std::string> wall_names_;
   Kokkos::View<float** [3], memory_space> wall_history_;
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
-  bool hydro_enabled_ = false;
+  bool hydro_enabled_ = false, hydro_explicit_ = false;
   Hydrodynamics hydro_;
   Kokkos::View<double* [3], memory_space> wall_force_;
   using vector_scatter = Kokkos::Experimental::ScatterView<

@@ -227,7 +227,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (scene.coupling.enabled) {
     fluid = std::make_unique<cfd::FluidSolver<ExecSpace>>(ExecSpace(), fluid_grid(scene), fluid_settings(scene));
     coupler = std::make_unique<coupling::Coupler<ExecSpace>>(ExecSpace(), *fluid, coupling_settings(scene));
-    system.enable_hydrodynamics();
+    system.enable_hydrodynamics(scene.coupling.drag_update == "explicit");
     auto& hy = system.hydrodynamics();
     coupler->deposit_volume(system.particles(), *fluid);
     Kokkos::deep_copy(fluid->volume_fraction(), fluid->volume_fraction_next());
