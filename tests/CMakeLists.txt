@@ -77,7 +77,9 @@ set_tests_properties(regression.cli PROPERTIES LABELS regression PROCESSORS 2 EN
 add_test(NAME regression.collapse
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_collapse.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
-set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT "${SHOAL_TEST_ENV}")
+# One thread: the collapse is chaotic, so its numbers are those of a fixed thread count.
+set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
 add_test(NAME regression.coupling
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_coupling.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
