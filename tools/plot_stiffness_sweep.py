@@ -2,11 +2,13 @@
 """Runout and cost of a dry column collapse vs Young's modulus (stiffness sweep).
 
 usage: /usr/bin/python3 tools/plot_stiffness_sweep.py RUN_DIR [RUN_DIR ...]
-           [--out docs/figures/stiffness_sweep.png] [--table]
+           [--out docs/figures/stiffness_sweep.png] [--table] [--at 0.3]
 
 Each RUN_DIR is a `shoal run` output of the same collapse scene at a different
 `particles.material.youngs_modulus` (read back from scene.resolved.toml). Draws
-L_f/L_i and H_f/H_i vs E (left) and wall time and steps vs E (right). With
+L_f/L_i and H_f/H_i vs E (left; the band: deposit thresholds 1 d ... 0.25 d)
+and the cost vs E (right: wall time per simulated second, steps to the stop,
+steps per simulated second). With
 --table, prints a Markdown table (E, dt, steps, simulated time, wall time,
 threads, L_f/L_i, H_f/H_i, the front's mean and range over the last 0.1 s, front
 and height at a common time (--at, default 0.3 s: runs capped by t_end), and
@@ -104,7 +106,7 @@ def main():
     a1.set_title("dry collapse, %d grains, aspect 0.8" % rows[0]["n"])
     a1.set_ylim(0.6, 3.6)
     a1.legend(fontsize=8, loc="center right")
-    a2.loglog(E, [r["wall"] for r in rows], "o-", label="wall time [s]")
+    a2.loglog(E, [r["wall"] / r["t"] for r in rows], "o-", label="wall time per simulated second [s]")
     a2.loglog(E, [r["steps"] / 1e3 for r in rows], "s--", label="steps / 1000 (to the stop)")
     a2.loglog(E, [1.0 / r["dt"] / 1e3 for r in rows], "^:",
               label="steps per simulated second / 1000")
