@@ -26,8 +26,12 @@ void read_wall_material(Section& s, WallSpec& w, const WallSpec& defaults) {
   w.friction = s.real("friction", defaults.friction, Range::non_negative());
 }
 
-/// Smallest diameter in a packing file (the time step depends on it); `count` gets its grains.
-double smallest_diameter_in_file(Section& particles, const std::string& path, std::int64_t& count) {
+/// Diameters of the grains in a packing file (the time step depends on the smallest,
+/// the neighbour skin on the largest, deposit bins on the mean); `count` gets its grains.
+struct FileDiameters {
+  double min = 0, mean = 0, max = 0;
+};
+FileDiameters diameters_in_file(Section& particles, const std::string& path, std::int64_t& count) {
   io::ParticleFrame frame;
   try {
     frame = io::read_particle_frame(path);
@@ -38,7 +42,13 @@ double smallest_diameter_in_file(Section& particles, const std::string& path, st
     if (f.name == "radius") {
       if (f.data.empty()) particles.fail("from", "packing file " + path + " holds no particles");
       count = static_cast<std::int64_t>(f.data.size());
-      return 2.0 * *std::min_element(f.data.begin(), f.data.end());
+      FileDiameters d;
+      d.min = 2.0 * *std::min_element(f.data.begin(), f.data.end());
+      d.max = 2.0 * *std::max_element(f.data.begin(), f.data.end());
+      double sum = 0;
+      for (double r : f.data) sum += 2.0 * r;
+      d.mean = sum / static_cast<double>(f.data.size());
+      return d;
     }
   particles.fail("from", "packing file " + path + " has no /radius dataset");
 }
@@ -81,14 +91,17 @@ Scene build(SceneReader& reader, const std::string& file) {
   p.velocity = particles.vec3("velocity", std::array<double, 3>{0, 0, 0});
   p.velocity_noise = particles.real("velocity_noise", 0.0, Range::non_negative());
   p.seed = static_cast<std::uint64_t>(particles.integer("seed", 1, Range::non_negative()));
-  double d_min = 0;
+  double d_min = 0, d_file_mean = 0, d_file_max = 0;
   if (p.generator == "file") {
     std::string from = particles.string("from", std::nullopt);
     std::filesystem::path fp(from);
     if (fp.is_relative()) fp = std::filesystem::path(file).parent_path() / fp;
     p.from = fp.string();
     std::int64_t in_file = 0;
-    d_min = smallest_diameter_in_file(particles, p.from, in_file);
+    const FileDiameters fd = diameters_in_file(particles, p.from, in_file);
+    d_min = fd.min;
+    d_file_mean = fd.mean;
+    d_file_max = fd.max;
     const auto tile = particles.vec3("tile", std::array<double, 3>{1, 1, 1}, false, Range::closed(1, 1e4));
     bool tiled = false;
     for (std::size_t a = 0; a < 3; ++a) {
@@ -207,7 +220,7 @@ Scene build(SceneReader& reader, const std::string& file) {
 
   // [neighbors]
   Section nb = root.table("neighbors");
-  const double d_ref = p.generator == "file" ? d_min : p.max_diameter();
+  const double d_ref = p.generator == "file" ? d_file_max : p.max_diameter();
   sc.neighbors.skin = nb.length("skin", 0.1 * d_ref, Range::positive());
   sc.neighbors.sort_interval = nb.integer("sort_interval", 20, Range::non_negative());
   sc.neighbors.force_list = nb.string("force_list", std::string("auto"), {"auto", "half", "full"});
@@ -230,7 +243,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     for (std::size_t a = 0; a < 3; ++a)
       if (!(ps.region_hi[a] > ps.region_lo[a]))
         prep.fail("packing_region_hi", "the packing region has no volume (axis " + std::string(1, "xyz"[a]) + ")");
-    const double d_mean = p.generator == "file" ? d_min : p.diameter;
+    const double d_mean = p.generator == "file" ? d_file_mean : p.diameter;
     ps.bulk_margin = prep.length("bulk_margin", 5 * d_mean, Range::non_negative());
     for (std::size_t a = 0; a < 3; ++a)
       if (!(ps.region_hi[a] - ps.region_lo[a] > 2 * ps.bulk_margin))
@@ -245,7 +258,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     rs.flow_axis = axis_index(ro, "flow_axis");
     rs.up_axis = axis_index(ro, "up_axis");
     if (rs.up_axis == rs.flow_axis) ro.fail("up_axis", "must differ from runout.flow_axis");
-    const double d_mean = p.generator == "file" ? d_min : p.diameter;
+    const double d_mean = p.generator == "file" ? d_file_mean : p.diameter;
     rs.bin = ro.length("bin", d_mean, Range::positive());
     rs.packing = ro.real("packing", 0.6, Range::left_open(0, 0.75));
     rs.threshold = ro.length("threshold", 0.5 * d_mean, Range::positive());
