@@ -26,7 +26,7 @@ endif
 export OMP_PROC_BIND ?= spread
 export OMP_PLACES ?= threads
 
-.PHONY: all deps configure build test demo bench sanitize clean
+.PHONY: all deps configure build test demo demo-collapse bench sanitize clean
 
 all: build
 
@@ -49,6 +49,13 @@ demo: build
 	$(BUILD_DIR)/shoal run $(DEMO_SCENE) --out results/demo
 	@$(PYTHON) tools/plot_timeseries.py results/demo && echo "shoal demo: plots in results/demo/*.png"
 	@echo "shoal demo: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
+
+# The dry column collapse on the small column (issue 4): prepare the packing, remove the
+# gate, plot front, deposit and side views (about 10 minutes on 2 cores).
+demo-collapse: build
+	$(BUILD_DIR)/shoal run cases/column_collapse/quick_prepare_small.toml --out results/quick_prepare_small
+	$(BUILD_DIR)/shoal run cases/column_collapse/quick_dry_dense.toml --out results/quick_dry_dense
+	@$(PYTHON) tools/plot_collapse.py results/quick_dry_dense && echo "shoal demo-collapse: plots in results/quick_dry_dense/"
 
 bench: build
 	bash perf/run_benchmarks.sh $(BUILD_DIR)
