@@ -30,6 +30,20 @@ from test_coupling import terminal_velocity, so_coefficient  # noqa: E402  (the 
 MU, RHO, RHO_S, G, D = 0.2, 1000.0, 2500.0, 9.81, 1e-3
 
 
+def settling_velocity(shoal, scene, out, sets, timeout):
+    """Runs the settling-grain scene with --set overrides; the grain's final downward speed (nan on failure)."""
+    args = [shoal, "run", scene, "--out", out, "--quiet"]
+    for item in sets:
+        args += ["--set", item]
+    p = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
+                       env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
+    if p.returncode != 0:
+        return float("nan")
+    frames = sorted(f for f in os.listdir(out) if f.startswith("particles_"))
+    with h5py.File(os.path.join(out, frames[-1]), "r") as h:
+        return -float(h["velocity"][0][1])
+
+
 def main():
     if len(sys.argv) != 4:
         sys.stderr.write(__doc__)
@@ -46,18 +60,10 @@ def main():
             t_end = max(12 * tau, 12 * dt)
             for method in ("semi_implicit", "explicit"):
                 out = os.path.join(tmp, "%s_%g" % (method, ratio))
-                args = [shoal, "run", scene, "--out", out, "--quiet", "--set", "fluid.viscosity=%g" % MU,
-                        "--set", "fluid.cells=[2, 8, 2]", "--set", "coupling.max_subcycles=1",
-                        "--set", "coupling.drag_update=%s" % method, "--set", "time.dt=%g" % dt,
-                        "--set", "time.force_dt=true", "--set", "time.t_end=%g" % t_end,
-                        "--set", "output.interval=0", "--set", "output.log_interval=%g" % (t_end / 10)]
-                p = subprocess.run(args, capture_output=True, text=True, timeout=600,
-                                   env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
-                v = float("nan")
-                if p.returncode == 0:
-                    frames = sorted(f for f in os.listdir(out) if f.startswith("particles_"))
-                    with h5py.File(os.path.join(out, frames[-1]), "r") as h:
-                        v = -float(h["velocity"][0][1])
+                v = settling_velocity(shoal, scene, out, [
+                    "fluid.viscosity=%g" % MU, "fluid.cells=[2, 8, 2]", "coupling.max_subcycles=1",
+                    "coupling.drag_update=%s" % method, "time.dt=%g" % dt, "time.force_dt=true",
+                    "time.t_end=%g" % t_end, "output.interval=0", "output.log_interval=%g" % (t_end / 10)], 600)
                 err = abs(v - vt) / vt if math.isfinite(v) else float("inf")
                 stable = math.isfinite(v) and err < 0.5
                 rows.append({"dt_over_tau_p": ratio, "method": method, "velocity_m_per_s": v,
@@ -74,17 +80,9 @@ def main():
             ny = int(round(45 / h_over_d))
             for width in (1.0, 2.0):
                 out = os.path.join(tmp, "h%g_w%g" % (h_over_d, width))
-                args = [shoal, "run", scene, "--out", out, "--quiet", "--set", "coupling.two_way=true",
-                        "--set", "fluid.cells=[%d, %d, %d]" % (cells_across, ny, cells_across),
-                        "--set", "coupling.kernel_width=%g" % width, "--set", "time.t_end=0.12",
-                        "--set", "output.interval=0"]
-                p = subprocess.run(args, capture_output=True, text=True, timeout=900,
-                                   env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
-                v = float("nan")
-                if p.returncode == 0:
-                    frames = sorted(f for f in os.listdir(out) if f.startswith("particles_"))
-                    with h5py.File(os.path.join(out, frames[-1]), "r") as h:
-                        v = -float(h["velocity"][0][1])
+                v = settling_velocity(shoal, scene, out, [
+                    "coupling.two_way=true", "fluid.cells=[%d, %d, %d]" % (cells_across, ny, cells_across),
+                    "coupling.kernel_width=%g" % width, "time.t_end=0.12", "output.interval=0"], 900)
                 err = (v - vt_water) / vt_water
                 size_rows.append({"cell_over_d": h_over_d, "kernel_width": width, "velocity_m_per_s": v,
                                   "relative_error": err})

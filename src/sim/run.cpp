@@ -152,6 +152,34 @@ nlohmann::json runtime_info() {
   return j;
 }
 
+StopSignals::StopSignals() {
+  g_stop_signal = 0;
+  previous_int_ = std::signal(SIGINT, on_stop_signal);
+  previous_term_ = std::signal(SIGTERM, on_stop_signal);
+  installed_ = true;
+}
+
+void StopSignals::release() {
+  if (!installed_) return;
+  std::signal(SIGINT, previous_int_);
+  std::signal(SIGTERM, previous_term_);
+  installed_ = false;
+}
+
+bool StopSignals::requested() const { return g_stop_signal != 0; }
+
+nlohmann::json summary_head(const core::Scene& scene, double setup_s, double run_s, double output_s) {
+  nlohmann::json j = runtime_info();
+  j["scene"] = scene.name;
+  j["scene_file"] = scene.file;
+  j["backend"] = ExecSpace::name();
+  j["wall_time_s"] = setup_s + run_s;
+  j["setup_time_s"] = setup_s;
+  j["stepping_time_s"] = std::max(run_s - output_s, 1e-12);
+  j["output_time_s"] = output_s;
+  return j;
+}
+
 nlohmann::json describe_scene(const core::Scene& scene) {
   nlohmann::json j;
   if (!scene.has_particles) {
@@ -293,9 +321,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (scene.output.particles) write_frame();
   dem::Diagnostics last = log_row();
 
-  g_stop_signal = 0;
-  auto previous_int = std::signal(SIGINT, on_stop_signal);
-  auto previous_term = std::signal(SIGTERM, on_stop_signal);
+  StopSignals stop;
   core::Progress progress(options.quiet ? "never" : scene.output.progress, ts.t_end);
   std::string stopped_by = "t_end";
   // Preparation: settle -> trim -> settle again -> stop ("prepared").
@@ -367,30 +393,22 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     }
     if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) write_frame();
     progress.update(system.time(), system.steps());
-    if (g_stop_signal) stopped_by = "interrupted";
+    if (stop.requested()) stopped_by = "interrupted";
     if (stopped_by != "t_end") break;
   }
   const double run_s = run_timer.seconds();
-  std::signal(SIGINT, previous_int);
-  std::signal(SIGTERM, previous_term);
+  stop.release();
   if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
   if (scene.output.particles) write_frame();
   progress.finish(system.time(), system.steps(), stopped_by);
 
-  const double stepping_s = std::max(run_s - output_s, 1e-12);
-  nlohmann::json j = runtime_info();
-  j["scene"] = scene.name;
-  j["scene_file"] = scene.file;
-  j["backend"] = ExecSpace::name();
+  nlohmann::json j = summary_head(scene, setup_s, run_s, output_s);
+  const double stepping_s = j["stepping_time_s"].get<double>();
   j["n_particles"] = system.size();
   j["steps"] = system.steps();
   j["dt_s"] = dt;
   j["contact_time_s"] = ts.contact_time;
   j["simulated_time_s"] = system.time();
-  j["wall_time_s"] = setup_s + run_s;
-  j["setup_time_s"] = setup_s;
-  j["stepping_time_s"] = stepping_s;
-  j["output_time_s"] = output_s;
   j["particle_steps_per_second"] =
       static_cast<double>(system.size()) * static_cast<double>(system.steps()) / stepping_s;
   j["time_split_s"] = {{"neighbor", system.phase_times().neighbor},
@@ -411,7 +429,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["continuity_residual_max_per_s"] = max_continuity;
     j["fluid_time_s"] = fluid_s;
     j["coupling_time_s"] = coupling_s;
-    j["fluid_and_coupling_share"] = (fluid_s + coupling_s) / std::max(stepping_s, 1e-12);
+    j["fluid_and_coupling_share"] = (fluid_s + coupling_s) / stepping_s;
     j["cells_clamped_at_min_fluid_fraction"] = coupler->clamped_cells();
     j["fluid_kinetic_energy_J"] = fluid->kinetic_energy();
   }

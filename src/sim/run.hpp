@@ -20,6 +20,25 @@ struct RunOptions {
 /// Runs the scene on Kokkos' default execution space; returns summary.json's content.
 nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options);
 
+/// SIGINT/SIGTERM stop a run cleanly: installed for the lifetime of the object,
+/// the previous handlers restored on release(); requested() once a signal came.
+class StopSignals {
+ public:
+  StopSignals();
+  ~StopSignals() { release(); }
+  void release();
+  bool requested() const;
+
+ private:
+  void (*previous_int_)(int) = nullptr;
+  void (*previous_term_)(int) = nullptr;
+  bool installed_ = false;
+};
+
+/// The keys every summary.json starts with: runtime_info(), the scene, the backend and
+/// the wall-time split (stepping = run minus output).
+nlohmann::json summary_head(const core::Scene& scene, double setup_s, double run_s, double output_s);
+
 /// Grid, fluid settings and coupling settings of a scene with [fluid] (run_fluid.cpp).
 cfd::Grid fluid_grid(const core::Scene& scene);
 cfd::FluidSettings fluid_settings(const core::Scene& scene);

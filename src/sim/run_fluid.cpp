@@ -4,7 +4,6 @@
 // fields.xmf for ParaView).
 #include <Kokkos_Timer.hpp>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -23,9 +22,6 @@
 namespace shoal::sim {
 
 namespace {
-volatile std::sig_atomic_t g_fluid_stop = 0;
-extern "C" void on_fluid_stop(int sig) { g_fluid_stop = sig; }
-
 fluid::Limiter limiter_from(const std::string& name) {
   if (name == "minmod") return fluid::Limiter::minmod;
   if (name == "monotonized_central") return fluid::Limiter::monotonized_central;
@@ -145,9 +141,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   const double log_interval = scene.output.log_interval;
   const double field_interval = scene.fluid.field_interval;
   double next_log = log_interval, next_field = field_interval > 0 ? field_interval : t_end * 2;
-  g_fluid_stop = 0;
-  auto previous_int = std::signal(SIGINT, on_fluid_stop);
-  auto previous_term = std::signal(SIGTERM, on_fluid_stop);
+  StopSignals stop;
   core::Progress progress(options.quiet ? "never" : scene.output.progress, t_end);
   std::string stopped_by = "t_end";
   long iterations = 0;
@@ -181,28 +175,20 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
       next_field += field_interval;
     }
     progress.update(solver.time(), solver.steps());
-    if (g_fluid_stop) stopped_by = "interrupted";
+    if (stop.requested()) stopped_by = "interrupted";
     if (stopped_by != "t_end") break;
   }
   const double run_s = run_timer.seconds();
-  std::signal(SIGINT, previous_int);
-  std::signal(SIGTERM, previous_term);
+  stop.release();
   write_fields();
   progress.finish(solver.time(), solver.steps(), stopped_by);
 
-  const double stepping_s = std::max(run_s - output_s, 1e-12);
-  nlohmann::json j = runtime_info();
-  j["scene"] = scene.name;
-  j["scene_file"] = scene.file;
-  j["backend"] = ExecSpace::name();
+  nlohmann::json j = summary_head(scene, setup_s, run_s, output_s);
+  const double stepping_s = j["stepping_time_s"].get<double>();
   j["fluid_cells"] = grid.cells();
   j["grid"] = {{"cells", grid.n}, {"spacing_m", grid.h}, {"origin_m", grid.lo}};
   j["steps"] = solver.steps();
   j["simulated_time_s"] = solver.time();
-  j["wall_time_s"] = setup_s + run_s;
-  j["setup_time_s"] = setup_s;
-  j["stepping_time_s"] = stepping_s;
-  j["output_time_s"] = output_s;
   j["cell_steps_per_second"] = double(grid.cells()) * double(solver.steps()) / stepping_s;
   j["pressure_iterations_per_step"] = solver.steps() > 0 ? double(iterations) / double(solver.steps()) : 0.0;
   j["pressure_converged_every_step"] = all_converged;
