@@ -78,18 +78,48 @@ struct DragLaw {
   }
 };
 
-/// Terminal slip velocity of an isolated grain (eps = 1) under its buoyant weight:
-/// DgA(v) v = (rho_s - rho_f) g, by bisection on the monotonic force balance.
-inline double terminal_velocity(const DragLaw& law, double eps, double d, double rho_s, double rho_f, double mu_f,
-                                double g) {
-  const double weight = (rho_s - rho_f) * g;  // per unit grain volume
+/// Slip velocity s at which the drag per unit grain volume, DgA(eps, s) s, equals
+/// `force_per_volume` [N/m^3] (bisection on the monotonic balance).
+inline double balance_slip(const DragLaw& law, double eps, double d, double rho_f, double mu_f,
+                           double force_per_volume) {
   double lo = 0, hi = 1;
-  while (law.coefficient(eps, hi, d, rho_f, mu_f) * hi < weight) hi *= 2;
+  while (law.coefficient(eps, hi, d, rho_f, mu_f) * hi < force_per_volume) hi *= 2;
   for (int it = 0; it < 200; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (law.coefficient(eps, mid, d, rho_f, mu_f) * mid < weight ? lo : hi) = mid;
+    (law.coefficient(eps, mid, d, rho_f, mu_f) * mid < force_per_volume ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+/// Terminal slip velocity of an isolated grain under its buoyant weight:
+/// DgA(eps, v) v = (rho_s - rho_f) g (eps = 1 for a grain alone).
+inline double terminal_velocity(const DragLaw& law, double eps, double d, double rho_s, double rho_f, double mu_f,
+                                double g) {
+  return balance_slip(law, eps, d, rho_f, mu_f, (rho_s - rho_f) * g);
+}
+
+/// Hindered settling of a homogeneous suspension at fluid fraction eps (MFiX "model A",
+/// as shoal couples): the mixture's weight is carried by the pressure gradient, so each
+/// grain's drag balances eps times its buoyant weight, DgA(eps, s) s = eps (rho_s - rho_f) g.
+/// Returns the slip velocity s; in a closed container (no net volume flux) the grains
+/// settle at eps s relative to the walls. For Syamlal-O'Brien s = V_r(eps, Re) v_t: its
+/// Richardson-Zaki exponent 4.14 is that of the slip velocity (eps^5.14 for the grains).
+inline double hindered_slip_velocity(const DragLaw& law, double eps, double d, double rho_s, double rho_f,
+                                     double mu_f, double g) {
+  return balance_slip(law, eps, d, rho_f, mu_f, eps * (rho_s - rho_f) * g);
+}
+
+/// Pressure gradient |dp/dx| [Pa/m] across a fixed bed at fluid fraction eps with superficial
+/// velocity U: the fluid's balance eps dp/dx = beta u with beta = (1 - eps) DgA and the
+/// interstitial velocity u = U / eps.
+inline double bed_pressure_gradient(const DragLaw& law, double eps, double U, double d, double rho_f, double mu_f) {
+  return (1 - eps) * law.coefficient(eps, U / eps, d, rho_f, mu_f) * U / (eps * eps);
+}
+
+/// Ergun's packed-bed pressure gradient [Pa/m]: 150 mu (1-eps)^2 U / (eps^3 d^2) + 1.75 rho (1-eps) U^2 / (eps^3 d).
+inline double ergun_pressure_gradient(double eps, double U, double d, double rho_f, double mu_f) {
+  const double phi = 1 - eps, e3 = eps * eps * eps;
+  return 150 * mu_f * phi * phi * U / (e3 * d * d) + 1.75 * rho_f * phi * U * U / (e3 * d);
 }
 
 }  // namespace shoal::drag

@@ -188,6 +188,11 @@ void FluidSolver<ExecSpace>::fill_ghosts(const Field& f, int component) const {
         else value = (bc.kind == FaceKind::wall || bc.kind == FaceKind::inflow) ? bc.velocity[component] : 0.0;
       }
       if (bc.kind == FaceKind::periodic && side == 1) continue;  // both sides done at once
+      // An inflow's velocity is superficial (volume flux per area): the face carries U / eps of
+      // the cell behind it, so a bed at the inlet receives the flux U, not eps U.
+      const bool superficial = !scalar && normal && bc.kind == FaceKind::inflow;
+      const Field eps = eps_next_;
+      const int cell = side == 0 ? G : G + n - 1;
       Kokkos::parallel_for(
           "shoal::cfd::fill_ghosts",
           Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>(space_, {0, 0}, {ext_s, ext_t}),
@@ -217,12 +222,18 @@ void FluidSolver<ExecSpace>::fill_ghosts(const Field& f, int component) const {
                   for (int m = 1; m <= G; ++m) ref(G + n + m) = ref(G + n);
                 return;
               }
+              double face = value;
+              if (superficial) {
+                const int sc = s < int(eps.extent(a == 0 ? 1 : 0)) ? s : 0;
+                const int tc = t < int(eps.extent(a == 2 ? 1 : 2)) ? t : 0;
+                face /= a == 0 ? eps(cell, sc, tc) : (a == 1 ? eps(sc, cell, tc) : eps(sc, tc, cell));
+              }
               if (side == 0) {
-                ref(G) = value;
-                for (int m = 1; m <= G; ++m) ref(G - m) = 2 * value - ref(G + m);
+                ref(G) = face;
+                for (int m = 1; m <= G; ++m) ref(G - m) = 2 * face - ref(G + m);
               } else {
-                ref(G + n) = value;
-                for (int m = 1; m <= G; ++m) ref(G + n + m) = 2 * value - ref(G + n - m);
+                ref(G + n) = face;
+                for (int m = 1; m <= G; ++m) ref(G + n + m) = 2 * face - ref(G + n - m);
               }
               return;
             }

@@ -91,6 +91,7 @@ Scene build(SceneReader& reader, const std::string& file) {
   p.velocity = particles.vec3("velocity", std::array<double, 3>{0, 0, 0});
   p.velocity_noise = particles.real("velocity_noise", 0.0, Range::non_negative());
   p.seed = static_cast<std::uint64_t>(particles.integer("seed", 1, Range::non_negative()));
+  p.fixed = particles.boolean("fixed", false);
   double d_min = 0, d_file_mean = 0, d_file_max = 0;
   if (p.generator == "file") {
     std::string from = particles.string("from", std::nullopt);
@@ -328,8 +329,27 @@ Scene build(SceneReader& reader, const std::string& file) {
     c.drag_update = cp.string("drag_update", std::string("semi_implicit"), {"semi_implicit", "explicit"});
     c.fluid_dt = cp.real("fluid_dt", 0.0, Range::non_negative());
     c.max_subcycles = static_cast<int>(cp.integer("max_subcycles", 1000, Range::closed(1, 1000000)));
+    c.particle_cfl = cp.real("particle_cfl", 0.1, Range::left_open(0.0, 1.0));
+    c.relaxation_cfl = cp.real("relaxation_cfl", 0.1, Range::positive());
   } else if (root.has("coupling")) {
     root.table("coupling").fail("", "[coupling] needs both [particles] and [fluid]");
+  }
+  // [[probe]]: fluid sampling points
+  for (Section& ps : root.tables("probe")) {
+    ProbeSpec pr;
+    pr.name = ps.string("name", std::nullopt);
+    if (pr.name.empty() || pr.name.find_first_of(", \"\n") != std::string::npos)
+      ps.fail("name", "expected a non-empty name without commas, quotes or spaces (it names a CSV column)");
+    for (const auto& other : sc.probes)
+      if (other.name == pr.name) ps.fail("name", "a probe named '" + pr.name + "' already exists");
+    pr.position = ps.vec3("position", std::nullopt, true);
+    for (int a = 0; a < 3; ++a) {
+      const auto ua = static_cast<std::size_t>(a);
+      if (pr.position[ua] < sc.lo[ua] || pr.position[ua] > sc.hi[ua])
+        ps.fail("position", "the probe must lie inside the domain");
+    }
+    if (!sc.coupling.enabled) ps.fail("", "[[probe]] samples the fluid of a CFD-DEM scene: it needs [particles] and [fluid]");
+    sc.probes.push_back(pr);
   }
   if (!sc.has_particles) {
     Section time = root.table("time");

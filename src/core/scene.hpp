@@ -36,6 +36,7 @@ struct ParticleSpec {
   std::array<double, 3> velocity{};
   double velocity_noise = 0;  // standard deviation of a random velocity component [m/s]
   std::uint64_t seed = 1;
+  bool fixed = false;  // grains never move (a porous matrix for flow through a fixed bed)
   GrainMaterial material;
   double min_diameter() const { return diameter * (1 - diameter_truncation * diameter_std); }
   double max_diameter() const { return diameter * (1 + diameter_truncation * diameter_std); }
@@ -142,6 +143,14 @@ struct CouplingSpec {
   std::string drag_update = "semi_implicit";  // semi_implicit | explicit (for the stability map)
   double fluid_dt = 0;   // largest fluid step [s] (0: the fluid's own CFL/viscous limit)
   int max_subcycles = 1000;
+  double particle_cfl = 0.1;
+  double relaxation_cfl = 0.1;  // two-way: a fluid step is at most this many particle relaxation times  // a fluid step moves no grain further than this many (smallest) cells
+};
+
+/// [[probe]]: a point where the fluid is sampled at every log row (probes.csv, summary.json).
+struct ProbeSpec {
+  std::string name;
+  std::array<double, 3> position{};
 };
 
 struct OutputSpec {
@@ -170,6 +179,7 @@ struct Scene {
   RunoutSpec runout;
   FluidSpec fluid;
   CouplingSpec coupling;
+  std::vector<ProbeSpec> probes;
   bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 

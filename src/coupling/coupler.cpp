@@ -129,8 +129,15 @@ void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid,
               pn = pr(m[0], m[1], m[2]);
             } else if (kb == int(cfd::FaceKind::outlet)) {
               pn = -pc;
+            } else if (kb == int(cfd::FaceKind::inflow) && q.n[a] > 1) {
+              // Flow crosses an inflow face: the gradient runs on through it (the interior
+              // face's), so grains in the half cell at the inlet feel the pressure drop too.
+              int m[3] = {ci, cj, ck};
+              m[a] = nb_index < 0 ? 1 : q.n[a] - 2;
+              const double pi = pr(m[0], m[1], m[2]);
+              return nb_index < 0 ? (pi - pc) / q.h[a] : (pc - pi) / q.h[a];
             } else {
-              return 0.0;
+              return 0.0;  // a wall: no flow through it, no gradient across it
             }
           } else {
             int m[3] = {ci, cj, ck};

@@ -2,6 +2,7 @@
 
 #include <Kokkos_Timer.hpp>
 #include <algorithm>
+#include <limits>
 #include <cmath>
 
 #include "dem/pair_laws.hpp"
@@ -188,8 +189,9 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     for (std::size_t i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) {
         hx(i, c) = initial.position[3 * i + static_cast<std::size_t>(c)];
-        hv(i, c) = initial.velocity[3 * i + static_cast<std::size_t>(c)];
-        hw(i, c) = initial.angular_velocity[3 * i + static_cast<std::size_t>(c)];
+        const bool moves = !scene.particles.fixed;  // a fixed bed is at rest
+        hv(i, c) = moves ? initial.velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
+        hw(i, c) = moves ? initial.angular_velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
       }
       const double r = initial.radius[i];
       hr(i) = r;
@@ -466,6 +468,11 @@ double DemSystem<ExecSpace>::kick_drift() {
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::step() {
+  if (scene_.particles.fixed) {  // a fixed bed: time passes, nothing moves
+    time_ += dt_;
+    ++steps_;
+    return;
+  }
   Kokkos::Timer timer;
   const double max_disp2 = kick_drift();
   times_.integrate += elapsed_and_reset(timer);
@@ -482,6 +489,39 @@ void DemSystem<ExecSpace>::step() {
   times_.contact += elapsed_and_reset(timer);
   if (!euler_) velocities_lag_ = true;  // closing half kick deferred (see kick_drift)
   ++steps_;
+}
+
+template <class ExecSpace>
+double DemSystem<ExecSpace>::max_speed() {
+  synchronize();
+  const auto v = particles_.v;
+  double m2 = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::max_speed", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(particles_.n)),
+      KOKKOS_LAMBDA(int i, double& m) {
+        const double s2 = v(i, 0) * v(i, 0) + v(i, 1) * v(i, 1) + v(i, 2) * v(i, 2);
+        if (s2 > m) m = s2;
+      },
+      Kokkos::Max<double>(m2));
+  return std::sqrt(m2);
+}
+
+template <class ExecSpace>
+double DemSystem<ExecSpace>::min_relaxation_time() {
+  if (!hydro_enabled_ || particles_.n == 0) return std::numeric_limits<double>::infinity();
+  const auto p = particles_;
+  const auto drag = hydro_.drag;
+  double t = std::numeric_limits<double>::infinity();
+  Kokkos::parallel_reduce(
+      "shoal::dem::min_relaxation_time", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(particles_.n)),
+      KOKKOS_LAMBDA(int i, double& m) {
+        if (drag(i) > 0) {
+          const double tau = p.mass(i) / drag(i);
+          if (tau < m) m = tau;
+        }
+      },
+      Kokkos::Min<double>(t));
+  return t;
 }
 
 template <class ExecSpace>

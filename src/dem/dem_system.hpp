@@ -83,6 +83,10 @@ class DemSystem {
   /// downstream (+flow_axis). `up_axis` is the vertical axis.
   DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold);
   HostParticles to_host();
+  /// Largest grain speed [m/s] (one reduction).
+  double max_speed();
+  /// Shortest particle relaxation time m / drag [s] of a coupled run (infinity without drag).
+  double min_relaxation_time();
   /// Brings velocities to the time of the positions (applies a deferred half kick).
   void synchronize();
 

@@ -8,18 +8,20 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "core/progress.hpp"
 #include "dem/dem_system.hpp"
 #include "cfd/fluid_solver.hpp"
-#include "coupling/coupler.hpp"
+#include "coupling/coupled_system.hpp"
 #include "dem/packing.hpp"
 #include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/xdmf.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "shoal/version.hpp"
+#include "sim/probes.hpp"
 
 namespace shoal::sim {
 
@@ -240,7 +242,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     const bool ours = (name.rfind("particles_", 0) == 0 || name.rfind("fields_", 0) == 0) &&
                       entry.path().extension() == ".h5";
     if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "summary.json" ||
-        name == "timeseries.csv")
+        name == "timeseries.csv" || name == "probes.csv")
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
@@ -250,21 +252,9 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const dem::HostParticles initial = dem::make_initial_particles(scene);
   dem::DemSystem<ExecSpace> system(scene, initial);
   // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
-  std::unique_ptr<cfd::FluidSolver<ExecSpace>> fluid;
-  std::unique_ptr<coupling::Coupler<ExecSpace>> coupler;
-  if (scene.coupling.enabled) {
-    fluid = std::make_unique<cfd::FluidSolver<ExecSpace>>(ExecSpace(), fluid_grid(scene), fluid_settings(scene));
-    coupler = std::make_unique<coupling::Coupler<ExecSpace>>(ExecSpace(), *fluid, coupling_settings(scene));
-    system.enable_hydrodynamics(scene.coupling.drag_update == "explicit");
-    auto& hy = system.hydrodynamics();
-    coupler->deposit_volume(system.particles(), *fluid);
-    Kokkos::deep_copy(fluid->volume_fraction(), fluid->volume_fraction_next());
-    fluid->fill_ghosts();
-    coupler->particle_forces(system.particles(), *fluid, hy.force, hy.fluid_velocity, hy.drag);
-    system.compute_forces(false);  // the first kick sees buoyancy and the pressure force
-  }
-  std::int64_t steps_to_fluid = 0, fluid_steps = 0, subcycles_total = 0, pressure_iterations = 0;
-  double fluid_s = 0, coupling_s = 0, max_continuity = 0;
+  std::unique_ptr<coupling::CoupledSystem<ExecSpace>> coupled;
+  if (scene.coupling.enabled) coupled = std::make_unique<coupling::CoupledSystem<ExecSpace>>(scene, system);
+  cfd::FluidSolver<ExecSpace>* fluid = coupled ? &coupled->fluid() : nullptr;
   io::XdmfGridSeries fields_xdmf((out / "fields.xmf").string());
   int field_frames = 0;
   const double setup_s = setup_timer.seconds();
@@ -298,9 +288,15 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     }
     output_s += t.seconds();
   };
+  // Probes: the early window opens with the first gate (or at t = 0), the late one is the run's second half.
+  double first_gate = std::numeric_limits<double>::infinity();
+  for (const auto& w : scene.walls) first_gate = std::min(first_gate, w.open_time);
+  ProbeLog probes(scene.probes, (out / "probes.csv").string(), std::isfinite(first_gate) ? first_gate : 0.0, 0.1,
+                  0.5 * scene.time.t_end);
   auto log_row = [&]() {
     Kokkos::Timer t;
     const dem::Diagnostics d = system.diagnostics();
+    if (coupled && !probes.empty()) probes.record(system.time(), coupled->sample(probes.points()));
     if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold);
     dem::HydroDiagnostics hd;
     if (fluid) hd = system.hydro_diagnostics();
@@ -334,32 +330,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   std::size_t trimmed = 0;
   Kokkos::Timer run_timer;
   for (std::int64_t s = 1; s <= total_steps; ++s) {
-    if (fluid && steps_to_fluid == 0) {
-      Kokkos::Timer t;
-      double dt_fluid = fluid->stable_dt();
-      if (scene.coupling.fluid_dt > 0) dt_fluid = std::min(dt_fluid, scene.coupling.fluid_dt);
-      const std::int64_t sub = std::min<std::int64_t>(
-          total_steps - s + 1,
-          std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(dt_fluid / dt)), 1, scene.coupling.max_subcycles));
-      auto& hy = system.hydrodynamics();
-      const auto& grains = system.particles();
-      coupler->deposit_volume(grains, *fluid, static_cast<double>(sub) * dt);
-      coupler->deposit_drag(grains, hy.drag, *fluid);
-      coupling_s += t.seconds();
-      t.reset();
-      const cfd::FluidStepInfo info = fluid->step(static_cast<double>(sub) * dt);
-      pressure_iterations += info.pressure_iterations;
-      max_continuity = std::max(max_continuity, info.continuity_residual);
-      fluid_s += t.seconds();
-      t.reset();
-      coupler->particle_forces(grains, *fluid, hy.force, hy.fluid_velocity, hy.drag);
-      coupling_s += t.seconds();
-      steps_to_fluid = sub;
-      subcycles_total += sub;
-      ++fluid_steps;
-    }
-    if (fluid) --steps_to_fluid;
-    system.step();
+    if (coupled)
+      coupled->step(total_steps - s + 1);
+    else
+      system.step();
     const bool log_now = s % log_every == 0 || s == total_steps;
     if (log_now) {
       last = log_row();
@@ -423,15 +397,21 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["final"] = diagnostics_json(last, walls);
   if (fluid) {
     j["fluid_cells"] = fluid->grid().cells();
-    j["fluid_steps"] = fluid_steps;
-    j["dem_substeps_per_fluid_step"] = fluid_steps > 0 ? double(subcycles_total) / double(fluid_steps) : 0.0;
-    j["pressure_iterations_per_fluid_step"] = fluid_steps > 0 ? double(pressure_iterations) / double(fluid_steps) : 0.0;
-    j["continuity_residual_max_per_s"] = max_continuity;
-    j["fluid_time_s"] = fluid_s;
-    j["coupling_time_s"] = coupling_s;
-    j["fluid_and_coupling_share"] = (fluid_s + coupling_s) / stepping_s;
-    j["cells_clamped_at_min_fluid_fraction"] = coupler->clamped_cells();
+    const auto& cs = coupled->stats();
+    const double per_step = cs.fluid_steps > 0 ? 1.0 / double(cs.fluid_steps) : 0.0;
+    j["fluid_steps"] = cs.fluid_steps;
+    j["fluid_steps_limited_by_particle_cfl"] = cs.particle_limited_steps;
+    j["fluid_steps_limited_by_relaxation"] = cs.relaxation_limited_steps;
+    j["dem_substeps_per_fluid_step"] = double(cs.dem_substeps) * per_step;
+    j["pressure_iterations_per_fluid_step"] = double(cs.pressure_iterations) * per_step;
+    j["continuity_residual_max_per_s"] = cs.max_continuity;
+    j["fluid_time_s"] = cs.fluid_s;
+    j["coupling_time_s"] = cs.coupling_s;
+    j["dem_time_s"] = std::max(0.0, stepping_s - cs.fluid_s - cs.coupling_s);
+    j["fluid_and_coupling_share"] = (cs.fluid_s + cs.coupling_s) / stepping_s;
+    j["cells_clamped_at_min_fluid_fraction"] = coupled->coupler().clamped_cells();
     j["fluid_kinetic_energy_J"] = fluid->kinetic_energy();
+    if (!probes.empty()) j["probes"] = probes.summary();
   }
   if (ro.enabled) {
     const double front = deposit.front;

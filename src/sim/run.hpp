@@ -8,7 +8,7 @@
 
 #include "cfd/fluid_solver.hpp"
 #include "core/scene.hpp"
-#include "coupling/coupler.hpp"
+#include "coupling/coupled_system.hpp"
 
 namespace shoal::sim {
 
@@ -39,10 +39,9 @@ class StopSignals {
 /// the wall-time split (stepping = run minus output).
 nlohmann::json summary_head(const core::Scene& scene, double setup_s, double run_s, double output_s);
 
-/// Grid, fluid settings and coupling settings of a scene with [fluid] (run_fluid.cpp).
-cfd::Grid fluid_grid(const core::Scene& scene);
-cfd::FluidSettings fluid_settings(const core::Scene& scene);
-coupling::CouplingSettings coupling_settings(const core::Scene& scene);
+using coupling::coupling_settings;
+using coupling::fluid_grid;
+using coupling::fluid_settings;
 
 /// The fluid-only path of run_scene ([fluid] without [particles]); out_dir exists and holds
 /// scene.resolved.toml already.

@@ -21,62 +21,6 @@
 
 namespace shoal::sim {
 
-namespace {
-fluid::Limiter limiter_from(const std::string& name) {
-  if (name == "minmod") return fluid::Limiter::minmod;
-  if (name == "monotonized_central") return fluid::Limiter::monotonized_central;
-  if (name == "none") return fluid::Limiter::none;
-  if (name == "first_order") return fluid::Limiter::first_order;
-  return fluid::Limiter::van_leer;
-}
-}  // namespace
-
-cfd::Grid fluid_grid(const core::Scene& scene) {
-  cfd::Grid g;
-  for (int a = 0; a < 3; ++a) {
-    g.n[a] = scene.fluid.cells[a];
-    g.lo[a] = scene.lo[a];
-    g.h[a] = (scene.hi[a] - scene.lo[a]) / g.n[a];
-  }
-  for (int f = 0; f < 6; ++f) {
-    g.bc[f].kind = cfd::parse_face_kind(scene.fluid.faces[f].kind);
-    g.bc[f].velocity = scene.fluid.faces[f].velocity;
-  }
-  return g;
-}
-
-cfd::FluidSettings fluid_settings(const core::Scene& scene) {
-  const auto& f = scene.fluid;
-  cfd::FluidSettings s;
-  s.density = f.density;
-  s.viscosity = f.viscosity;
-  s.gravity = scene.gravity;
-  s.body_acceleration = f.body_acceleration;
-  s.limiter = limiter_from(f.limiter);
-  s.cfl = f.cfl;
-  s.viscous_number = f.viscous_number;
-  if (f.max_dt > 0) s.max_dt = f.max_dt;
-  s.poisson.tolerance = f.pressure_tolerance;
-  s.poisson.max_iterations = f.pressure_max_iterations;
-  return s;
-}
-
-coupling::CouplingSettings coupling_settings(const core::Scene& scene) {
-  const auto& c = scene.coupling;
-  coupling::CouplingSettings s;
-  const std::string& law = c.drag_law;
-  s.law.law = law == "wen_yu"      ? drag::Law::wen_yu
-              : law == "gidaspow"  ? drag::Law::gidaspow
-              : law == "di_felice" ? drag::Law::di_felice
-              : law == "bvk"       ? drag::Law::bvk
-              : law == "stokes"    ? drag::Law::stokes
-                                   : drag::Law::syamlal_obrien;
-  s.kernel_width = c.kernel_width;
-  s.min_fluid_fraction = c.min_fluid_fraction;
-  s.two_way = c.two_way;
-  return s;
-}
-
 nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& options) {
   using ExecSpace = Kokkos::DefaultExecutionSpace;
   namespace fs = std::filesystem;

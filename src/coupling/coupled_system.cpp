@@ -1,0 +1,259 @@
+#include "coupling/coupled_system.hpp"
+
+#include <Kokkos_Timer.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels/kokkos_compat.hpp"
+
+namespace shoal::coupling {
+
+namespace {
+fluid::Limiter limiter_from(const std::string& name) {
+  if (name == "minmod") return fluid::Limiter::minmod;
+  if (name == "monotonized_central") return fluid::Limiter::monotonized_central;
+  if (name == "none") return fluid::Limiter::none;
+  if (name == "first_order") return fluid::Limiter::first_order;
+  return fluid::Limiter::van_leer;
+}
+constexpr int G = cfd::ghost;
+}  // namespace
+
+cfd::Grid fluid_grid(const core::Scene& scene) {
+  cfd::Grid g;
+  for (int a = 0; a < 3; ++a) {
+    g.n[a] = scene.fluid.cells[a];
+    g.lo[a] = scene.lo[a];
+    g.h[a] = (scene.hi[a] - scene.lo[a]) / g.n[a];
+  }
+  for (int f = 0; f < 6; ++f) {
+    g.bc[f].kind = cfd::parse_face_kind(scene.fluid.faces[f].kind);
+    g.bc[f].velocity = scene.fluid.faces[f].velocity;
+  }
+  return g;
+}
+
+cfd::FluidSettings fluid_settings(const core::Scene& scene) {
+  const auto& f = scene.fluid;
+  cfd::FluidSettings s;
+  s.density = f.density;
+  s.viscosity = f.viscosity;
+  s.gravity = scene.gravity;
+  s.body_acceleration = f.body_acceleration;
+  s.limiter = limiter_from(f.limiter);
+  s.cfl = f.cfl;
+  s.viscous_number = f.viscous_number;
+  if (f.max_dt > 0) s.max_dt = f.max_dt;
+  s.poisson.tolerance = f.pressure_tolerance;
+  s.poisson.max_iterations = f.pressure_max_iterations;
+  return s;
+}
+
+CouplingSettings coupling_settings(const core::Scene& scene) {
+  const auto& c = scene.coupling;
+  CouplingSettings s;
+  const std::string& law = c.drag_law;
+  s.law.law = law == "wen_yu"      ? drag::Law::wen_yu
+              : law == "gidaspow"  ? drag::Law::gidaspow
+              : law == "di_felice" ? drag::Law::di_felice
+              : law == "bvk"       ? drag::Law::bvk
+              : law == "stokes"    ? drag::Law::stokes
+                                   : drag::Law::syamlal_obrien;
+  s.kernel_width = c.kernel_width;
+  s.min_fluid_fraction = c.min_fluid_fraction;
+  s.two_way = c.two_way;
+  return s;
+}
+
+template <class ExecSpace>
+CoupledSystem<ExecSpace>::CoupledSystem(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, ExecSpace space)
+    : space_(space), scene_(scene), dem_(dem) {
+  fluid_ = std::make_unique<Fluid>(space_, fluid_grid(scene), fluid_settings(scene));
+  coupler_ = std::make_unique<Coupler<ExecSpace>>(space_, *fluid_, coupling_settings(scene));
+  dem_.enable_hydrodynamics(scene.coupling.drag_update == "explicit");
+  auto& hy = dem_.hydrodynamics();
+  coupler_->deposit_volume(dem_.particles(), *fluid_);
+  Kokkos::deep_copy(space_, fluid_->volume_fraction(), fluid_->volume_fraction_next());
+  fluid_->fill_ghosts();
+  coupler_->particle_forces(dem_.particles(), *fluid_, hy.force, hy.fluid_velocity, hy.drag);
+  dem_.compute_forces(false);  // the first kick sees buoyancy and the pressure force
+}
+
+template <class ExecSpace>
+void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
+  Kokkos::Timer t;
+  const double dt = scene_.time.dt;
+  double dt_fluid = fluid_->stable_dt();
+  if (scene_.coupling.fluid_dt > 0) dt_fluid = std::min(dt_fluid, scene_.coupling.fluid_dt);
+  // The grains may not outrun the frozen fields: within one fluid step the fastest grain,
+  // speeding up under gravity, moves at most particle_cfl cells (v t + g t^2 / 2 = c h).
+  {
+    const cfd::Grid& g = fluid_->grid();
+    const double h = std::min({g.h[0], g.h[1], g.h[2]}) * scene_.coupling.particle_cfl;
+    const double v = dem_.max_speed();
+    const double a = std::sqrt(scene_.gravity[0] * scene_.gravity[0] + scene_.gravity[1] * scene_.gravity[1] +
+                               scene_.gravity[2] * scene_.gravity[2]);
+    const double limit = a > 0 ? (std::sqrt(v * v + 2 * a * h) - v) / a : (v > 0 ? h / v : dt_fluid);
+    if (limit < dt_fluid) {
+      dt_fluid = limit;
+      ++stats_.particle_limited_steps;
+    }
+  }
+  // Two-way coupling is partitioned (each phase sees the other frozen over the step); in a
+  // dense suspension the pressure-drag feedback through continuity then grows unless the
+  // step stays below a fraction of the shortest particle relaxation time m / (DgA V).
+  if (scene_.coupling.two_way) {
+    const double limit = scene_.coupling.relaxation_cfl * dem_.min_relaxation_time();
+    if (limit < dt_fluid) {
+      dt_fluid = limit;
+      ++stats_.relaxation_limited_steps;
+    }
+  }
+  const std::int64_t sub = std::max<std::int64_t>(
+      1, std::min<std::int64_t>(steps_left, std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(dt_fluid / dt)),
+                                                                     1, scene_.coupling.max_subcycles)));
+  auto& hy = dem_.hydrodynamics();
+  const auto& grains = dem_.particles();
+  // eps from where the grains are now: the fluid's d(eps)/dt is the change over the last
+  // step (one step behind). Extrapolating to x + dt v instead turns the contact vibration
+  // of a packed bed (velocities oscillating at the contact frequency, displacements tiny)
+  // into large spurious volume sources once the fluid step spans several contact times.
+  coupler_->deposit_volume(grains, *fluid_);
+  coupler_->deposit_drag(grains, hy.drag, *fluid_);
+  shoal::fence(space_, "shoal::coupling::deposit");
+  stats_.coupling_s += t.seconds();
+  t.reset();
+  const cfd::FluidStepInfo info = fluid_->step(static_cast<double>(sub) * dt);
+  shoal::fence(space_, "shoal::coupling::fluid_step");
+  stats_.pressure_iterations += info.pressure_iterations;
+  stats_.max_continuity = std::max(stats_.max_continuity, info.continuity_residual);
+  stats_.last_fluid_dt = info.dt;
+  stats_.fluid_s += t.seconds();
+  t.reset();
+  coupler_->particle_forces(grains, *fluid_, hy.force, hy.fluid_velocity, hy.drag);
+  shoal::fence(space_, "shoal::coupling::particle_forces");
+  stats_.coupling_s += t.seconds();
+  steps_to_fluid_ = sub;
+  stats_.dem_substeps += sub;
+  ++stats_.fluid_steps;
+}
+
+template <class ExecSpace>
+void CoupledSystem<ExecSpace>::step(std::int64_t steps_left) {
+  if (steps_to_fluid_ == 0) fluid_step(steps_left);
+  --steps_to_fluid_;
+  dem_.step();
+}
+
+template <class ExecSpace>
+std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std::array<double, 3>>& points) const {
+  const int np = static_cast<int>(points.size());
+  std::vector<ProbeSample> out(points.size());
+  if (np == 0) return out;
+  using memory_space = typename ExecSpace::memory_space;
+  Kokkos::View<double* [3], memory_space> where("shoal::coupling::probe_points", np);
+  Kokkos::View<double* [6], memory_space> values("shoal::coupling::probe_values", np);
+  auto hw = Kokkos::create_mirror_view(where);
+  for (int i = 0; i < np; ++i)
+    for (int a = 0; a < 3; ++a) hw(i, a) = points[std::size_t(i)][std::size_t(a)];
+  Kokkos::deep_copy(space_, where, hw);
+  const cfd::Grid& g = fluid_->grid();
+  struct Axis {
+    double lo, h;
+    int n;
+    bool periodic;
+  };
+  const Axis ax[3] = {{g.lo[0], g.h[0], g.n[0], g.periodic(0)},
+                      {g.lo[1], g.h[1], g.n[1], g.periodic(1)},
+                      {g.lo[2], g.h[2], g.n[2], g.periodic(2)}};
+  const Axis a0 = ax[0], a1 = ax[1], a2 = ax[2];
+  const auto pr = fluid_->dynamic_pressure(), eps = fluid_->volume_fraction();
+  const auto u = fluid_->velocity(0), v = fluid_->velocity(1), w = fluid_->velocity(2);
+  Kokkos::parallel_for(
+      "shoal::coupling::sample", Kokkos::RangePolicy<ExecSpace>(space_, 0, np), KOKKOS_LAMBDA(int p) {
+        // Two cell centres and a weight per axis (clamped at walls, wrapped on periodic axes).
+        int lo[3], hi[3];
+        double t[3];
+        for (int d = 0; d < 3; ++d) {
+          const Axis a = d == 0 ? a0 : (d == 1 ? a1 : a2);
+          const double s = (where(p, d) - a.lo) / a.h - 0.5;
+          int i0 = static_cast<int>(floor(s));
+          double f = s - i0;
+          int i1 = i0 + 1;
+          if (a.periodic) {
+            i0 = ((i0 % a.n) + a.n) % a.n;
+            i1 = ((i1 % a.n) + a.n) % a.n;
+          } else {
+            if (i0 < 0) { i0 = 0; f = 0; }
+            if (i1 > a.n - 1) { i1 = a.n - 1; if (i0 > a.n - 1) i0 = a.n - 1; f = i0 == i1 ? 0 : f; }
+            if (i1 < 0) i1 = 0;
+          }
+          lo[d] = i0;
+          hi[d] = i1;
+          t[d] = f;
+        }
+        double acc[6] = {0, 0, 0, 0, 0, 0};
+        for (int c = 0; c < 8; ++c) {
+          const int I = (c & 1) ? hi[0] : lo[0], J = (c & 2) ? hi[1] : lo[1], K = (c & 4) ? hi[2] : lo[2];
+          const double wt = ((c & 1) ? t[0] : 1 - t[0]) * ((c & 2) ? t[1] : 1 - t[1]) * ((c & 4) ? t[2] : 1 - t[2]);
+          if (wt == 0) continue;
+          const int gi = I + G, gj = J + G, gk = K + G;
+          acc[0] += wt * pr(I, J, K);
+          acc[1] += wt * eps(gi, gj, gk);
+          acc[2] += wt * 0.5 * (u(gi, gj, gk) + u(gi + 1, gj, gk));
+          acc[3] += wt * 0.5 * (v(gi, gj, gk) + v(gi, gj + 1, gk));
+          acc[4] += wt * 0.5 * (w(gi, gj, gk) + w(gi, gj, gk + 1));
+        }
+        for (int k = 0; k < 6; ++k) values(p, k) = acc[k];
+      });
+  auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), values);
+  // Total pressure with the fluid-only path's reference: p = 0 at the domain's top along -g.
+  const auto& gr = fluid_->settings().gravity;
+  double top = 0;
+  for (int a = 0; a < 3; ++a) top += gr[a] * (gr[a] < 0 ? g.lo[a] + g.n[a] * g.h[a] : g.lo[a]);
+  const double rho = fluid_->settings().density;
+  for (int i = 0; i < np; ++i) {
+    auto& s = out[std::size_t(i)];
+    const auto& x = points[std::size_t(i)];
+    s.excess_pressure = hv(i, 0);
+    s.pressure = hv(i, 0) + rho * (gr[0] * x[0] + gr[1] * x[1] + gr[2] * x[2] - top);
+    s.fluid_fraction = hv(i, 1);
+    s.velocity = {hv(i, 2), hv(i, 3), hv(i, 4)};
+  }
+  return out;
+}
+
+template <class ExecSpace>
+std::array<double, 3> CoupledSystem<ExecSpace>::fluid_momentum() const {
+  const cfd::Grid& g = fluid_->grid();
+  const auto eps = fluid_->volume_fraction();
+  std::array<double, 3> m{};
+  for (int d = 0; d < 3; ++d) {
+    const auto vel = fluid_->velocity(d);
+    // Faces of component d that carry a velocity: interior faces, and both boundary faces
+    // on a periodic axis counted once (face n wraps to face 0).
+    const int nf[3] = {g.n[0], g.n[1], g.n[2]};
+    const bool periodic = g.periodic(d);
+    double sum = 0;
+    Kokkos::parallel_reduce(
+        "shoal::coupling::fluid_momentum",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {nf[0], nf[1], nf[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+          const int c[3] = {i, j, k};
+          if (c[d] == 0 && !periodic) return;  // a wall or inflow face: no fluid volume of its own
+          int down[3] = {i + G, j + G, k + G};
+          down[d] -= 1;  // ghost cells hold the wrap on a periodic axis
+          const double e = 0.5 * (eps(i + G, j + G, k + G) + eps(down[0], down[1], down[2]));
+          acc += e * vel(i + G, j + G, k + G);
+        },
+        sum);
+    m[std::size_t(d)] = fluid_->settings().density * g.cell_volume() * sum;
+  }
+  return m;
+}
+
+#define SHOAL_INSTANTIATE_COUPLED(SPACE) template class CoupledSystem<SPACE>;
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_COUPLED)
+
+}  // namespace shoal::coupling

@@ -1,0 +1,82 @@
+// The CFD-DEM time loop of one scene: a fluid step of CFL-limited size, then the
+// DEM substeps inside it with the fluid fields frozen (drag semi-implicit on the
+// grains, implicit on the fluid). `shoal run` and the verification tests drive the
+// same object, so what the tests verify is what the runs do.
+#pragma once
+
+#include <Kokkos_Core.hpp>
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cfd/fluid_solver.hpp"
+#include "core/scene.hpp"
+#include "coupling/coupler.hpp"
+#include "dem/dem_system.hpp"
+
+namespace shoal::coupling {
+
+/// Grid, fluid settings and coupling settings of a scene with [fluid].
+cfd::Grid fluid_grid(const core::Scene& scene);
+cfd::FluidSettings fluid_settings(const core::Scene& scene);
+CouplingSettings coupling_settings(const core::Scene& scene);
+
+/// Fluid state at a point (cell-centred fields interpolated trilinearly).
+struct ProbeSample {
+  double pressure = 0;         // total p [Pa]
+  double excess_pressure = 0;  // p - p_hydrostatic [Pa] (the dynamic pressure p')
+  double fluid_fraction = 0;   // eps
+  std::array<double, 3> velocity{};
+};
+
+/// Cost and solver statistics of the coupled loop so far.
+struct CouplingStats {
+  std::int64_t fluid_steps = 0, dem_substeps = 0, pressure_iterations = 0;
+  double fluid_s = 0, coupling_s = 0;   // wall time in the fluid step, in deposition/interpolation
+  double max_continuity = 0;            // largest continuity residual after a fluid step [1/s]
+  double last_fluid_dt = 0;
+  std::int64_t particle_limited_steps = 0;    // fluid steps shortened by coupling.particle_cfl
+  std::int64_t relaxation_limited_steps = 0;  // ... by coupling.relaxation_cfl
+};
+
+template <class ExecSpace>
+class CoupledSystem {
+ public:
+  using Fluid = cfd::FluidSolver<ExecSpace>;
+
+  /// The fluid starts at rest with eps from the grains; the grains' first forces include
+  /// buoyancy and the pressure force.
+  CoupledSystem(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, ExecSpace space = ExecSpace());
+
+  /// One DEM step; first a fluid step when the substeps of the previous one are used up.
+  /// `steps_left` (DEM steps to the end of the run) keeps the last fluid step from overshooting.
+  void step(std::int64_t steps_left = std::numeric_limits<std::int64_t>::max());
+
+  /// Samples the fluid at points (a kernel; only the samples cross to the host).
+  std::vector<ProbeSample> sample(const std::vector<std::array<double, 3>>& points) const;
+
+  Fluid& fluid() { return *fluid_; }
+  const Fluid& fluid() const { return *fluid_; }
+  Coupler<ExecSpace>& coupler() { return *coupler_; }
+  dem::DemSystem<ExecSpace>& dem() { return dem_; }
+  const CouplingStats& stats() const { return stats_; }
+  /// Total momentum of the fluid, sum rho eps u V over faces [kg m/s].
+  std::array<double, 3> fluid_momentum() const;
+
+ private:
+  void fluid_step(std::int64_t steps_left);
+
+  ExecSpace space_;
+  core::Scene scene_;
+  dem::DemSystem<ExecSpace>& dem_;
+  std::unique_ptr<Fluid> fluid_;
+  std::unique_ptr<Coupler<ExecSpace>> coupler_;
+  std::int64_t steps_to_fluid_ = 0;
+  CouplingStats stats_;
+};
+
+}  // namespace shoal::coupling

@@ -1,0 +1,71 @@
+#include "sim/probes.hpp"
+
+#include <algorithm>
+#include <iomanip>
+#include <stdexcept>
+
+namespace shoal::sim {
+
+ProbeLog::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string& csv_path, double early_start,
+                   double early_length, double late_start)
+    : probes_(probes), stats_(probes.size()), early_start_(early_start), early_end_(early_start + early_length),
+      late_start_(late_start) {
+  for (const auto& p : probes_) points_.push_back(p.position);
+  if (probes_.empty()) return;
+  csv_.open(csv_path, std::ios::trunc);
+  if (!csv_) throw std::runtime_error("shoal::io: cannot write " + csv_path);
+  csv_ << "time_s";
+  for (const auto& p : probes_)
+    csv_ << ',' << p.name << "_excess_pressure_Pa," << p.name << "_pressure_Pa," << p.name << "_fluid_fraction,"
+         << p.name << "_ux_m_per_s," << p.name << "_uy_m_per_s," << p.name << "_uz_m_per_s";
+  csv_ << '\n';
+}
+
+void ProbeLog::record(double time, const std::vector<coupling::ProbeSample>& samples) {
+  if (probes_.empty()) return;
+  csv_ << std::setprecision(10) << time;
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    const auto& s = samples[k];
+    csv_ << ',' << s.excess_pressure << ',' << s.pressure << ',' << s.fluid_fraction << ',' << s.velocity[0] << ','
+         << s.velocity[1] << ',' << s.velocity[2];
+    Stats& st = stats_[k];
+    const double p = s.excess_pressure;
+    st.min = st.n == 0 ? p : std::min(st.min, p);
+    st.max = st.n == 0 ? p : std::max(st.max, p);
+    st.last = p;
+    st.last_eps = s.fluid_fraction;
+    ++st.n;
+    if (time >= early_start_ && time <= early_end_) {
+      st.early_sum += p;
+      ++st.early_n;
+    }
+    if (time >= late_start_) {
+      st.late_sum += p;
+      ++st.late_n;
+    }
+  }
+  csv_ << '\n';
+  csv_.flush();
+}
+
+nlohmann::json ProbeLog::summary() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    const Stats& st = stats_[k];
+    nlohmann::json p;
+    p["position_m"] = probes_[k].position;
+    p["excess_pressure_early_mean_Pa"] = st.early_n > 0 ? st.early_sum / double(st.early_n) : 0.0;
+    p["early_window_s"] = {early_start_, early_end_};
+    p["excess_pressure_late_mean_Pa"] = st.late_n > 0 ? st.late_sum / double(st.late_n) : st.last;
+    p["late_window_start_s"] = late_start_;
+    p["excess_pressure_min_Pa"] = st.min;
+    p["excess_pressure_max_Pa"] = st.max;
+    p["excess_pressure_final_Pa"] = st.last;
+    p["fluid_fraction_final"] = st.last_eps;
+    p["samples"] = st.n;
+    j[probes_[k].name] = p;
+  }
+  return j;
+}
+
+}  // namespace shoal::sim
