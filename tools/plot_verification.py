@@ -4,8 +4,11 @@
     SHOAL_VALIDATION_DIR=docs/data build/tests/verification_openmp --gtest_filter='Poisson*:Fluid*:Cavity*'
     /usr/bin/python3 tools/plot_verification.py docs/data docs/figures
 
+    SHOAL_VALIDATION_DIR=docs/data build/tests/verification_openmp --gtest_filter='Suspension*'
+
 Reads <table>_<Backend>.csv files (the first backend found per table) and writes
-fluid_convergence.png, poisson_iterations.png, cavity_re100.png, cavity_re1000.png.
+fluid_convergence.png, poisson_iterations.png, cavity_re100.png, cavity_re1000.png and,
+from the CFD-DEM suspension tests, suspensions.png (hindered settling, fixed bed vs Ergun).
 """
 import csv
 import glob
@@ -113,6 +116,47 @@ def cavity(folder, out, re):
     plt.close(fig)
 
 
+def suspensions(folder, out):
+    hs, fb = table(folder, "hindered_settling"), table(folder, "fixed_bed")
+    if not hs and not fb:
+        return
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    if hs:
+        eps = [float(r["eps"]) for r in hs]
+        vt = float(hs[0]["terminal_m_per_s"])
+        a.plot(eps, [float(r["settling_predicted_m_per_s"]) / vt for r in hs], "k-", label="drag law: eps s / v_t")
+        a.plot(eps, [float(r["settling_measured_m_per_s"]) / vt for r in hs], "o", label="shoal: grains")
+        a.plot(eps, [float(r["slip_predicted_m_per_s"]) / vt for r in hs], "k--", label="drag law: slip s / v_t")
+        a.plot(eps, [float(r["slip_measured_m_per_s"]) / vt for r in hs], "s", mfc="none", label="shoal: slip")
+        a.plot(eps, [float(r["richardson_zaki_slip_m_per_s"]) / vt for r in hs], ":", label="eps^4.14 (RZ, Re -> 0)")
+        a.set_xlabel("fluid fraction eps")
+        a.set_ylabel("velocity / v_t (isolated grain, %.3f m/s)" % vt)
+        a.set_title("hindered settling, Syamlal-O'Brien, d = 1 mm in water")
+        a.legend(fontsize=8)
+    if fb:
+        laws = []
+        for r in fb:
+            if r["law"] not in laws:
+                laws.append(r["law"])
+        for k, law in enumerate(laws):
+            rows = [r for r in fb if r["law"] == law]
+            re = [float(r["reynolds"]) for r in rows]
+            erg = [float(r["gradient_ergun_Pa_per_m"]) for r in rows]
+            line, = b.plot(re, [float(r["gradient_law_Pa_per_m"]) / e for r, e in zip(rows, erg)], "-", label=law)
+            b.plot(re, [float(r["gradient_measured_Pa_per_m"]) / e for r, e in zip(rows, erg)], "o",
+                   color=line.get_color())
+        b.axhline(1.0, color="k", lw=0.8)
+        b.axhspan(0.9, 1.1, color="0.9")
+        b.set_xscale("log")
+        b.set_xlabel("particle Reynolds number rho U d / mu")
+        b.set_ylabel("pressure gradient / Ergun")
+        b.set_title("fixed bed eps = %.3f: law (lines), shoal (dots)" % float(fb[0]["eps"]))
+        b.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "suspensions.png"), dpi=130)
+    plt.close(fig)
+
+
 def main():
     if len(sys.argv) != 3:
         sys.stderr.write(__doc__)
@@ -123,6 +167,7 @@ def main():
     iterations(folder, out)
     for re in (100, 1000):
         cavity(folder, out, re)
+    suspensions(folder, out)
     print("plot_verification: figures in %s" % out)
     return 0
 

@@ -465,6 +465,16 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
 }
 
 template <class ExecSpace>
+void FluidSolver<ExecSpace>::scale_volume_fraction_change(double r) {
+  const Field eps = eps_, next = eps_next_;
+  Kokkos::parallel_for(
+      "shoal::cfd::scale_volume_fraction_change",
+      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0},
+                                                        {int(eps.extent(0)), int(eps.extent(1)), int(eps.extent(2))}),
+      KOKKOS_LAMBDA(const int i, const int j, const int k) { eps(i, j, k) = next(i, j, k) - r * (next(i, j, k) - eps(i, j, k)); });
+}
+
+template <class ExecSpace>
 double FluidSolver<ExecSpace>::continuity_residual(double dt) const {
   const Field u = vel_[0], v = vel_[1], w = vel_[2], eps = eps_, epsn = eps_next_;
   const double ih0 = 1 / grid_.h[0], ih1 = 1 / grid_.h[1], ih2 = 1 / grid_.h[2], inv_dt = 1 / dt;

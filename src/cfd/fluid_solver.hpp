@@ -77,6 +77,11 @@ class FluidSolver {
   Field drag_coefficient(int axis) const { return drag_beta_[axis]; }
   Field drag_target(int axis) const { return drag_beta_v_[axis]; }
 
+  /// eps^n := eps^{n+1} - r (eps^{n+1} - eps^n): the step's d(eps)/dt becomes r times what the two
+  /// fields imply (the coupling observes the grains' change over the last step and applies it,
+  /// at the same rate, over a step of another length: r = dt / dt_last).
+  void scale_volume_fraction_change(double r);
+
   /// Host-side initialisation helpers (not for the time-step path).
   void set_velocity(const std::function<double(int axis, double x, double y, double z)>& u);
   void set_volume_fraction(const std::function<double(double x, double y, double z)>& eps);

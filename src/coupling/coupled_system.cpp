@@ -120,6 +120,11 @@ void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   // of a packed bed (velocities oscillating at the contact frequency, displacements tiny)
   // into large spurious volume sources once the fluid step spans several contact times.
   coupler_->deposit_volume(grains, *fluid_);
+  // That change happened over the last fluid step; a step of another length (the last one of
+  // a run, an adaptive change) takes it at the same rate, not as a spike.
+  const double dt_step = static_cast<double>(sub) * dt;
+  if (stats_.last_fluid_dt > 0 && std::fabs(dt_step - stats_.last_fluid_dt) > 1e-12 * dt_step)
+    fluid_->scale_volume_fraction_change(dt_step / stats_.last_fluid_dt);
   coupler_->deposit_drag(grains, hy.drag, *fluid_);
   shoal::fence(space_, "shoal::coupling::deposit");
   stats_.coupling_s += t.seconds();
