@@ -157,7 +157,11 @@ void FluidSolver<ExecSpace>::enable_drag() {
   for (int d = 0; d < 3; ++d) {
     drag_beta_[d] = Field(std::string("shoal::cfd::drag_beta_") + names[d], e0, e1, e2);
     drag_beta_v_[d] = Field(std::string("shoal::cfd::drag_beta_v_") + names[d], e0, e1, e2);
+    vel_stage1_[d] = Field(std::string("shoal::cfd::stage1_") + names[d], e0, e1, e2);
+    exchange_[d] = Field(std::string("shoal::cfd::exchange_") + names[d], e0, e1, e2);
   }
+  pressure_stage1_ = Field("shoal::cfd::p_stage1", grid_.n[0], grid_.n[1], grid_.n[2]);
+  pressure_mean_ = Field("shoal::cfd::p_mean", grid_.n[0], grid_.n[1], grid_.n[2]);
   drag_enabled_ = true;
 }
 
@@ -354,7 +358,7 @@ PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step, d
   // A p' = -(div(eps u*) + (eps_next - eps)/dt) / dt_stage, then u -= dt_stage/rho grad p'.
   const Field u = vel_[0], v = vel_[1], w = vel_[2], eps = eps_, epsn = eps_next_, rhs = pressure_rhs_;
   const double ih0 = 1 / grid_.h[0], ih1 = 1 / grid_.h[1], ih2 = 1 / grid_.h[2];
-  const double inv_stage = 1 / dt_stage, inv_step = 1 / dt_step;
+  const double inv_stage = 1 / dt_stage, inv_step = eps_rate_ / dt_step;
   Kokkos::parallel_for(
       "shoal::cfd::divergence",
       Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {grid_.n[0], grid_.n[1], grid_.n[2]}),
@@ -456,8 +460,21 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
     info.pressure_iterations += res.iterations;
     info.pressure_residual = res.relative_residual;
     info.converged = info.converged && res.converged;
+    if (drag_enabled_ && stage == 0) {
+      Kokkos::deep_copy(space_, pressure_stage1_, pressure_);
+      for (int d = 0; d < 3; ++d) Kokkos::deep_copy(space_, vel_stage1_[d], vel_[d]);
+    }
   }
-  info.continuity_residual = continuity_residual(dt);
+  if (drag_enabled_) {
+    const Field p1 = pressure_stage1_, p2 = pressure_, pm = pressure_mean_;
+    Kokkos::parallel_for(
+        "shoal::cfd::step_mean_pressure",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {grid_.n[0], grid_.n[1], grid_.n[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) { pm(i, j, k) = 0.5 * (p1(i, j, k) + p2(i, j, k)); });
+    accumulate_exchange(dt);
+  }
+  info.continuity_residual = continuity_residual(dt / eps_rate_);
+  eps_rate_ = 1;
   Kokkos::deep_copy(space_, eps_, eps_next_);
   time_ += dt;
   ++steps_;
@@ -465,13 +482,78 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
 }
 
 template <class ExecSpace>
-void FluidSolver<ExecSpace>::scale_volume_fraction_change(double r) {
-  const Field eps = eps_, next = eps_next_;
-  Kokkos::parallel_for(
-      "shoal::cfd::scale_volume_fraction_change",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0},
-                                                        {int(eps.extent(0)), int(eps.extent(1)), int(eps.extent(2))}),
-      KOKKOS_LAMBDA(const int i, const int j, const int k) { eps(i, j, k) = next(i, j, k) - r * (next(i, j, k) - eps(i, j, k)); });
+void FluidSolver<ExecSpace>::clear_exchange() {
+  if (!drag_enabled_) return;
+  for (int d = 0; d < 3; ++d) Kokkos::deep_copy(space_, exchange_[d], 0.0);
+}
+
+template <class ExecSpace>
+void FluidSolver<ExecSpace>::accumulate_exchange(double dt) {
+  const Field p = pressure_mean_, epsn = eps_next_;
+  const double volume = grid_.cell_volume();
+  for (int a = 0; a < 3; ++a) {
+    std::array<int, 3> lo, hi;
+    active_range(a, lo, hi);
+    const Field beta = drag_beta_[a], beta_v = drag_beta_v_[a], q1 = vel_stage1_[a], q2 = vel_[a], out = exchange_[a];
+    const int n = grid_.n[a];
+    const bool periodic = grid_.periodic(a);
+    const double ih = 1 / grid_.h[a];
+    Kokkos::parallel_for(
+        "shoal::cfd::accumulate_exchange",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          // grad p_mean at the face, as the projection takes it (outlet: p' = 0 half a cell out).
+          int c[3] = {i - G, j - G, k - G};
+          const int f = c[a];
+          int m[3] = {c[0], c[1], c[2]};
+          m[a] = f - 1;
+          double p_hi, p_lo;
+          if (f == n) {
+            m[a] = n - 1;
+            p_lo = p(m[0], m[1], m[2]);
+            p_hi = -p_lo;
+          } else if (f == 0) {
+            p_hi = p(c[0], c[1], c[2]);
+            if (periodic) {
+              m[a] = n - 1;
+              p_lo = p(m[0], m[1], m[2]);
+            } else {
+              p_lo = -p_hi;
+            }
+          } else {
+            p_hi = p(c[0], c[1], c[2]);
+            p_lo = p(m[0], m[1], m[2]);
+          }
+          const double e = 0.5 * (epsn(i, j, k) + shifted(epsn, i, j, k, a, -1));
+          const double drag = 0.5 * dt * (2 * beta_v(i, j, k) - beta(i, j, k) * (q1(i, j, k) + q2(i, j, k)));
+          // The grains' pressure force sums to (1 - eps_face) grad p over faces, half of it on a
+          // boundary face (only one cell beside it).
+          const double share = (!periodic && (f == 0 || f == n)) ? 0.5 : 1.0;
+          out(i, j, k) += volume * (drag + share * dt * (1 - e) * (p_hi - p_lo) * ih);
+        });
+    // An inflow face carries no velocity of its own, but the grains in the half cell behind it
+    // feel the interior gradient carried through it (Coupler::particle_forces) and the drag of
+    // the inflow velocity: the reaction of both, as on a boundary face (half a cell).
+    for (int side = 0; side < 2; ++side) {
+      if (grid_.bc[2 * a + side].kind != FaceKind::inflow || n < 2) continue;
+      int flo[3] = {G, G, G}, fhi[3] = {G + grid_.n[0], G + grid_.n[1], G + grid_.n[2]};
+      const int face = side == 0 ? G : G + n;
+      flo[a] = face;
+      fhi[a] = face + 1;
+      Kokkos::parallel_for(
+          "shoal::cfd::accumulate_exchange_inflow",
+          Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {flo[0], flo[1], flo[2]}, {fhi[0], fhi[1], fhi[2]}),
+          KOKKOS_LAMBDA(const int i, const int j, const int k) {
+            int c0[3] = {i - G, j - G, k - G}, c1[3] = {i - G, j - G, k - G};
+            c0[a] = side == 0 ? 0 : n - 1;  // the cell behind the face
+            c1[a] = side == 0 ? 1 : n - 2;  // its interior neighbour
+            const double g = (side == 0 ? 1.0 : -1.0) * (p(c1[0], c1[1], c1[2]) - p(c0[0], c0[1], c0[2])) * ih;
+            const double e = epsn(c0[0] + G, c0[1] + G, c0[2] + G);
+            const double drag = beta_v(i, j, k) - beta(i, j, k) * q2(i, j, k);
+            out(i, j, k) += volume * 0.5 * dt * ((1 - e) * g + drag);
+          });
+    }
+  }
 }
 
 template <class ExecSpace>

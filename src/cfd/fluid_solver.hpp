@@ -77,12 +77,23 @@ class FluidSolver {
   Field drag_coefficient(int axis) const { return drag_beta_[axis]; }
   Field drag_target(int axis) const { return drag_beta_v_[axis]; }
 
-  /// eps^n := eps^{n+1} - r (eps^{n+1} - eps^n): the step's d(eps)/dt becomes r times what the two
-  /// fields imply (the coupling observes the grains' change over the last step and applies it,
-  /// at the same rate, over a step of another length: r = dt / dt_last).
-  void scale_volume_fraction_change(double r);
+  /// The next step's d(eps)/dt is taken as r (eps^{n+1} - eps^n)/dt (the coupling observes the
+  /// grains' change over the last step and applies it, at the same rate, over a step of another
+  /// length: r = dt_last... see CoupledSystem). Reset to 1 after the step.
+  void set_volume_fraction_rate_factor(double r) { eps_rate_ = r; }
 
-  /// Host-side initialisation helpers (not for the time-step path).
+  /// Coupled runs (after enable_drag()): the step-mean dynamic pressure (p1 + p2)/2 of the two
+  /// Heun stages, which is the pressure whose gradient moved the fluid over the step, and the
+  /// fluid's interphase impulse on each velocity face accumulated since clear_exchange() [kg m/s]:
+  /// its implicit drag plus the reaction of the grains' share of the pressure force,
+  /// V [dt/2 (2 beta v_p - beta (u1 + u2)) + dt (1 - eps_face) grad p_mean].
+  Field step_mean_pressure() const { return drag_enabled_ ? pressure_mean_ : pressure_; }
+  Field exchange_impulse(int axis) const { return exchange_[axis]; }
+  void clear_exchange();
+  /// The faces that carry a velocity of their own along `axis` (ghosted index range [lo, hi)).
+  void active_faces(int axis, std::array<int, 3>& lo, std::array<int, 3>& hi) const { active_range(axis, lo, hi); }
+
+  /// Host-side initialisation helpers  /// Host-side initialisation helpers (not for the time-step path).
   void set_velocity(const std::function<double(int axis, double x, double y, double z)>& u);
   void set_volume_fraction(const std::function<double(double x, double y, double z)>& eps);
   void fill_ghosts();
@@ -91,6 +102,7 @@ class FluidSolver {
   double stable_dt() const;
   FluidStepInfo step(double dt);
   double time() const { return time_; }
+  void accumulate_exchange(double dt);  // public for CUDA lambdas
   long steps() const { return steps_; }
 
   /// 1/2 rho sum eps |u|^2 V over the cells [J].
@@ -119,6 +131,9 @@ class FluidSolver {
   Field eps_, eps_next_, pressure_, pressure_rhs_;
   bool drag_enabled_ = false;
   std::array<Field, 3> drag_beta_, drag_beta_v_;
+  std::array<Field, 3> vel_stage1_, exchange_;
+  Field pressure_stage1_, pressure_mean_;
+  double eps_rate_ = 1;
   std::unique_ptr<PoissonSolver<ExecSpace>> poisson_;
   double time_ = 0;
   long steps_ = 0;

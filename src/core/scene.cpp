@@ -331,6 +331,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     c.max_subcycles = static_cast<int>(cp.integer("max_subcycles", 1000, Range::closed(1, 1000000)));
     c.particle_cfl = cp.real("particle_cfl", 0.1, Range::left_open(0.0, 1.0));
     c.relaxation_cfl = cp.real("relaxation_cfl", 0.1, Range::positive());
+    c.conserve_momentum = cp.boolean("conserve_momentum", true);
   } else if (root.has("coupling")) {
     root.table("coupling").fail("", "[coupling] needs both [particles] and [fluid]");
   }

@@ -144,7 +144,8 @@ struct CouplingSpec {
   double fluid_dt = 0;   // largest fluid step [s] (0: the fluid's own CFL/viscous limit)
   int max_subcycles = 1000;
   double particle_cfl = 0.1;
-  double relaxation_cfl = 0.1;  // two-way: a fluid step is at most this many particle relaxation times  // a fluid step moves no grain further than this many (smallest) cells
+  double relaxation_cfl = 0.1;
+  bool conserve_momentum = true;  // take the exchange's leftover back from both phases each fluid step  // two-way: a fluid step is at most this many particle relaxation times  // a fluid step moves no grain further than this many (smallest) cells
 };
 
 /// [[probe]]: a point where the fluid is sampled at every log row (probes.csv, summary.json).

@@ -71,7 +71,7 @@ CoupledSystem<ExecSpace>::CoupledSystem(const core::Scene& scene, dem::DemSystem
     : space_(space), scene_(scene), dem_(dem) {
   fluid_ = std::make_unique<Fluid>(space_, fluid_grid(scene), fluid_settings(scene));
   coupler_ = std::make_unique<Coupler<ExecSpace>>(space_, *fluid_, coupling_settings(scene));
-  dem_.enable_hydrodynamics(scene.coupling.drag_update == "explicit");
+  dem_.enable_hydrodynamics(scene.coupling.drag_update == "explicit", scene.fluid.density);
   auto& hy = dem_.hydrodynamics();
   coupler_->deposit_volume(dem_.particles(), *fluid_);
   Kokkos::deep_copy(space_, fluid_->volume_fraction(), fluid_->volume_fraction_next());
@@ -81,8 +81,30 @@ CoupledSystem<ExecSpace>::CoupledSystem(const core::Scene& scene, dem::DemSystem
 }
 
 template <class ExecSpace>
+void CoupledSystem<ExecSpace>::close_exchange() {
+  if (!scene_.coupling.conserve_momentum || !scene_.coupling.two_way || scene_.particles.fixed) return;
+  auto& grains = dem_.particles();  // synchronised: the deferred half kick is in the impulses
+  const auto taken = coupler_->conserve_momentum(grains, dem_.hydrodynamics().impulse, *fluid_);
+  for (int d = 0; d < 3; ++d) stats_.momentum_returned[std::size_t(d)] += taken[std::size_t(d)];
+}
+
+template <class ExecSpace>
+std::array<double, 3> CoupledSystem<ExecSpace>::total_momentum() {
+  close_exchange();
+  const auto h = dem_.to_host();
+  std::array<double, 3> m = fluid_momentum();
+  const double rho = scene_.particles.material.density;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const double mass = rho * 4.0 / 3.0 * shoal::pi * h.radius[i] * h.radius[i] * h.radius[i];
+    for (std::size_t d = 0; d < 3; ++d) m[d] += mass * h.velocity[3 * i + d];
+  }
+  return m;
+}
+
+template <class ExecSpace>
 void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   Kokkos::Timer t;
+  close_exchange();
   const double dt = scene_.time.dt;
   double dt_fluid = fluid_->stable_dt();
   if (scene_.coupling.fluid_dt > 0) dt_fluid = std::min(dt_fluid, scene_.coupling.fluid_dt);
@@ -124,7 +146,7 @@ void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   // a run, an adaptive change) takes it at the same rate, not as a spike.
   const double dt_step = static_cast<double>(sub) * dt;
   if (stats_.last_fluid_dt > 0 && std::fabs(dt_step - stats_.last_fluid_dt) > 1e-12 * dt_step)
-    fluid_->scale_volume_fraction_change(dt_step / stats_.last_fluid_dt);
+    fluid_->set_volume_fraction_rate_factor(dt_step / stats_.last_fluid_dt);
   coupler_->deposit_drag(grains, hy.drag, *fluid_);
   shoal::fence(space_, "shoal::coupling::deposit");
   stats_.coupling_s += t.seconds();
@@ -137,6 +159,10 @@ void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   stats_.fluid_s += t.seconds();
   t.reset();
   coupler_->particle_forces(grains, *fluid_, hy.force, hy.fluid_velocity, hy.drag);
+  // The grains' next kick reads the force of the last evaluation: bring the new pressure force
+  // into it (contacts re-evaluated, springs left as they are), so that the impulse bookkeeping
+  // and the kick see the same hydrodynamic force.
+  if (!scene_.particles.fixed) dem_.compute_forces(false);
   shoal::fence(space_, "shoal::coupling::particle_forces");
   stats_.coupling_s += t.seconds();
   steps_to_fluid_ = sub;

@@ -38,6 +38,7 @@ struct CouplingStats {
   std::int64_t fluid_steps = 0, dem_substeps = 0, pressure_iterations = 0;
   double fluid_s = 0, coupling_s = 0;   // wall time in the fluid step, in deposition/interpolation
   double max_continuity = 0;            // largest continuity residual after a fluid step [1/s]
+  std::array<double, 3> momentum_returned{};  // sum of what close_exchange() took back [kg m/s]
   double last_fluid_dt = 0;
   std::int64_t particle_limited_steps = 0;    // fluid steps shortened by coupling.particle_cfl
   std::int64_t relaxation_limited_steps = 0;  // ... by coupling.relaxation_cfl
@@ -66,6 +67,11 @@ class CoupledSystem {
   const CouplingStats& stats() const { return stats_; }
   /// Total momentum of the fluid, sum rho eps u V over faces [kg m/s].
   std::array<double, 3> fluid_momentum() const;
+  /// Grains + fluid momentum [kg m/s], with the exchange settled first (close_exchange()).
+  std::array<double, 3> total_momentum();
+  /// coupling.conserve_momentum: hands the momentum the exchange has left over so far back
+  /// (Coupler::conserve_momentum); done at the start of every fluid step.
+  void close_exchange();
 
  private:
   void fluid_step(std::int64_t steps_left);

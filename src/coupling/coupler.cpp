@@ -52,6 +52,162 @@ Coupler<ExecSpace>::Coupler(ExecSpace space, const Fluid& fluid, const CouplingS
 }
 
 template <class ExecSpace>
+std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, const VectorView& impulse,
+                                                            Fluid& fluid) {
+  const auto& n = grid_.n;
+  fluid.enable_drag();  // allocates the exchange impulses (zero) before the first fluid step
+  if (grain_mass_.extent(0) == 0) {
+    grain_mass_ = Field("shoal::coupling::grain_mass", n[0], n[1], n[2]);
+    for (int d = 0; d < 3; ++d) excess_[d] = Field("shoal::coupling::excess_momentum", n[0], n[1], n[2]);
+  }
+  const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
+  for (int d = 0; d < 3; ++d) Kokkos::deep_copy(space_, excess_[d], 0.0);
+  Kokkos::deep_copy(space_, grain_mass_, 0.0);
+  const auto x = p.x, v = p.v;
+  const Particles grains = p;
+  // 1. The grains' impulses and masses to cells.
+  {
+    auto sm = Kokkos::Experimental::create_scatter_view(grain_mass_);
+    auto s0 = Kokkos::Experimental::create_scatter_view(excess_[0]);
+    auto s1 = Kokkos::Experimental::create_scatter_view(excess_[1]);
+    auto s2 = Kokkos::Experimental::create_scatter_view(excess_[2]);
+    const VectorView J = impulse;
+    Kokkos::parallel_for(
+        "shoal::coupling::grain_impulse_to_cells", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)),
+        KOKKOS_LAMBDA(int i) {
+          transfer::AxisWeights wx, wy, wz;
+          weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+          const double m = grains.mass(i);
+          auto am = sm.access();
+          auto a0 = s0.access();
+          auto a1 = s1.access();
+          auto a2 = s2.access();
+          for (int a = 0; a < wx.count; ++a)
+            for (int b = 0; b < wy.count; ++b)
+              for (int c = 0; c < wz.count; ++c) {
+                const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
+                const int I = wx.cell[a], K = wy.cell[b], L = wz.cell[c];
+                am(I, K, L) += wt * m;
+                a0(I, K, L) += wt * J(i, 0);
+                a1(I, K, L) += wt * J(i, 1);
+                a2(I, K, L) += wt * J(i, 2);
+              }
+        });
+    Kokkos::Experimental::contribute(grain_mass_, sm);
+    Kokkos::Experimental::contribute(excess_[0], s0);
+    Kokkos::Experimental::contribute(excess_[1], s1);
+    Kokkos::Experimental::contribute(excess_[2], s2);
+  }
+  // Faces that carry a velocity along each axis, as [lo, hi) in face numbers 0..n.
+  int face_lo[3], face_hi[3];
+  for (int d = 0; d < 3; ++d) {
+    std::array<int, 3> lo, hi;
+    fluid.active_faces(d, lo, hi);
+    face_lo[d] = lo[d] - G;
+    face_hi[d] = hi[d] - G;
+  }
+  // 2. The fluid's interphase impulse, face -> the two cells beside it (all of it to the one
+  //    cell an open boundary face has). Gathered per cell: no atomics.
+  for (int d = 0; d < 3; ++d) {
+    const Field ex = excess_[d], fi = fluid.exchange_impulse(d);
+    const int nd = n[d], flo = face_lo[d], fhi = face_hi[d];
+    const bool periodic = grid_.periodic(d);
+    const bool inflow_lo = grid_.bc[2 * d].kind == cfd::FaceKind::inflow;
+    const bool inflow_hi = grid_.bc[2 * d + 1].kind == cfd::FaceKind::inflow;
+    Kokkos::parallel_for(
+        "shoal::coupling::fluid_impulse_to_cells",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {n[0], n[1], n[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          const int c[3] = {i, j, k};
+          double sum = 0;
+          for (int side = 0; side < 2; ++side) {
+            int f = c[d] + side;  // lower face c, upper face c + 1
+            if (periodic) f = f % nd;
+            const bool inflow = (f == 0 && inflow_lo) || (f == nd && inflow_hi);
+            if ((f < flo || f >= fhi) && !inflow) continue;
+            // the cell on the other side of this face exists unless it is an open boundary face
+            const bool shared = periodic || (f > 0 && f < nd);
+            int g[3] = {i + G, j + G, k + G};
+            g[d] = f + G;
+            sum += (shared ? 0.5 : 1.0) * fi(g[0], g[1], g[2]);
+          }
+          ex(i, j, k) += sum;
+        });
+  }
+  // 3. One common velocity per cell takes the excess back from grains and fluid.
+  const Field eps = fluid.volume_fraction(), mp = grain_mass_;
+  const double fluid_cell_mass = rho_f_ * grid_.cell_volume();
+  std::array<double, 3> taken{};
+  for (int d = 0; d < 3; ++d) {
+    const Field ex = excess_[d];
+    double sum = 0;
+    Kokkos::parallel_reduce(
+        "shoal::coupling::common_velocity",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {n[0], n[1], n[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+          const double e = ex(i, j, k);
+          acc += e;
+          const double total = fluid_cell_mass * eps(i + G, j + G, k + G) + mp(i, j, k);
+          ex(i, j, k) = total > 0 ? e / total : 0.0;  // now the cell's velocity shift delta
+        },
+        sum);
+    taken[std::size_t(d)] = sum;
+  }
+  const Field d0 = excess_[0], d1 = excess_[1], d2 = excess_[2];
+  Kokkos::parallel_for(
+      "shoal::coupling::shift_grains", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
+        transfer::AxisWeights wx, wy, wz;
+        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
+        double s[3] = {0, 0, 0};
+        for (int a = 0; a < wx.count; ++a)
+          for (int b = 0; b < wy.count; ++b)
+            for (int c = 0; c < wz.count; ++c) {
+              const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
+              const int I = wx.cell[a], K = wy.cell[b], L = wz.cell[c];
+              s[0] += wt * d0(I, K, L);
+              s[1] += wt * d1(I, K, L);
+              s[2] += wt * d2(I, K, L);
+            }
+        for (int c = 0; c < 3; ++c) v(i, c) -= s[c];
+      });
+  // The fluid's share, cell -> its faces that carry a velocity (halves, or all to the one).
+  for (int d = 0; d < 3; ++d) {
+    const Field delta = excess_[d], u = fluid.velocity(d);
+    const int nd = n[d], flo = face_lo[d], fhi = face_hi[d];
+    const bool periodic = grid_.periodic(d);
+    std::array<int, 3> lo, hi;
+    fluid.active_faces(d, lo, hi);
+    Kokkos::parallel_for(
+        "shoal::coupling::shift_fluid",
+        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          const int f = (d == 0 ? i : (d == 1 ? j : k)) - G;
+          auto carries = [&](int face) {
+            if (periodic) face = ((face % nd) + nd) % nd;
+            return face >= flo && face < fhi;
+          };
+          double change = 0;
+          for (int side = 0; side < 2; ++side) {  // cell below (f - 1) and above (f)
+            int cell = f - 1 + side;
+            if (periodic) cell = ((cell % nd) + nd) % nd;
+            if (cell < 0 || cell >= nd) continue;
+            const int other = side == 0 ? f - 1 : f + 1;  // that cell's other face
+            int m[3] = {i - G, j - G, k - G};
+            m[d] = cell;
+            const double share = carries(other) ? 0.5 : 1.0;
+            change += share * fluid_cell_mass * eps(m[0] + G, m[1] + G, m[2] + G) * delta(m[0], m[1], m[2]);
+          }
+          const double e = 0.5 * (eps(i, j, k) + (d == 0 ? eps(i - 1, j, k) : (d == 1 ? eps(i, j - 1, k) : eps(i, j, k - 1))));
+          u(i, j, k) -= change / (fluid_cell_mass * e);
+        });
+  }
+  fluid.fill_ghosts();
+  fluid.clear_exchange();
+  Kokkos::deep_copy(space_, impulse, 0.0);
+  return taken;
+}
+
+template <class ExecSpace>
 double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, double lookahead) {
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   Kokkos::deep_copy(space_, solid_, 0.0);
@@ -99,7 +255,7 @@ void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid,
                                          const VectorView& fluid_velocity, const ScalarView& drag) {
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   const Field u = fluid.velocity(0), v = fluid.velocity(1), w = fluid.velocity(2);
-  const Field eps = fluid.volume_fraction_next(), pr = fluid.dynamic_pressure();
+  const Field eps = fluid.volume_fraction_next(), pr = fluid.step_mean_pressure();
   const auto x = p.x, vp = p.v;
   const auto radius = p.radius;
   const drag::DragLaw law = settings_.law;

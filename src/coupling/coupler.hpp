@@ -46,6 +46,13 @@ class Coupler {
   /// The grains' drag, implicit on the fluid faces (two-way coupling).
   void deposit_drag(const Particles& p, const ScalarView& drag, Fluid& fluid);
 
+  /// Makes the exchange of the last fluid step(s) conserve momentum: the momentum the grains
+  /// received (`impulse`) plus the fluid's interphase impulse (Fluid::exchange_impulse) should
+  /// cancel; what they leave over in each cell is taken back from both phases there as one
+  /// common velocity (so the slip, and with it the drag, is untouched). Clears both impulses.
+  /// Returns the total momentum taken back [kg m/s].
+  std::array<double, 3> conserve_momentum(const Particles& p, const VectorView& impulse, Fluid& fluid);
+
   long clamped_cells() const { return clamped_; }
   const CouplingSettings& settings() const { return settings_; }
 
@@ -56,6 +63,7 @@ class Coupler {
   double rho_f_, mu_f_;
   std::array<double, 3> gravity_;
   Field solid_, beta_, beta_v_[3];  // cell-centred deposits (n0 x n1 x n2)
+  Field excess_[3], grain_mass_;    // conserve_momentum: momentum left over and grain mass per cell
   long clamped_ = 0;
 };
 

@@ -246,6 +246,7 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
     permute_rows(space_, hydro_.force, old_of_new);
     permute_rows(space_, hydro_.fluid_velocity, old_of_new);
     permute_rows(space_, hydro_.drag, old_of_new);
+    permute_rows(space_, hydro_.impulse, old_of_new);
   }
   if (old_of_new.extent(0) != p.n) {
     p.n = old_of_new.extent(0);
@@ -417,17 +418,25 @@ void DemSystem<ExecSpace>::kick(double fraction) {
   auto p = particles_;
   const double h = fraction * dt_;
   const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
+  const bool book = hydro_enabled_;
   const auto drag = hydro_.drag;
   const auto uf = hydro_.fluid_velocity;
+  const auto hf = hydro_.force;
+  const auto J = hydro_.impulse;
+  const double buoy = fluid_density_ * 4.0 / 3.0 * shoal::pi, g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
   Kokkos::parallel_for(
       "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
         const double a = h / p.mass(i), b = h / p.inertia(i);
         // Semi-implicit drag: v' = (v + h F/m + h beta/m u_f) / (1 + h beta/m).
         const double k = hydro ? a * drag(i) : 0.0;
+        const double r = p.radius(i), gb[3] = {g0, g1, g2};
         for (int c = 0; c < 3; ++c) {
+          const double v0 = p.v(i, c);
           const double target = hydro ? k * uf(i, c) : 0.0;
-          p.v(i, c) = (p.v(i, c) + a * p.f(i, c) + target) / (1 + k);
+          p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
           p.w(i, c) += b * p.t(i, c);
+          // explicit drag: at the velocity before the kick (what the force held, to O(h))
+          if (book) J(i, c) += h * (hf(i, c) + buoy * r * r * r * gb[c] + drag(i) * (uf(i, c) - (hydro ? p.v(i, c) : v0)));
         }
       });
 }
@@ -443,18 +452,25 @@ double DemSystem<ExecSpace>::kick_drift() {
   velocities_lag_ = false;
   const double dt = dt_;
   const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
+  const bool book = hydro_enabled_;
   const auto drag = hydro_.drag;
   const auto uf = hydro_.fluid_velocity;
+  const auto hf = hydro_.force;
+  const auto J = hydro_.impulse;
+  const double buoy = fluid_density_ * 4.0 / 3.0 * shoal::pi, g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
         const double a = h / p.mass(i), b = h / p.inertia(i);
         const double k = hydro ? a * drag(i) : 0.0;  // semi-implicit drag, as in kick()
+        const double r = p.radius(i), gb[3] = {g0, g1, g2};
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
+          const double v0 = p.v(i, c);
           const double target = hydro ? k * uf(i, c) : 0.0;
-          p.v(i, c) = (p.v(i, c) + a * p.f(i, c) + target) / (1 + k);
+          p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
+          if (book) J(i, c) += h * (hf(i, c) + buoy * r * r * r * gb[c] + drag(i) * (uf(i, c) - (hydro ? p.v(i, c) : v0)));
           p.w(i, c) += b * p.t(i, c);
           p.x(i, c) += dt * p.v(i, c);
           const double d = p.x(i, c) - x0(i, c);
@@ -708,13 +724,15 @@ HostParticles DemSystem<ExecSpace>::to_host() {
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::enable_hydrodynamics(bool explicit_drag) {
+void DemSystem<ExecSpace>::enable_hydrodynamics(bool explicit_drag, double fluid_density) {
   hydro_explicit_ = explicit_drag;
+  fluid_density_ = fluid_density;
   if (hydro_enabled_) return;
   const std::size_t n = particles_.n;
   hydro_.force = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_force", n);
   hydro_.fluid_velocity = Kokkos::View<double* [3], memory_space>("shoal::dem::fluid_velocity_at_grain", n);
   hydro_.drag = Kokkos::View<double*, memory_space>("shoal::dem::drag_coefficient", n);
+  hydro_.impulse = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_impulse", n);
   hydro_enabled_ = true;
 }
 

@@ -109,10 +109,14 @@ class DemSystem {
   struct Hydrodynamics {
     Kokkos::View<double* [3], memory_space> force, fluid_velocity;
     Kokkos::View<double*, memory_space> drag;
+    /// Impulse each grain has received from the fluid since the coupling last cleared it:
+    /// drag plus the dynamic-pressure force (buoyancy, -rho_f V_p g, excluded) [kg m/s].
+    Kokkos::View<double* [3], memory_space> impulse;
   };
   /// explicit_drag: the drag enters the force like any other (unstable once the step exceeds
   /// about twice the particle relaxation time m/beta_p); default semi-implicit.
-  void enable_hydrodynamics(bool explicit_drag = false);
+  /// fluid_density: the buoyancy rho_f V_p g is taken out of the impulse bookkeeping.
+  void enable_hydrodynamics(bool explicit_drag = false, double fluid_density = 0);
   HydroDiagnostics hydro_diagnostics();
   /// Per-grain drag force vectors on the host (n*3), in the order of to_host().
   std::vector<double> drag_forces_host();
@@ -149,6 +153,7 @@ class DemSystem {
   Kokkos::View<float** [3], memory_space> wall_history_;
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
   bool hydro_enabled_ = false, hydro_explicit_ = false;
+  double fluid_density_ = 0;
   Hydrodynamics hydro_;
   Kokkos::View<double* [3], memory_space> wall_force_;
   using vector_scatter = Kokkos::Experimental::ScatterView<

@@ -310,42 +310,51 @@ TEST(Suspension, SettledBedInStillWaterStaysSettled) {
                       shoal::test::row("%.9f,%.3e,%.3e", -d.wall_force[floor][1] / buoyant, fluid_ke, d.max_speed));
 }
 
-TEST(Suspension, MomentumExchangeInAPeriodicBox) {
-  // Triply periodic box, no gravity: a cloud of grains moving at 0.1 m/s through water at
-  // rest. Nothing acts from outside, so grain + fluid momentum must stay what it was. The
-  // exchange is partitioned (implicit on the fluid's faces from the grains' velocities,
-  // semi-implicit on the grains from the frozen fluid), not exactly conservative: this
-  // test bounds the drift (measured in docs/validation.md) rather than asserting round-off.
-  std::ostringstream s;
-  s.precision(15);
-  s << "[scene]\nname = \"periodic_box\"\nreference_diameter = " << kD << "\n"
-    << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [\"12 d\", \"12 d\", \"12 d\"]\nperiodic = [true, true, true]\n"
-    << "gravity = [0.0, 0.0, 0.0]\n"
-    << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
-    << "region_hi = [\"8 d\", \"8 d\", \"8 d\"]\n"
-    << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
-    << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
-    << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
-    << "[coupling]\n[time]\nt_end = 0.05\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
-  const auto scene = shoal::core::load_scene_text(s.str(), "periodic_box.toml");
-  Dem dem(scene, shoal::dem::make_initial_particles(scene));
-  Coupled c(scene, dem);
-  auto grain_momentum = [&]() {
-    const auto h = dem.to_host();
-    double m = 0;
-    for (std::size_t i = 0; i < h.size(); ++i)
-      m += kRhoS * 4.0 / 3.0 * M_PI * std::pow(h.radius[i], 3) * h.velocity[3 * i];
-    return m;
-  };
-  const double p0 = grain_momentum() + c.fluid_momentum()[0];
-  double worst = 0;
-  while (dem.time() < scene.time.t_end - 0.5 * scene.time.dt) {
-    c.step();
-    if (dem.steps() % 100 == 0) worst = std::max(worst, std::fabs(grain_momentum() + c.fluid_momentum()[0] - p0));
-  }
-  const double fluid_share = c.fluid_momentum()[0] / p0;
-  EXPECT_GT(fluid_share, 0.2) << "the grains did not set the water in motion";
-  EXPECT_LT(worst / p0, 0.10);  // measured 7.3% (issue 6 asks 1e-8: not met, docs/validation.md)
-  shoal::test::record("momentum_exchange", "initial_momentum_kg_m_per_s,fluid_share_final,max_relative_drift",
-                      shoal::test::row("%.6e,%.4f,%.3e", p0, fluid_share, worst / p0));
+TEST(Suspension, GrainAndFluidMomentumIsConservedInAPeriodicBox) {
+  // Triply periodic box: a cloud of grains moving at 0.1 m/s through water at rest, without
+  // and with gravity. Nothing acts from outside but gravity on the grains' buoyant mass, so
+  // grain + fluid momentum must follow p0 + sum (m - rho_f V) g t. The partitioned exchange
+  // (implicit on the fluid's faces, semi-implicit on the grains) leaves momentum over each
+  // fluid step; coupling.conserve_momentum (default) hands it back to both phases in each
+  // cell as one common velocity. Without it the drift is several percent.
+  for (const double g : {0.0, -9.81})
+    for (const bool conserve : {true, false}) {
+      std::ostringstream s;
+      s.precision(15);
+      s << "[scene]\nname = \"periodic_box\"\nreference_diameter = " << kD << "\n"
+        << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [\"12 d\", \"12 d\", \"12 d\"]\nperiodic = [true, true, true]\n"
+        << "gravity = [0.0, " << g << ", 0.0]\n"
+        << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
+        << "region_hi = [\"8 d\", \"8 d\", \"8 d\"]\n"
+        << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
+        << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
+        << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
+        << "[coupling]\nconserve_momentum = " << (conserve ? "true" : "false")
+        << "\n[time]\nt_end = 0.05\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
+      const auto scene = shoal::core::load_scene_text(s.str(), "periodic_box.toml");
+      Dem dem(scene, shoal::dem::make_initial_particles(scene));
+      Coupled c(scene, dem);
+      const double buoyant_mass = 216 * (kRhoS - kRho) * M_PI / 6 * kD * kD * kD;
+      const auto p0 = c.total_momentum();
+      const double scale = std::fabs(p0[0]);
+      double worst = 0;
+      while (dem.time() < scene.time.t_end - 0.5 * scene.time.dt) {
+        c.step();
+        if (dem.steps() % 100 == 0) {
+          const auto p = c.total_momentum();
+          const double expected_y = p0[1] + buoyant_mass * g * dem.time();
+          worst = std::max({worst, std::fabs(p[0] - p0[0]), std::fabs(p[1] - expected_y), std::fabs(p[2] - p0[2])});
+        }
+      }
+      const double fluid_share = c.fluid_momentum()[0] / p0[0];
+      EXPECT_GT(fluid_share, 0.2) << "the grains did not set the water in motion";
+      if (conserve)
+        EXPECT_LT(worst / scale, 1e-10) << "g " << g;
+      else
+        EXPECT_GT(worst / scale, 1e-3) << "g " << g << ": the uncorrected exchange should drift";
+      shoal::test::record("momentum_exchange", "gravity_m_per_s2,conserve_momentum,initial_momentum_kg_m_per_s,"
+                          "fluid_share_final,max_relative_drift",
+                          shoal::test::row("%.2f,%d,%.6e,%.4f,%.3e", g, conserve ? 1 : 0, scale, fluid_share,
+                                           worst / scale));
+    }
 }
