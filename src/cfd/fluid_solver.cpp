@@ -433,6 +433,19 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
     if (drag_enabled_) update_pressure_coefficients(dt, drag_weight);
     const Field eps_rhs = stage == 0 ? eps_ : eps_next_;
     for (int d = 0; d < 3; ++d) momentum_rhs(d, eps_rhs, rhs_[d]);
+    if (drag_enabled_) {  // Heun: each stage's explicit forces count half (boundary_impulse())
+      for (int d = 0; d < 3; ++d) {
+        std::array<int, 3> lo, hi;
+        active_range(d, lo, hi);
+        const Field r = rhs_[d];
+        double sum = 0;
+        Kokkos::parallel_reduce(
+            "shoal::cfd::explicit_force_sum",
+            Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
+            KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) { acc += r(i, j, k); }, sum);
+        boundary_impulse_[std::size_t(d)] += 0.5 * dt * settings_.density * grid_.cell_volume() * sum;
+      }
+    }
     for (int d = 0; d < 3; ++d) {
       std::array<int, 3> lo, hi;
       active_range(d, lo, hi);
@@ -472,6 +485,45 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
         Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {grid_.n[0], grid_.n[1], grid_.n[2]}),
         KOKKOS_LAMBDA(const int i, const int j, const int k) { pm(i, j, k) = 0.5 * (p1(i, j, k) + p2(i, j, k)); });
     accumulate_exchange(dt);
+    // The pressure's total push on the fluid, -dt sum grad p_mean V over the velocity faces: a sum
+    // that telescopes to the pressure on the boundary (the interphase part is in the exchange).
+    for (int a = 0; a < 3; ++a) {
+      std::array<int, 3> lo, hi;
+      active_range(a, lo, hi);
+      const Field p = pressure_mean_;
+      const int n = grid_.n[a];
+      const bool periodic = grid_.periodic(a);
+      double sum = 0;
+      Kokkos::parallel_reduce(
+          "shoal::cfd::pressure_force_sum",
+          Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
+          KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+            int c[3] = {i - G, j - G, k - G};
+            const int f = c[a];
+            int m[3] = {c[0], c[1], c[2]};
+            m[a] = f - 1;
+            double p_hi, p_lo;
+            if (f == n) {
+              m[a] = n - 1;
+              p_lo = p(m[0], m[1], m[2]);
+              p_hi = -p_lo;
+            } else if (f == 0) {
+              p_hi = p(c[0], c[1], c[2]);
+              if (periodic) {
+                m[a] = n - 1;
+                p_lo = p(m[0], m[1], m[2]);
+              } else {
+                p_lo = -p_hi;
+              }
+            } else {
+              p_hi = p(c[0], c[1], c[2]);
+              p_lo = p(m[0], m[1], m[2]);
+            }
+            acc += p_hi - p_lo;
+          },
+          sum);
+      boundary_impulse_[std::size_t(a)] -= dt * grid_.cell_volume() / grid_.h[a] * sum;
+    }
   }
   info.continuity_residual = continuity_residual(dt / eps_rate_);
   eps_rate_ = 1;

@@ -90,6 +90,12 @@ class FluidSolver {
   Field step_mean_pressure() const { return drag_enabled_ ? pressure_mean_ : pressure_; }
   Field exchange_impulse(int axis) const { return exchange_[axis]; }
   void clear_exchange();
+  /// Coupled runs: the fluid's momentum change from everything but the interphase exchange,
+  /// accumulated over all steps [kg m/s]: the explicit forces (advection, viscous stress, body
+  /// acceleration) summed over the velocity faces and the total pressure push -dt sum grad p V.
+  /// In a conservative discretisation both sums telescope to boundary fluxes: the walls' and
+  /// open faces' forces on the fluid (zero in a periodic box).
+  std::array<double, 3> boundary_impulse() const { return boundary_impulse_; }
   /// The faces that carry a velocity of their own along `axis` (ghosted index range [lo, hi)).
   void active_faces(int axis, std::array<int, 3>& lo, std::array<int, 3>& hi) const { active_range(axis, lo, hi); }
 
@@ -134,6 +140,7 @@ class FluidSolver {
   std::array<Field, 3> vel_stage1_, exchange_;
   Field pressure_stage1_, pressure_mean_;
   double eps_rate_ = 1;
+  std::array<double, 3> boundary_impulse_{};
   std::unique_ptr<PoissonSolver<ExecSpace>> poisson_;
   double time_ = 0;
   long steps_ = 0;

@@ -358,3 +358,42 @@ TEST(Suspension, GrainAndFluidMomentumIsConservedInAPeriodicBox) {
                                            worst / scale));
     }
 }
+
+TEST(Suspension, GrainAndFluidMomentumChangeOnlyByGravityAndWallsInAClosedBox) {
+  // The same cloud in a box closed on every side, under gravity, for as long as it stays
+  // clear of the walls (no grain-wall contact): grain + fluid momentum changes by gravity on
+  // the grains' buoyant mass plus what the walls push on the fluid (pressure, viscous stress:
+  // FluidSolver::boundary_impulse()).
+  std::ostringstream s;
+  s.precision(15);
+  s << "[scene]\nname = \"closed_box\"\nreference_diameter = " << kD << "\n"
+    << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [\"16 d\", \"16 d\", \"16 d\"]\ngravity = [0.0, -9.81, 0.0]\n"
+    << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
+    << "region_lo = [\"4 d\", \"4 d\", \"4 d\"]\nregion_hi = [\"12 d\", \"12 d\", \"12 d\"]\n"
+    << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
+    << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
+    << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
+    << "[coupling]\n[time]\nt_end = 0.03\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
+  const auto scene = shoal::core::load_scene_text(s.str(), "closed_box.toml");
+  Dem dem(scene, shoal::dem::make_initial_particles(scene));
+  Coupled c(scene, dem);
+  const double buoyant_mass = 216 * (kRhoS - kRho) * M_PI / 6 * kD * kD * kD;
+  const auto p0 = c.total_momentum();
+  const double scale = std::fabs(p0[0]);
+  double worst = 0;
+  while (dem.time() < scene.time.t_end - 0.5 * scene.time.dt) {
+    c.step();
+    if (dem.steps() % 100 == 0) {
+      const auto p = c.total_momentum();
+      const auto walls = c.fluid().boundary_impulse();
+      const double gravity[3] = {0, -9.81 * buoyant_mass * dem.time(), 0};
+      for (int a = 0; a < 3; ++a) worst = std::max(worst, std::fabs(p[a] - p0[a] - gravity[a] - walls[a]));
+      for (const auto& f : dem.diagnostics().wall_force) ASSERT_EQ(f[0] * f[0] + f[1] * f[1] + f[2] * f[2], 0.0);
+    }
+  }
+  const auto walls = c.fluid().boundary_impulse();
+  EXPECT_GT(std::fabs(walls[1]), 0.1 * buoyant_mass * 9.81 * dem.time()) << "the walls should carry some weight";
+  EXPECT_LT(worst / scale, 1e-8);
+  shoal::test::record("momentum_closed_box", "initial_momentum_kg_m_per_s,wall_impulse_y_kg_m_per_s,max_relative_drift",
+                      shoal::test::row("%.6e,%.6e,%.3e", scale, walls[1], worst / scale));
+}
