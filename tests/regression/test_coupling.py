@@ -101,9 +101,9 @@ def main():
                         eps += w * (1 - vp * w / h ** 3)
             return eps
 
-        # Terminal Reynolds numbers from ~0.2 to ~130: water, then more viscous fluids.
+        # Terminal Reynolds numbers from ~0.02 to ~230: water, a thinner fluid, then more viscous ones.
         one = None
-        for mu, t_end in ((1e-3, 0.12), (1e-2, 0.06), (4e-2, 0.03), (2e-1, 0.02)):
+        for mu, t_end in ((1e-3, 0.12), (6.5e-4, 0.14), (1e-2, 0.06), (4e-2, 0.03), (2e-1, 0.02)):
             summary, x, v, r = run(shoal, scene, os.path.join(tmp, "one_way_%g" % mu), "time.t_end=%g" % t_end,
                                    "fluid.viscosity=%g" % mu, "output.interval=%g" % (t_end / 4))
             d = 2 * r
