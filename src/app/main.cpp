@@ -68,6 +68,12 @@ int main(int argc, char** argv) {
       options.out_dir = out_dir.empty() ? "results/" + scene.name : out_dir;
       options.quiet = quiet;
       const auto summary = shoal::sim::run_scene(scene, options);
+      if (summary.contains("error")) {
+        std::cerr << "shoal: error: " << summary["error"].get<std::string>() << "; last good frame "
+                  << options.out_dir << "/" << summary["last_good_frame"].get<std::string>()
+                  << " (summary.json and timeseries.csv written)\n";
+        return 3;
+      }
       if (scene.has_particles)
         std::cout << "shoal: " << summary["n_particles"] << " grains, " << summary["steps"] << " steps, "
                   << summary["simulated_time_s"] << " s simulated in " << summary["wall_time_s"]

@@ -1,5 +1,6 @@
 #include "coupling/coupled_system.hpp"
 
+#include <Kokkos_ScatterView.hpp>
 #include <Kokkos_Timer.hpp>
 
 #include <algorithm>
@@ -76,8 +77,72 @@ CoupledSystem<ExecSpace>::CoupledSystem(const core::Scene& scene, dem::DemSystem
   coupler_->deposit_volume(dem_.particles(), *fluid_);
   Kokkos::deep_copy(space_, fluid_->volume_fraction(), fluid_->volume_fraction_next());
   fluid_->fill_ghosts();
-  coupler_->particle_forces(dem_.particles(), *fluid_, hy.force, hy.fluid_velocity, hy.drag);
+  coupler_->particle_forces(dem_.particles(), *fluid_, hy.force, hy.fluid_velocity, hy.drag, hy.fluid_fraction);
   dem_.compute_forces(false);  // the first kick sees buoyancy and the pressure force
+}
+
+double LubricationStats::percentile_log10_x(double q) const {
+  if (samples <= 0) return lo;
+  const double target = q * samples;
+  double seen = 0;
+  const double width = (hi - lo) / bins;
+  for (int b = 0; b < bins; ++b) {
+    seen += histogram[std::size_t(b)];
+    if (seen >= target) return lo + (b + 1) * width;  // upper edge of the bin: never optimistic
+  }
+  return hi;
+}
+
+template <class ExecSpace>
+void CoupledSystem<ExecSpace>::sample_lubrication() {
+  if (lubrication_.terminal_velocity <= 0) {
+    lubrication_.terminal_velocity =
+        drag::terminal_velocity(coupler_->settings().law, 1.0, scene_.particles.diameter, scene_.particles.material.density,
+                                scene_.fluid.density, scene_.fluid.viscosity,
+                                std::sqrt(scene_.gravity[0] * scene_.gravity[0] + scene_.gravity[1] * scene_.gravity[1] +
+                                          scene_.gravity[2] * scene_.gravity[2]));
+  }
+  const double ut = lubrication_.terminal_velocity;
+  if (!(ut > 0)) return;
+  auto& grains = dem_.particles();
+  auto& hy = dem_.hydrodynamics();
+  const auto v = grains.v;
+  const auto uf = hy.fluid_velocity;
+  const auto eps = hy.fluid_fraction;
+  using memory_space = typename ExecSpace::memory_space;
+  constexpr int bins = LubricationStats::bins;
+  const double lo = LubricationStats::lo, scale = bins / (LubricationStats::hi - LubricationStats::lo);
+  Kokkos::View<double*, memory_space> hist("shoal::coupling::lubrication_histogram", bins);
+  auto scatter = Kokkos::Experimental::create_scatter_view(hist);
+  double max_x = -1e300, max_y = -1e300, significant = 0;
+  Kokkos::parallel_reduce(
+      "shoal::coupling::lubrication", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(grains.n)),
+      KOKKOS_LAMBDA(int i, double& mx, double& my, double& sig) {
+        double rel2 = 0, f2 = 0;
+        for (int c = 0; c < 3; ++c) {
+          const double r = uf(i, c) - v(i, c);
+          rel2 += r * r;
+          f2 += uf(i, c) * uf(i, c);
+        }
+        const double lx = log10(sqrt(rel2) / ut + 1e-300);
+        const double alpha = pow(eps(i), 4.14);
+        const double ly = log10(sqrt(f2) / (2 * alpha * ut) + 1e-300);
+        if (lx > mx) mx = lx;
+        if (ly > my) my = ly;
+        if (lx > 0 && ly > 0 && lx / ly > 1) sig += 1;
+        int b = static_cast<int>(floor((lx - lo) * scale));
+        b = b < 0 ? 0 : (b >= bins ? bins - 1 : b);
+        auto acc = scatter.access();
+        acc(b) += 1.0;
+      },
+      Kokkos::Max<double>(max_x), Kokkos::Max<double>(max_y), significant);
+  Kokkos::Experimental::contribute(hist, scatter);
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), hist);
+  for (int b = 0; b < bins; ++b) lubrication_.histogram[std::size_t(b)] += h(b);
+  lubrication_.max_log10_x = std::max(lubrication_.max_log10_x, max_x);
+  lubrication_.max_log10_y = std::max(lubrication_.max_log10_y, max_y);
+  lubrication_.significant += significant;
+  lubrication_.samples += double(grains.n);
 }
 
 template <class ExecSpace>
@@ -158,7 +223,7 @@ void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   stats_.last_fluid_dt = info.dt;
   stats_.fluid_s += t.seconds();
   t.reset();
-  coupler_->particle_forces(grains, *fluid_, hy.force, hy.fluid_velocity, hy.drag);
+  coupler_->particle_forces(grains, *fluid_, hy.force, hy.fluid_velocity, hy.drag, hy.fluid_fraction);
   // The grains' next kick reads the force of the last evaluation: bring the new pressure force
   // into it (contacts re-evaluated, springs left as they are), so that the impulse bookkeeping
   // and the kick see the same hydrodynamic force.

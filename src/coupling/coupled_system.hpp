@@ -33,6 +33,22 @@ struct ProbeSample {
   std::array<double, 3> velocity{};
 };
 
+/// The lubrication significance test of Carrara et al. (2019) as the study uses it, over every
+/// grain at every sample: X = A v_rel / U_T, Y = v_f / (2 alpha U_T), lubrication significant
+/// where log10 X > 0, log10 Y > 0 and log10 X / log10 Y > 1. Here A = 1 (lengths in grain
+/// diameters), v_rel = |u_f - v_p|, v_f = |u_f| at the grain, alpha = eps^4.14 (the hindrance
+/// of the slip, Richardson-Zaki / Syamlal-O'Brien at Re -> 0), U_T the drag law's terminal
+/// velocity of the mean grain.
+struct LubricationStats {
+  static constexpr int bins = 240;  // log10 X histogram over [-10, 2)
+  static constexpr double lo = -10, hi = 2;
+  std::vector<double> histogram = std::vector<double>(bins, 0.0);
+  double max_log10_x = -1e300, max_log10_y = -1e300;
+  double samples = 0, significant = 0;
+  double terminal_velocity = 0;
+  double percentile_log10_x(double q) const;
+};
+
 /// Cost and solver statistics of the coupled loop so far.
 struct CouplingStats {
   std::int64_t fluid_steps = 0, dem_substeps = 0, pressure_iterations = 0;
@@ -72,6 +88,9 @@ class CoupledSystem {
   /// coupling.conserve_momentum: hands the momentum the exchange has left over so far back
   /// (Coupler::conserve_momentum); done at the start of every fluid step.
   void close_exchange();
+  /// Adds the current grains to the lubrication statistics (a kernel; a histogram comes back).
+  void sample_lubrication();
+  const LubricationStats& lubrication() const { return lubrication_; }
 
  private:
   void fluid_step(std::int64_t steps_left);
@@ -83,6 +102,7 @@ class CoupledSystem {
   std::unique_ptr<Coupler<ExecSpace>> coupler_;
   std::int64_t steps_to_fluid_ = 0;
   CouplingStats stats_;
+  LubricationStats lubrication_;
 };
 
 }  // namespace shoal::coupling

@@ -252,7 +252,9 @@ double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, doub
 
 template <class ExecSpace>
 void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid, const VectorView& force,
-                                         const VectorView& fluid_velocity, const ScalarView& drag) {
+                                         const VectorView& fluid_velocity, const ScalarView& drag,
+                                         const ScalarView& fluid_fraction) {
+  const bool keep_eps = fluid_fraction.extent(0) == p.n && p.n > 0;
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   const Field u = fluid.velocity(0), v = fluid.velocity(1), w = fluid.velocity(2);
   const Field eps = fluid.volume_fraction_next(), pr = fluid.step_mean_pressure();
@@ -317,6 +319,7 @@ void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid,
                 gp[d] += wt * 0.5 * (face_gradient(d, I, J, K, 0) + face_gradient(d, I, J, K, 1));
             }
         e = max(e, eps_min);
+        if (keep_eps) fluid_fraction(i) = e;
         const double r = radius(i), diameter = 2 * r;
         const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
         double slip2 = 0;

@@ -42,7 +42,7 @@ class Coupler {
   double deposit_volume(const Particles& p, Fluid& fluid, double lookahead = 0);
   /// Drag coefficient and pressure force of every grain from the current fluid fields.
   void particle_forces(const Particles& p, const Fluid& fluid, const VectorView& force, const VectorView& fluid_velocity,
-                       const ScalarView& drag);
+                       const ScalarView& drag, const ScalarView& fluid_fraction = ScalarView());
   /// The grains' drag, implicit on the fluid faces (two-way coupling).
   void deposit_drag(const Particles& p, const ScalarView& drag, Fluid& fluid);
 

@@ -247,6 +247,7 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
     permute_rows(space_, hydro_.fluid_velocity, old_of_new);
     permute_rows(space_, hydro_.drag, old_of_new);
     permute_rows(space_, hydro_.impulse, old_of_new);
+    permute_rows(space_, hydro_.fluid_fraction, old_of_new);
   }
   if (old_of_new.extent(0) != p.n) {
     p.n = old_of_new.extent(0);
@@ -733,6 +734,7 @@ void DemSystem<ExecSpace>::enable_hydrodynamics(bool explicit_drag, double fluid
   hydro_.fluid_velocity = Kokkos::View<double* [3], memory_space>("shoal::dem::fluid_velocity_at_grain", n);
   hydro_.drag = Kokkos::View<double*, memory_space>("shoal::dem::drag_coefficient", n);
   hydro_.impulse = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_impulse", n);
+  hydro_.fluid_fraction = Kokkos::View<double*, memory_space>("shoal::dem::fluid_fraction_at_grain", n);
   hydro_enabled_ = true;
 }
 

@@ -112,6 +112,7 @@ class DemSystem {
     /// Impulse each grain has received from the fluid since the coupling last cleared it:
     /// drag plus the dynamic-pressure force (buoyancy, -rho_f V_p g, excluded) [kg m/s].
     Kokkos::View<double* [3], memory_space> impulse;
+    Kokkos::View<double*, memory_space> fluid_fraction;  // eps interpolated to the grain
   };
   /// explicit_drag: the drag enters the force like any other (unstable once the step exceeds
   /// about twice the particle relaxation time m/beta_p); default semi-implicit.

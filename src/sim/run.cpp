@@ -297,6 +297,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     Kokkos::Timer t;
     const dem::Diagnostics d = system.diagnostics();
     if (coupled && !probes.empty()) probes.record(system.time(), coupled->sample(probes.points()));
+    if (coupled && !scene.particles.fixed) coupled->sample_lubrication();
     if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold);
     dem::HydroDiagnostics hd;
     if (fluid) hd = system.hydro_diagnostics();
@@ -320,6 +321,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   StopSignals stop;
   core::Progress progress(options.quiet ? "never" : scene.output.progress, ts.t_end);
   std::string stopped_by = "t_end";
+  std::string failure;  // why the run stopped early on bad numbers (empty: it did not)
   // Preparation: settle -> trim -> settle again -> stop ("prepared").
   const auto& prep = scene.preparation;
   // Runout at rest: front within two bins and height within 1% for stop_when_still seconds
@@ -337,6 +339,21 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     const bool log_now = s % log_every == 0 || s == total_steps;
     if (log_now) {
       last = log_row();
+      // A blown-up run stops at once, keeping its last good frame, and says what went bad where.
+      const double fluid_ke = fluid ? fluid->kinetic_energy() : 0.0;
+      const char* bad = !std::isfinite(last.kinetic())  ? "grain kinetic energy"
+                        : !std::isfinite(last.max_speed) ? "largest grain speed"
+                        : !std::isfinite(last.potential_elastic) ? "elastic energy"
+                        : !std::isfinite(fluid_ke)       ? "fluid kinetic energy"
+                                                         : nullptr;
+      if (bad) {
+        char msg[256];
+        std::snprintf(msg, sizeof msg, "the %s became non-finite at step %lld (t = %.6g s)", bad,
+                      static_cast<long long>(system.steps()), system.time());
+        failure = msg;
+        stopped_by = "non_finite";
+        break;
+      }
       if (ts.stop_kinetic_energy > 0 && system.time() >= ts.stop_check_after &&
           last.kinetic() < ts.stop_kinetic_energy) {
         stopped_by = "kinetic_energy";
@@ -372,8 +389,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   }
   const double run_s = run_timer.seconds();
   stop.release();
-  if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
-  if (scene.output.particles) write_frame();
+  if (failure.empty()) {
+    if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
+    if (scene.output.particles) write_frame();
+  }
   progress.finish(system.time(), system.steps(), stopped_by);
 
   nlohmann::json j = summary_head(scene, setup_s, run_s, output_s);
@@ -393,6 +412,12 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["particle_reorders"] = system.reorders();
   j["force_list"] = system.half_list() ? "half" : "full";
   j["stopped_by"] = stopped_by;
+  if (!failure.empty()) {
+    char name[64];
+    std::snprintf(name, sizeof name, "particles_%06d.h5", frames - 1);
+    j["error"] = failure;
+    j["last_good_frame"] = frames > 0 ? name : "";
+  }
   j["frames"] = frames;
   j["final"] = diagnostics_json(last, walls);
   if (fluid) {
@@ -412,6 +437,20 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["cells_clamped_at_min_fluid_fraction"] = coupled->coupler().clamped_cells();
     j["fluid_kinetic_energy_J"] = fluid->kinetic_energy();
     if (!probes.empty()) j["probes"] = probes.summary();
+    if (!scene.particles.fixed) {
+      const auto& lub = coupled->lubrication();
+      j["lubrication"] = {
+          {"max_log10_X", lub.max_log10_x},
+          {"p95_log10_X", lub.percentile_log10_x(0.95)},
+          {"max_log10_Y", lub.max_log10_y},
+          {"significant_fraction", lub.samples > 0 ? lub.significant / lub.samples : 0.0},
+          {"samples", lub.samples},
+          {"terminal_velocity_m_per_s", lub.terminal_velocity},
+          {"definition",
+           "Carrara et al. (2019): X = A v_rel/U_T, Y = v_f/(2 alpha U_T), significant where log10 X > 0, "
+           "log10 Y > 0 and log10 X/log10 Y > 1; A = 1 (grain diameters), v_rel = |u_f - v_p|, v_f = |u_f|, "
+           "alpha = eps^4.14, every grain at every log row"}};
+    }
   }
   if (ro.enabled) {
     const double front = deposit.front;
