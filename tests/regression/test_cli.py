@@ -700,6 +700,28 @@ class RunTest(unittest.TestCase):
 
 
 class RunEdgeCasesTest(TempDirTest):
+    def test_blown_up_run_stops_with_the_step_and_quantity(self):
+        # Explicit drag at 14 particle relaxation times diverges (docs/validation.md, stability
+        # map): the run must stop at the first non-finite log row, name the quantity and the
+        # step, exit 3, keep the last good frame and write summary.json.
+        scene = os.path.join(SOURCE_DIR, "cases", "verification", "settling_grain.toml")
+        out = os.path.join(self.tmp, "blown")
+        p = shoal("run", scene, "--out", out, "-q", "--threads", "1",
+                  "--set", "fluid.viscosity=0.2", "--set", "coupling.drag_update=\"explicit\"",
+                  "--set", "coupling.max_subcycles=1", "--set", "time.dt=1e-2", "--set", "time.force_dt=true",
+                  "--set", "time.t_end=20", "--set", "output.log_interval=0.01", "--set", "output.interval=0.5")
+        self.assertEqual(p.returncode, 3, describe(p))
+        self.assertIn("non-finite at step", p.stderr, describe(p))
+        self.assertIn("last good frame", p.stderr, describe(p))
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertEqual(summary["stopped_by"], "non_finite")
+        self.assertIn("kinetic energy", summary["error"])
+        self.assertLess(summary["simulated_time_s"], 20.0)
+        last = os.path.join(out, summary["last_good_frame"])
+        with h5py.File(last, "r") as h:
+            self.assertTrue(np.all(np.isfinite(h["velocity"][:])), "the kept frame must be good")
+
     def test_interrupted_run_writes_consistent_results(self):
         # SIGINT ends the run early but the results contract must still hold.
         text = replace_line(BASE_SCENE, "t_end", "t_end = 20.0")
@@ -816,29 +838,6 @@ bulk_margin = "1 d"
 interval = 0.0
 log_interval = 0.005
 """
-
-
-    def test_blown_up_run_stops_with_the_step_and_quantity(self):
-        # Explicit drag at 14 particle relaxation times diverges (docs/validation.md, stability
-        # map): the run must stop at the first non-finite log row, name the quantity and the
-        # step, exit 3, keep the last good frame and write summary.json.
-        scene = os.path.join(SOURCE_DIR, "cases", "verification", "settling_grain.toml")
-        out = os.path.join(self.tmp, "blown")
-        p = shoal("run", scene, "--out", out, "-q", "--threads", "1",
-                  "--set", "fluid.viscosity=0.2", "--set", "coupling.drag_update=\"explicit\"",
-                  "--set", "coupling.max_subcycles=1", "--set", "time.dt=1e-2", "--set", "time.force_dt=true",
-                  "--set", "time.t_end=20", "--set", "output.log_interval=0.01", "--set", "output.interval=0.5")
-        self.assertEqual(p.returncode, 3, describe(p))
-        self.assertIn("non-finite at step", p.stderr, describe(p))
-        self.assertIn("last good frame", p.stderr, describe(p))
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
-        self.assertEqual(summary["stopped_by"], "non_finite")
-        self.assertIn("kinetic energy", summary["error"])
-        self.assertLess(summary["simulated_time_s"], 20.0)
-        last = os.path.join(out, summary["last_good_frame"])
-        with h5py.File(last, "r") as h:
-            self.assertTrue(np.all(np.isfinite(h["velocity"][:])), "the kept frame must be good")
 
 
 class PreparationTest(TempDirTest):
