@@ -533,6 +533,70 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
   return info;
 }
 
+namespace {
+template <class F>
+std::vector<double> field_to_vector(const F& f) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), f);
+  std::vector<double> out;
+  out.reserve(h.size());
+  for (std::size_t i = 0; i < h.extent(0); ++i)
+    for (std::size_t j = 0; j < h.extent(1); ++j)
+      for (std::size_t k = 0; k < h.extent(2); ++k) out.push_back(h(i, j, k));
+  return out;
+}
+template <class F>
+void vector_to_field(const F& f, const std::vector<double>& v, const std::string& key) {
+  if (v.size() != f.size()) throw std::runtime_error("shoal::io: checkpoint field '" + key + "' has the wrong size");
+  auto h = Kokkos::create_mirror_view(f);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < h.extent(0); ++i)
+    for (std::size_t j = 0; j < h.extent(1); ++j)
+      for (std::size_t k = 0; k < h.extent(2); ++k) h(i, j, k) = v[n++];
+  Kokkos::deep_copy(f, h);
+}
+}  // namespace
+
+template <class ExecSpace>
+void FluidSolver<ExecSpace>::save_state(io::Checkpoint& c) const {
+  c.set("fluid.time", time_);
+  c.set_int("fluid.steps", steps_);
+  const char* names = "uvw";
+  for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.") + names[d]] = field_to_vector(vel_[d]);
+  c.reals["fluid.eps"] = field_to_vector(eps_);
+  c.reals["fluid.eps_next"] = field_to_vector(eps_next_);
+  c.reals["fluid.pressure"] = field_to_vector(pressure_);
+  c.reals["fluid.boundary_impulse"] = {boundary_impulse_[0], boundary_impulse_[1], boundary_impulse_[2]};
+  if (drag_enabled_) {
+    c.reals["fluid.pressure_mean"] = field_to_vector(pressure_mean_);
+    for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.exchange_") + names[d]] = field_to_vector(exchange_[d]);
+  }
+}
+
+template <class ExecSpace>
+void FluidSolver<ExecSpace>::restore_state(const io::Checkpoint& c) {
+  time_ = c.real("fluid.time");
+  steps_ = c.integer("fluid.steps");
+  const char* names = "uvw";
+  for (int d = 0; d < 3; ++d) {
+    const std::string key = std::string("fluid.") + names[d];
+    vector_to_field(vel_[d], c.array(key), key);
+  }
+  vector_to_field(eps_, c.array("fluid.eps"), "fluid.eps");
+  vector_to_field(eps_next_, c.array("fluid.eps_next"), "fluid.eps_next");
+  vector_to_field(pressure_, c.array("fluid.pressure"), "fluid.pressure");
+  const auto& b = c.array("fluid.boundary_impulse");
+  boundary_impulse_ = {b.at(0), b.at(1), b.at(2)};
+  if (c.has("fluid.pressure_mean")) {
+    enable_drag();
+    vector_to_field(pressure_mean_, c.array("fluid.pressure_mean"), "fluid.pressure_mean");
+    for (int d = 0; d < 3; ++d) {
+      const std::string key = std::string("fluid.exchange_") + names[d];
+      vector_to_field(exchange_[d], c.array(key), key);
+    }
+  }
+  fill_ghosts();
+}
+
 template <class ExecSpace>
 void FluidSolver<ExecSpace>::clear_exchange() {
   if (!drag_enabled_) return;

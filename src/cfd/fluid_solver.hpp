@@ -19,6 +19,7 @@
 
 #include "cfd/grid.hpp"
 #include "cfd/poisson.hpp"
+#include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "kernels/fluid/muscl.hpp"
 
@@ -121,6 +122,11 @@ class FluidSolver {
   io::GridFrame grid_frame() const;
 
   PoissonSolver<ExecSpace>& poisson() { return *poisson_; }
+
+  /// Restart: velocities, eps (now and next), pressures, the pending exchange, time and the
+  /// accumulated boundary impulse, under the key prefix "fluid.".
+  void save_state(io::Checkpoint& c) const;
+  void restore_state(const io::Checkpoint& c);
 
  private:
   void momentum_rhs(int axis, const Field& eps, const Field& out) const;

@@ -146,6 +146,45 @@ void CoupledSystem<ExecSpace>::sample_lubrication() {
 }
 
 template <class ExecSpace>
+void CoupledSystem<ExecSpace>::save_state(io::Checkpoint& c) const {
+  fluid_->save_state(c);
+  c.set_int("coupled.steps_to_fluid", steps_to_fluid_);
+  c.ints["coupled.counts"] = {stats_.fluid_steps, stats_.dem_substeps, stats_.pressure_iterations,
+                              stats_.particle_limited_steps, stats_.relaxation_limited_steps};
+  c.reals["coupled.stats"] = {stats_.fluid_s, stats_.coupling_s, stats_.max_continuity, stats_.last_fluid_dt,
+                              stats_.momentum_returned[0], stats_.momentum_returned[1], stats_.momentum_returned[2]};
+  c.reals["coupled.lubrication_histogram"] = lubrication_.histogram;
+  c.reals["coupled.lubrication"] = {lubrication_.max_log10_x, lubrication_.max_log10_y, lubrication_.samples,
+                                    lubrication_.significant, lubrication_.terminal_velocity};
+}
+
+template <class ExecSpace>
+void CoupledSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
+  fluid_->restore_state(c);
+  steps_to_fluid_ = c.integer("coupled.steps_to_fluid");
+  const auto& k = c.int_array("coupled.counts");
+  stats_.fluid_steps = k.at(0);
+  stats_.dem_substeps = k.at(1);
+  stats_.pressure_iterations = k.at(2);
+  stats_.particle_limited_steps = k.at(3);
+  stats_.relaxation_limited_steps = k.at(4);
+  const auto& r = c.array("coupled.stats");
+  stats_.fluid_s = r.at(0);
+  stats_.coupling_s = r.at(1);
+  stats_.max_continuity = r.at(2);
+  stats_.last_fluid_dt = r.at(3);
+  stats_.momentum_returned = {r.at(4), r.at(5), r.at(6)};
+  lubrication_.histogram = c.array("coupled.lubrication_histogram");
+  lubrication_.histogram.resize(LubricationStats::bins, 0.0);
+  const auto& l = c.array("coupled.lubrication");
+  lubrication_.max_log10_x = l.at(0);
+  lubrication_.max_log10_y = l.at(1);
+  lubrication_.samples = l.at(2);
+  lubrication_.significant = l.at(3);
+  lubrication_.terminal_velocity = l.at(4);
+}
+
+template <class ExecSpace>
 void CoupledSystem<ExecSpace>::close_exchange() {
   if (!scene_.coupling.conserve_momentum || !scene_.coupling.two_way || scene_.particles.fixed) return;
   auto& grains = dem_.particles();  // synchronised: the deferred half kick is in the impulses
@@ -223,11 +262,14 @@ void CoupledSystem<ExecSpace>::fluid_step(std::int64_t steps_left) {
   stats_.last_fluid_dt = info.dt;
   stats_.fluid_s += t.seconds();
   t.reset();
+  if (previous_force_.extent(0) != hy.force.extent(0))
+    previous_force_ = Kokkos::View<double* [3], typename ExecSpace::memory_space>("shoal::coupling::previous_force",
+                                                                                  hy.force.extent(0));
+  Kokkos::deep_copy(space_, previous_force_, hy.force);
   coupler_->particle_forces(grains, *fluid_, hy.force, hy.fluid_velocity, hy.drag, hy.fluid_fraction);
   // The grains' next kick reads the force of the last evaluation: bring the new pressure force
-  // into it (contacts re-evaluated, springs left as they are), so that the impulse bookkeeping
-  // and the kick see the same hydrodynamic force.
-  if (!scene_.particles.fixed) dem_.compute_forces(false);
+  // into it, so that the impulse bookkeeping and the kick see the same hydrodynamic force.
+  if (!scene_.particles.fixed) dem_.hydro_force_changed(previous_force_);
   shoal::fence(space_, "shoal::coupling::particle_forces");
   stats_.coupling_s += t.seconds();
   steps_to_fluid_ = sub;

@@ -88,6 +88,12 @@ class CoupledSystem {
   /// coupling.conserve_momentum: hands the momentum the exchange has left over so far back
   /// (Coupler::conserve_momentum); done at the start of every fluid step.
   void close_exchange();
+  /// Restart: the fluid, the loop's counters and statistics ("coupled." keys); the grains are
+  /// the DemSystem's to save. restore_state() on a system built from the checkpoint's grains
+  /// (after DemSystem::restore_state()).
+  void save_state(io::Checkpoint& c) const;
+  void restore_state(const io::Checkpoint& c);
+
   /// Adds the current grains to the lubrication statistics (a kernel; a histogram comes back).
   void sample_lubrication();
   const LubricationStats& lubrication() const { return lubrication_; }
@@ -103,6 +109,7 @@ class CoupledSystem {
   std::int64_t steps_to_fluid_ = 0;
   CouplingStats stats_;
   LubricationStats lubrication_;
+  Kokkos::View<double* [3], typename ExecSpace::memory_space> previous_force_;
 };
 
 }  // namespace shoal::coupling

@@ -3,6 +3,9 @@
 #include <Kokkos_Timer.hpp>
 #include <algorithm>
 #include <limits>
+#include <stdexcept>
+#include <type_traits>
+#include <unordered_map>
 #include <cmath>
 
 #include "dem/pair_laws.hpp"
@@ -722,6 +725,175 @@ HostParticles DemSystem<ExecSpace>::to_host() {
     h.id[i] = hid(i);
   }
   return h;
+}
+
+namespace {
+// Layout-independent copies between Kokkos views and flat host arrays (row-major).
+template <class View>
+std::vector<double> flat_reals(const View& v) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
+  std::vector<double> out;
+  out.reserve(h.size());
+  if constexpr (View::rank == 1) {
+    for (std::size_t i = 0; i < h.extent(0); ++i) out.push_back(double(h(i)));
+  } else if constexpr (View::rank == 2) {
+    for (std::size_t i = 0; i < h.extent(0); ++i)
+      for (std::size_t j = 0; j < h.extent(1); ++j) out.push_back(double(h(i, j)));
+  } else {
+    for (std::size_t i = 0; i < h.extent(0); ++i)
+      for (std::size_t j = 0; j < h.extent(1); ++j)
+        for (std::size_t k = 0; k < h.extent(2); ++k) out.push_back(double(h(i, j, k)));
+  }
+  return out;
+}
+template <class View, class T>
+void fill_from(const View& v, const std::vector<T>& data, const std::string& key) {
+  if (data.size() != v.size()) throw std::runtime_error("shoal::io: checkpoint array '" + key + "' has the wrong size");
+  auto h = Kokkos::create_mirror_view(v);
+  std::size_t n = 0;
+  using value = typename View::non_const_value_type;
+  if constexpr (View::rank == 1) {
+    for (std::size_t i = 0; i < h.extent(0); ++i) h(i) = value(data[n++]);
+  } else if constexpr (View::rank == 2) {
+    for (std::size_t i = 0; i < h.extent(0); ++i)
+      for (std::size_t j = 0; j < h.extent(1); ++j) h(i, j) = value(data[n++]);
+  } else {
+    for (std::size_t i = 0; i < h.extent(0); ++i)
+      for (std::size_t j = 0; j < h.extent(1); ++j)
+        for (std::size_t k = 0; k < h.extent(2); ++k) h(i, j, k) = value(data[n++]);
+  }
+  Kokkos::deep_copy(v, h);
+}
+template <class View>
+std::vector<std::int64_t> flat_ints(const View& v) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
+  std::vector<std::int64_t> out(h.extent(0));
+  for (std::size_t i = 0; i < h.extent(0); ++i) out[i] = std::int64_t(h(i));
+  return out;
+}
+}  // namespace
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
+  synchronize();
+  c.set("dem.time", time_);
+  c.set_int("dem.steps", steps_);
+  c.set_int("dem.rebuilds", rebuilds_);
+  c.set_int("dem.reorders", reorders_);
+  c.reals["dem.x"] = flat_reals(particles_.x);
+  c.reals["dem.v"] = flat_reals(particles_.v);
+  c.reals["dem.w"] = flat_reals(particles_.w);
+  c.reals["dem.radius"] = flat_reals(particles_.radius);
+  c.ints["dem.id"] = flat_ints(particles_.id);
+  c.ints["dem.list.offsets"] = flat_ints(list_.offsets);
+  c.ints["dem.list.neighbors"] = flat_ints(list_.neighbors);
+  c.reals["dem.list.history"] = flat_reals(list_.history);
+  c.reals["dem.f"] = flat_reals(particles_.f);
+  c.reals["dem.t"] = flat_reals(particles_.t);
+  c.reals["dem.wall_force"] = flat_reals(wall_force_);
+  c.reals["dem.wall_history"] = flat_reals(wall_history_);
+  c.ints["dem.wall_mask"] = flat_ints(wall_mask_);
+  if (hydro_enabled_) {
+    c.reals["dem.hydro.force"] = flat_reals(hydro_.force);
+    c.reals["dem.hydro.fluid_velocity"] = flat_reals(hydro_.fluid_velocity);
+    c.reals["dem.hydro.drag"] = flat_reals(hydro_.drag);
+    c.reals["dem.hydro.impulse"] = flat_reals(hydro_.impulse);
+    c.reals["dem.hydro.fluid_fraction"] = flat_reals(hydro_.fluid_fraction);
+  }
+}
+
+template <class ExecSpace>
+HostParticles DemSystem<ExecSpace>::checkpoint_particles(const io::Checkpoint& c) {
+  HostParticles h;
+  const auto& id = c.int_array("dem.id");
+  h.resize(id.size());
+  h.position = c.array("dem.x");
+  h.velocity = c.array("dem.v");
+  h.angular_velocity = c.array("dem.w");
+  h.radius = c.array("dem.radius");
+  h.id = id;
+  if (h.position.size() != 3 * id.size() || h.radius.size() != id.size())
+    throw std::runtime_error("shoal::io: checkpoint particle arrays disagree in size");
+  return h;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
+  const auto& saved_id = c.int_array("dem.id");
+  const int n = static_cast<int>(particles_.n);
+  if (static_cast<int>(saved_id.size()) != n)
+    throw std::runtime_error("shoal::io: the checkpoint holds another number of grains than the system");
+  time_ = c.real("dem.time");
+  steps_ = c.integer("dem.steps");
+  // Rows here (sorted by the constructor) -> rows of the checkpoint, by id.
+  std::unordered_map<std::int64_t, int> saved_row;
+  saved_row.reserve(saved_id.size());
+  for (int k = 0; k < n; ++k) saved_row[saved_id[std::size_t(k)]] = k;
+  auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  Kokkos::View<int*, memory_space> old_of_new("shoal::dem::restart_rows", n);
+  auto hmap = Kokkos::create_mirror_view(old_of_new);
+  for (int k = 0; k < n; ++k) {
+    const auto it = saved_row.find(hid(k));
+    if (it == saved_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
+    hmap(k) = it->second;
+  }
+  Kokkos::deep_copy(old_of_new, hmap);
+  // The checkpoint's list (its rows) becomes the "old" list a rebuild carries springs from.
+  const auto& offsets = c.int_array("dem.list.offsets");
+  const auto& neighbors = c.int_array("dem.list.neighbors");
+  list_.offsets = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbor_offsets", offsets.size());
+  list_.neighbors = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbors", neighbors.size());
+  list_.history = typename NeighborList<ExecSpace>::history_view("shoal::dem::contact_history", neighbors.size());
+  fill_from(list_.offsets, offsets, "dem.list.offsets");
+  fill_from(list_.neighbors, neighbors, "dem.list.neighbors");
+  fill_from(list_.history, c.array("dem.list.history"), "dem.list.history");
+  list_.entries = static_cast<int>(neighbors.size());
+  list_.build(space_, particles_, box_, max_radius_, old_of_new);
+  remember_build_positions();
+  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
+  reorders_ = static_cast<int>(c.integer("dem.reorders"));
+  // Per-grain arrays: filled in the checkpoint's rows, then put in ours.
+  auto restore_rows = [&](auto& view, const std::string& key, bool integer) {
+    using V = std::decay_t<decltype(view)>;
+    V tmp;
+    if constexpr (V::rank == 1) tmp = V(view.label(), view.extent(0));
+    else if constexpr (V::rank_dynamic == 2) tmp = V(view.label(), view.extent(0), view.extent(1));
+    else tmp = V(view.label(), view.extent(0));
+    if (integer) fill_from(tmp, c.int_array(key), key);
+    else fill_from(tmp, c.array(key), key);
+    permute_rows(space_, tmp, old_of_new);
+    view = tmp;
+  };
+  restore_rows(wall_history_, "dem.wall_history", false);
+  restore_rows(wall_mask_, "dem.wall_mask", true);
+  if (hydro_enabled_ && c.has("dem.hydro.drag")) {
+    restore_rows(hydro_.force, "dem.hydro.force", false);
+    restore_rows(hydro_.fluid_velocity, "dem.hydro.fluid_velocity", false);
+    restore_rows(hydro_.drag, "dem.hydro.drag", false);
+    restore_rows(hydro_.impulse, "dem.hydro.impulse", false);
+    restore_rows(hydro_.fluid_fraction, "dem.hydro.fluid_fraction", false);
+  }
+  // The forces of the last evaluation, as they were (re-evaluating would advance the springs).
+  restore_rows(particles_.f, "dem.f", false);
+  restore_rows(particles_.t, "dem.t", false);
+  fill_from(wall_force_, c.array("dem.wall_force"), "dem.wall_force");
+  velocities_lag_ = false;
+  ++layout_generation_;  // the per-thread scatter copies follow the new arrays
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::hydro_force_changed(const Kokkos::View<double* [3], memory_space>& previous) {
+  if (hydro_explicit_) {  // the drag is inside f too: evaluate everything again
+    compute_forces(false);
+    return;
+  }
+  auto f = particles_.f;
+  const auto now = hydro_.force;
+  Kokkos::parallel_for(
+      "shoal::dem::hydro_force_changed", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(particles_.n)),
+      KOKKOS_LAMBDA(int i) {
+        for (int c = 0; c < 3; ++c) f(i, c) += now(i, c) - previous(i, c);
+      });
 }
 
 template <class ExecSpace>

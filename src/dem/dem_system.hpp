@@ -14,6 +14,7 @@
 #include "dem/box.hpp"
 #include "dem/neighbor_list.hpp"
 #include "dem/particle_set.hpp"
+#include "io/checkpoint.hpp"
 #include "kernels/contact/wall.hpp"
 
 namespace shoal::dem {
@@ -89,6 +90,19 @@ class DemSystem {
   double min_relaxation_time();
   /// Brings velocities to the time of the positions (applies a deferred half kick).
   void synchronize();
+
+  /// Restart: everything the next step needs beyond the scene (grains, time, contact springs
+  /// with their partners' ids, wall springs, the coupling's per-grain fields) into `c`.
+  void save_state(io::Checkpoint& c);
+  /// On a system constructed from the checkpoint's grains (checkpoint_particles()) with the
+  /// same scene (and enable_hydrodynamics() already called for a coupled run).
+  void restore_state(const io::Checkpoint& c);
+  static HostParticles checkpoint_particles(const io::Checkpoint& c);
+
+  /// The coupling replaced the hydrodynamic force (`previous` holds the old one): the force
+  /// the next kick uses changes by the difference; contacts are not re-evaluated (a
+  /// re-evaluation would take their tangential springs one increment ahead).
+  void hydro_force_changed(const Kokkos::View<double* [3], memory_space>& previous);
 
   double time() const { return time_; }
   std::int64_t steps() const { return steps_; }

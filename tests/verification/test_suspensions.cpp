@@ -12,7 +12,10 @@
 #include <string>
 #include <vector>
 
+#include <cstdio>
+
 #include "coupling/coupled_system.hpp"
+#include "io/checkpoint.hpp"
 #include "dem/packing.hpp"
 #include "harness/exec_space.hpp"
 #include "harness/record.hpp"
@@ -396,4 +399,77 @@ TEST(Suspension, GrainAndFluidMomentumChangeOnlyByGravityAndWallsInAClosedBox) {
   EXPECT_LT(worst / scale, 1e-8);
   shoal::test::record("momentum_closed_box", "initial_momentum_kg_m_per_s,wall_impulse_y_kg_m_per_s,max_relative_drift",
                       shoal::test::row("%.6e,%.6e,%.3e", scale, walls[1], worst / scale));
+}
+
+TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
+  // 720 grains raining onto the floor of a closed box of water (contacts, wall springs, a
+  // fluid in motion): N steps straight, against N/2 steps, a checkpoint written to disk, a new
+  // system built from it, and N/2 more. Same backend and thread count: the states must agree
+  // to round-off (the restarted neighbour list is rebuilt at once, so sums run in another
+  // order; contacts amplify that a little).
+  LatticeScene ls;
+  ls.pitch = 1.2;
+  ls.height = 36;
+  ls.cells_up = 10;
+  ls.rows = 20;
+  ls.youngs_modulus = 1e7;
+  ls.t_end = 0.04;
+  ls.particles_extra = "velocity_noise = 0.05\n";
+  const auto scene = ls.scene();
+  const auto initial = shoal::dem::make_initial_particles(scene);
+  const std::int64_t n_steps = static_cast<std::int64_t>(std::llround(scene.time.t_end / scene.time.dt));
+  const std::int64_t half = n_steps / 2;
+  auto run = [&](Dem& dem, Coupled& c, std::int64_t from, std::int64_t to) {
+    for (std::int64_t s = from; s < to; ++s) c.step(n_steps - s);
+  };
+  Dem straight(scene, initial);
+  Coupled cs(scene, straight);
+  run(straight, cs, 0, half);
+  {
+    shoal::io::Checkpoint unused;
+    straight.save_state(unused);  // the run that writes a checkpoint synchronises there too
+  }
+  run(straight, cs, half, n_steps);
+
+  Dem first(scene, initial);
+  Coupled c1(scene, first);
+  run(first, c1, 0, half);
+  shoal::io::Checkpoint saved;
+  first.save_state(saved);
+  c1.save_state(saved);
+  const std::string path = ::testing::TempDir() + "shoal_restart_test.ckpt";
+  shoal::io::write_checkpoint(path, saved);
+  const shoal::io::Checkpoint loaded = shoal::io::read_checkpoint(path);
+  std::remove(path.c_str());
+  Dem second(scene, Dem::checkpoint_particles(loaded));
+  Coupled c2(scene, second);
+  second.restore_state(loaded);
+  c2.restore_state(loaded);
+  EXPECT_EQ(second.steps(), half);
+  EXPECT_DOUBLE_EQ(second.time(), first.time());
+  run(second, c2, half, n_steps);
+
+  const auto a = straight.to_host(), b = second.to_host();
+  ASSERT_EQ(a.size(), b.size());
+  std::vector<std::size_t> row_of(a.size());
+  for (std::size_t i = 0; i < b.size(); ++i) row_of[static_cast<std::size_t>(b.id[i])] = i;
+  double dx = 0, dv = 0, vmax = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::size_t j = row_of[static_cast<std::size_t>(a.id[i])];
+    for (int c = 0; c < 3; ++c) {
+      dx = std::max(dx, std::fabs(a.position[3 * i + c] - b.position[3 * j + c]));
+      dv = std::max(dv, std::fabs(a.velocity[3 * i + c] - b.velocity[3 * j + c]));
+      vmax = std::max(vmax, std::fabs(a.velocity[3 * i + c]));
+    }
+  }
+  const auto ds = straight.diagnostics(), dr = second.diagnostics();
+  EXPECT_GT(ds.contacts, 100) << "the test should exercise contact springs";
+  EXPECT_LT(dx, 1e-8 * kD);  // measured 7.7e-13 m on OpenMP, 2 threads
+  EXPECT_LT(dv, 1e-6 * vmax);  // measured 7.4e-9
+  EXPECT_NEAR(c2.fluid().kinetic_energy(), cs.fluid().kinetic_energy(), 1e-7 * cs.fluid().kinetic_energy());
+  EXPECT_EQ(c2.stats().fluid_steps, cs.stats().fluid_steps);
+  shoal::test::record("restart", "steps,contacts,max_position_difference_m,max_velocity_difference_over_max_speed",
+                      shoal::test::row("%lld,%lld,%.3e,%.3e", static_cast<long long>(n_steps),
+                                       static_cast<long long>(ds.contacts), dx, dv / vmax));
+  (void)dr;
 }
