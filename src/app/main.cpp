@@ -1,6 +1,7 @@
 // shoal command line: run | check | info.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "core/scene.hpp"
@@ -32,6 +33,11 @@ int main(int argc, char** argv) {
   run->add_option("--set", overrides, "Override a scene key: section.key=value (repeatable)");
   run->add_option("--threads", threads, "Host threads (default: OMP_NUM_THREADS or all cores)");
   run->add_flag("--quiet,-q", quiet, "No progress output");
+  std::string restart;
+  run->add_option("--restart", restart,
+                  "Continue from a checkpoint (OUT/checkpoint.bin of an earlier run of this scene; the output "
+                  "folder defaults to the checkpoint's)")
+      ->check(CLI::ExistingFile);
 
   std::string check_file;
   std::vector<std::string> check_overrides;
@@ -66,6 +72,11 @@ int main(int argc, char** argv) {
       KokkosSession kokkos(threads);
       shoal::sim::RunOptions options;
       options.out_dir = out_dir.empty() ? "results/" + scene.name : out_dir;
+      options.restart = restart;
+      if (!restart.empty() && out_dir.empty()) {
+        const auto parent = std::filesystem::path(restart).parent_path();
+        options.out_dir = parent.empty() ? "." : parent.string();
+      }
       options.quiet = quiet;
       const auto summary = shoal::sim::run_scene(scene, options);
       if (summary.contains("error")) {

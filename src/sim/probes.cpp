@@ -7,13 +7,14 @@
 namespace shoal::sim {
 
 ProbeLog::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string& csv_path, double early_start,
-                   double early_length, double late_start)
+                   double early_length, double late_start, bool append)
     : probes_(probes), stats_(probes.size()), early_start_(early_start), early_end_(early_start + early_length),
       late_start_(late_start) {
   for (const auto& p : probes_) points_.push_back(p.position);
   if (probes_.empty()) return;
-  csv_.open(csv_path, std::ios::trunc);
+  csv_.open(csv_path, append ? std::ios::app : std::ios::trunc);
   if (!csv_) throw std::runtime_error("shoal::io: cannot write " + csv_path);
+  if (append) return;
   csv_ << "time_s";
   for (const auto& p : probes_)
     csv_ << ',' << p.name << "_excess_pressure_Pa," << p.name << "_pressure_Pa," << p.name << "_fluid_fraction,"
@@ -66,6 +67,37 @@ nlohmann::json ProbeLog::summary() const {
     j[probes_[k].name] = p;
   }
   return j;
+}
+
+void ProbeLog::save(io::Checkpoint& c) const {
+  std::vector<double> r;
+  std::vector<std::int64_t> k;
+  for (const Stats& st : stats_) {
+    r.insert(r.end(), {st.min, st.max, st.last, st.early_sum, st.late_sum, st.last_eps});
+    k.insert(k.end(), {st.early_n, st.late_n, st.n});
+  }
+  c.reals["probes.stats"] = r;
+  c.ints["probes.counts"] = k;
+}
+
+void ProbeLog::restore(const io::Checkpoint& c) {
+  if (probes_.empty()) return;
+  const auto& r = c.array("probes.stats");
+  const auto& k = c.int_array("probes.counts");
+  if (r.size() != 6 * stats_.size() || k.size() != 3 * stats_.size())
+    throw std::runtime_error("shoal::io: the checkpoint's probes differ from the scene's");
+  for (std::size_t p = 0; p < stats_.size(); ++p) {
+    Stats& st = stats_[p];
+    st.min = r[6 * p];
+    st.max = r[6 * p + 1];
+    st.last = r[6 * p + 2];
+    st.early_sum = r[6 * p + 3];
+    st.late_sum = r[6 * p + 4];
+    st.last_eps = r[6 * p + 5];
+    st.early_n = k[3 * p];
+    st.late_n = k[3 * p + 1];
+    st.n = k[3 * p + 2];
+  }
 }
 
 }  // namespace shoal::sim

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/scene.hpp"
+#include "io/checkpoint.hpp"
 #include "coupling/coupled_system.hpp"
 
 namespace shoal::sim {
@@ -17,13 +18,17 @@ class ProbeLog {
  public:
   /// early_start: start of the "early" window (the first gate opening, or 0), early_length long;
   /// late_start: the late (steady-state) window runs from there to the end of the run.
+  /// append: a restarted run continues the existing probes.csv (no new header).
   ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string& csv_path, double early_start,
-           double early_length, double late_start);
+           double early_length, double late_start, bool append = false);
   bool empty() const { return probes_.empty(); }
   const std::vector<std::array<double, 3>>& points() const { return points_; }
   void record(double time, const std::vector<coupling::ProbeSample>& samples);
   /// {"<name>": {position_m, excess_pressure_{early_mean,late_mean,min,max,final}_Pa, ...}}.
   nlohmann::json summary() const;
+  /// Restart: the statistics so far ("probes." keys).
+  void save(io::Checkpoint& c) const;
+  void restore(const io::Checkpoint& c);
 
  private:
   struct Stats {

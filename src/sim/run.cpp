@@ -17,6 +17,7 @@
 #include "coupling/coupled_system.hpp"
 #include "dem/packing.hpp"
 #include "io/atomic_file.hpp"
+#include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/xdmf.hpp"
 #include "kernels/kokkos_compat.hpp"
@@ -236,33 +237,45 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   namespace fs = std::filesystem;
   const fs::path out(options.out_dir);
   fs::create_directories(out);
-  // A rerun into the same folder must not leave frames of the previous run beside the new ones.
+  const bool restart = !options.restart.empty();
+  // A rerun into the same folder must not leave frames of the previous run beside the new ones
+  // (a restart continues them).
   for (const auto& entry : fs::directory_iterator(out)) {
+    if (restart) break;
     const std::string name = entry.path().filename().string();
     const bool ours = (name.rfind("particles_", 0) == 0 || name.rfind("fields_", 0) == 0) &&
                       entry.path().extension() == ".h5";
     if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "summary.json" ||
-        name == "timeseries.csv" || name == "probes.csv")
+        name == "timeseries.csv" || name == "probes.csv" || name == "checkpoint.bin")
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
   if (!scene.has_particles) return run_fluid_scene(scene, options);
 
   Kokkos::Timer setup_timer;
-  const dem::HostParticles initial = dem::make_initial_particles(scene);
+  io::Checkpoint checkpoint;
+  if (restart) checkpoint = io::read_checkpoint(options.restart);
+  const dem::HostParticles initial = restart ? dem::DemSystem<ExecSpace>::checkpoint_particles(checkpoint)
+                                             : dem::make_initial_particles(scene);
   dem::DemSystem<ExecSpace> system(scene, initial);
   // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
   std::unique_ptr<coupling::CoupledSystem<ExecSpace>> coupled;
   if (scene.coupling.enabled) coupled = std::make_unique<coupling::CoupledSystem<ExecSpace>>(scene, system);
   cfd::FluidSolver<ExecSpace>* fluid = coupled ? &coupled->fluid() : nullptr;
+  if (restart) {
+    if (checkpoint.has("fluid.time") != bool(coupled))
+      throw std::runtime_error("shoal: the checkpoint " + options.restart + " was not written by this kind of scene");
+    system.restore_state(checkpoint);
+    if (coupled) coupled->restore_state(checkpoint);
+  }
   io::XdmfGridSeries fields_xdmf((out / "fields.xmf").string());
   int field_frames = 0;
   const double setup_s = setup_timer.seconds();
 
   const auto& walls = system.wall_names();
-  std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
+  std::ofstream csv(out / "timeseries.csv", restart ? std::ios::app : std::ios::trunc);
   if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
-  csv << csv_header(walls, scene.runout.enabled, scene.coupling.enabled);
+  if (!restart) csv << csv_header(walls, scene.runout.enabled, scene.coupling.enabled);
   const auto& ro = scene.runout;
   dem::DepositProfile deposit;
 
@@ -292,7 +305,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   double first_gate = std::numeric_limits<double>::infinity();
   for (const auto& w : scene.walls) first_gate = std::min(first_gate, w.open_time);
   ProbeLog probes(scene.probes, (out / "probes.csv").string(), std::isfinite(first_gate) ? first_gate : 0.0, 0.1,
-                  0.5 * scene.time.t_end);
+                  0.5 * scene.time.t_end, restart);
+  if (restart && !probes.empty()) probes.restore(checkpoint);
   auto log_row = [&]() {
     Kokkos::Timer t;
     const dem::Diagnostics d = system.diagnostics();
@@ -315,8 +329,26 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const std::int64_t frame_every =
       scene.output.interval > 0 ? std::max<std::int64_t>(1, std::llround(scene.output.interval / dt)) : 0;
 
-  if (scene.output.particles) write_frame();
-  dem::Diagnostics last = log_row();
+  if (restart) {
+    // Frames continue their numbering; the XDMF series lists the earlier ones again.
+    frames = static_cast<int>(checkpoint.integer("run.frames"));
+    field_frames = static_cast<int>(checkpoint.integer("run.field_frames"));
+    for (int k = 0; k < frames; ++k) {
+      char name[64];
+      std::snprintf(name, sizeof name, "particles_%06d.h5", k);
+      if (fs::exists(out / name)) xdmf.add(name, io::read_particle_frame((out / name).string()));
+    }
+    for (int k = 0; k < field_frames; ++k) {
+      char name[64];
+      std::snprintf(name, sizeof name, "fields_%06d.h5", k);
+      if (fs::exists(out / name)) fields_xdmf.add(name, io::read_grid_frame((out / name).string()));
+    }
+    if (frames > 0) xdmf.write();
+    if (field_frames > 0) fields_xdmf.write();
+  } else if (scene.output.particles) {
+    write_frame();
+  }
+  dem::Diagnostics last = restart ? system.diagnostics() : log_row();
 
   StopSignals stop;
   core::Progress progress(options.quiet ? "never" : scene.output.progress, ts.t_end);
@@ -330,10 +362,37 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   int prep_phase = 0;
   double t_trim = -1;
   std::size_t trimmed = 0;
+  if (restart) {
+    const auto& o = checkpoint.array("run.observers");
+    still_since = o.at(0);
+    still_front = o.at(1);
+    still_height = o.at(2);
+    t_trim = o.at(3);
+    prep_phase = static_cast<int>(checkpoint.integer("run.prep_phase"));
+    trimmed = static_cast<std::size_t>(checkpoint.integer("run.trimmed"));
+  }
+  // Restart file: every particle frame (and the last) rewrites checkpoint.bin atomically.
+  const std::string checkpoint_path = (out / "checkpoint.bin").string();
+  auto save_checkpoint = [&]() {
+    Kokkos::Timer t;
+    io::Checkpoint c;
+    system.save_state(c);
+    if (coupled) coupled->save_state(c);
+    probes.save(c);
+    c.set_int("run.frames", frames);
+    c.set_int("run.field_frames", field_frames);
+    c.set_int("run.prep_phase", prep_phase);
+    c.set_int("run.trimmed", static_cast<std::int64_t>(trimmed));
+    c.reals["run.observers"] = {still_since, still_front, still_height, t_trim};
+    io::write_checkpoint(checkpoint_path, c);
+    output_s += t.seconds();
+  };
   Kokkos::Timer run_timer;
-  for (std::int64_t s = 1; s <= total_steps; ++s) {
+  for (std::int64_t s = system.steps() + 1; s <= total_steps; ++s) {
+    // The last fluid step is not cut at t_end: the fluid may end up to one step ahead of the
+    // grains, and a run continued from its checkpoint goes on exactly as one never stopped.
     if (coupled)
-      coupled->step(total_steps - s + 1);
+      coupled->step();
     else
       system.step();
     const bool log_now = s % log_every == 0 || s == total_steps;
@@ -382,7 +441,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
         }
       }
     }
-    if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) write_frame();
+    if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) {
+      write_frame();
+      save_checkpoint();
+    }
     progress.update(system.time(), system.steps());
     if (stop.requested()) stopped_by = "interrupted";
     if (stopped_by != "t_end") break;
@@ -392,6 +454,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (failure.empty()) {
     if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
     if (scene.output.particles) write_frame();
+    save_checkpoint();
   }
   progress.finish(system.time(), system.steps(), stopped_by);
 
@@ -412,6 +475,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["particle_reorders"] = system.reorders();
   j["force_list"] = system.half_list() ? "half" : "full";
   j["stopped_by"] = stopped_by;
+  j["checkpoint"] = failure.empty() ? "checkpoint.bin" : "checkpoint.bin (the last good one)";
+  if (restart) j["restarted_from"] = options.restart;
   if (!failure.empty()) {
     char name[64];
     std::snprintf(name, sizeof name, "particles_%06d.h5", frames - 1);

@@ -15,6 +15,7 @@ namespace shoal::sim {
 struct RunOptions {
   std::string out_dir = "results";
   bool quiet = false;
+  std::string restart;  // checkpoint to continue from (empty: start at t = 0)
 };
 
 /// Runs the scene on Kokkos' default execution space; returns summary.json's content.

@@ -699,7 +699,82 @@ class RunTest(unittest.TestCase):
                             "unexpected file %s in the output folder" % name)
 
 
+RESTART_SCENE = """\
+[scene]
+name = "restart"
+reference_diameter = 1e-3
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["6.0000000006 d", "30 d", "6.0000000006 d"]
+periodic = [true, false, true]
+[particles]
+count = 300
+diameter = "1 d"
+spacing_factor = 1.3
+jitter = 0.0
+[particles.material]
+density = 2500
+youngs_modulus = 1e7
+[contact]
+restitution = 0.2
+friction = 0.5
+[fluid]
+cells = [2, 10, 2]
+[coupling]
+[[probe]]
+name = "base"
+position = ["3 d", "2 d", "3 d"]
+[time]
+t_end = 0.1
+dt = 5e-6
+[output]
+interval = 0.02
+log_interval = 0.01
+progress = "never"
+"""
+
+
 class RunEdgeCasesTest(TempDirTest):
+    def test_restart_continues_the_run_to_round_off(self):
+        # 300 grains raining onto a floor through water (contacts, wall springs, fluid, a probe):
+        # 0.1 s straight, against 0.04 s, then `--restart` from its checkpoint to 0.1 s. Same
+        # backend and threads: the final states agree to round-off; frames, timeseries.csv and
+        # probes.csv continue where the first part stopped.
+        text = RESTART_SCENE
+        path = self.write_scene(text)
+        straight, part = os.path.join(self.tmp, "straight"), os.path.join(self.tmp, "part")
+        p = shoal("run", path, "--out", straight, "-q", "--threads", "2")
+        self.assertEqual(p.returncode, 0, describe(p))
+        p = shoal("run", path, "--out", part, "-q", "--threads", "2", "--set", "time.t_end=0.04")
+        self.assertEqual(p.returncode, 0, describe(p))
+        self.assertTrue(os.path.exists(os.path.join(part, "checkpoint.bin")))
+        rows_before = len(open(os.path.join(part, "timeseries.csv")).readlines())
+        p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "-q", "--threads", "2")
+        self.assertEqual(p.returncode, 0, describe(p))
+        with open(os.path.join(part, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertEqual(summary["restarted_from"], os.path.join(part, "checkpoint.bin"))
+        self.assertAlmostEqual(summary["simulated_time_s"], 0.1, places=9)
+        self.assertGreater(len(open(os.path.join(part, "timeseries.csv")).readlines()), rows_before)
+        self.assertEqual([os.path.basename(f) for f in frame_files(part)],
+                         [os.path.basename(f) for f in frame_files(straight)])
+        self.assertEqual(xmf_referenced_files(os.path.join(part, "particles.xmf")),
+                         xmf_referenced_files(os.path.join(straight, "particles.xmf")))
+        with h5py.File(frame_files(straight)[-1], "r") as a, h5py.File(frame_files(part)[-1], "r") as b:
+            ia, ib = np.argsort(a["id"][:]), np.argsort(b["id"][:])
+            d = a["position"][:][ia] - b["position"][:][ib]
+            period = 6.0000000006e-3
+            for axis in (0, 2):  # a grain may sit on either side of a periodic face
+                d[:, axis] -= period * np.round(d[:, axis] / period)
+            dv = np.abs(a["velocity"][:][ia] - b["velocity"][:][ib]).max()
+            vmax = np.abs(a["velocity"][:]).max()
+        self.assertLess(np.abs(d).max(), 1e-12, "positions differ beyond round-off")
+        self.assertLess(dv, 1e-9 * vmax, "velocities differ beyond round-off")
+        with open(os.path.join(straight, "summary.json")) as f:
+            whole = json.load(f)
+        self.assertEqual(whole["fluid_steps"], summary["fluid_steps"])
+        self.assertGreater(whole["final"]["contacts"], 100)
+
     def test_blown_up_run_stops_with_the_step_and_quantity(self):
         # Explicit drag at 14 particle relaxation times diverges (docs/validation.md, stability
         # map): the run must stop at the first non-finite log row, name the quantity and the
