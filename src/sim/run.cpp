@@ -250,7 +250,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
-  if (!scene.has_particles) return run_fluid_scene(scene, options);
+  if (!scene.has_particles) {
+    if (restart) throw std::runtime_error("shoal: --restart continues particle (DEM or CFD-DEM) runs; a fluid-only scene has no checkpoint");
+    return run_fluid_scene(scene, options);
+  }
 
   Kokkos::Timer setup_timer;
   io::Checkpoint checkpoint;

@@ -693,7 +693,7 @@ class RunTest(unittest.TestCase):
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", name)
 
     def test_only_expected_files(self):
-        expected = {"scene.resolved.toml", "summary.json", "timeseries.csv", "particles.xmf"}
+        expected = {"scene.resolved.toml", "summary.json", "timeseries.csv", "particles.xmf", "checkpoint.bin"}
         for name in os.listdir(self.out):
             self.assertTrue(name in expected or re.fullmatch(r"particles_\d{6}\.h5", name),
                             "unexpected file %s in the output folder" % name)
@@ -748,14 +748,16 @@ class RunEdgeCasesTest(TempDirTest):
         p = shoal("run", path, "--out", part, "-q", "--threads", "2", "--set", "time.t_end=0.04")
         self.assertEqual(p.returncode, 0, describe(p))
         self.assertTrue(os.path.exists(os.path.join(part, "checkpoint.bin")))
-        rows_before = len(open(os.path.join(part, "timeseries.csv")).readlines())
+        with open(os.path.join(part, "timeseries.csv")) as f:
+            rows_before = len(f.readlines())
         p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "-q", "--threads", "2")
         self.assertEqual(p.returncode, 0, describe(p))
         with open(os.path.join(part, "summary.json")) as f:
             summary = json.load(f)
         self.assertEqual(summary["restarted_from"], os.path.join(part, "checkpoint.bin"))
         self.assertAlmostEqual(summary["simulated_time_s"], 0.1, places=9)
-        self.assertGreater(len(open(os.path.join(part, "timeseries.csv")).readlines()), rows_before)
+        with open(os.path.join(part, "timeseries.csv")) as f:
+            self.assertGreater(len(f.readlines()), rows_before)
         self.assertEqual([os.path.basename(f) for f in frame_files(part)],
                          [os.path.basename(f) for f in frame_files(straight)])
         self.assertEqual(xmf_referenced_files(os.path.join(part, "particles.xmf")),
