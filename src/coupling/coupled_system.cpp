@@ -96,8 +96,16 @@ double LubricationStats::percentile_log10_x(double q) const {
 template <class ExecSpace>
 void CoupledSystem<ExecSpace>::sample_lubrication() {
   if (lubrication_.terminal_velocity <= 0) {
+    // The mean grain (a packing file leaves scene.particles.diameter unset).
+    const auto radius = dem_.particles().radius;
+    double sum = 0;
+    Kokkos::parallel_reduce(
+        "shoal::coupling::mean_radius", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(radius.extent(0))),
+        KOKKOS_LAMBDA(int i, double& acc) { acc += radius(i); }, sum);
+    if (radius.extent(0) == 0) return;
+    const double d = 2 * sum / double(radius.extent(0));
     lubrication_.terminal_velocity =
-        drag::terminal_velocity(coupler_->settings().law, 1.0, scene_.particles.diameter, scene_.particles.material.density,
+        drag::terminal_velocity(coupler_->settings().law, 1.0, d, scene_.particles.material.density,
                                 scene_.fluid.density, scene_.fluid.viscosity,
                                 std::sqrt(scene_.gravity[0] * scene_.gravity[0] + scene_.gravity[1] * scene_.gravity[1] +
                                           scene_.gravity[2] * scene_.gravity[2]));

@@ -131,6 +131,15 @@ def main():
                     float(last["drag_mean_N"]), drag_expected, float(last["pressure_force_mean_N"]), buoyancy))
                 if abs(float(last["drag_mean_N"]) / drag_expected - 1) > 0.01:
                     failures.append("drag in timeseries.csv does not carry the buoyant weight")
+                # Lubrication test of summary.json: a lone grain at terminal velocity slips at U_T,
+                # X = v_rel / U_T -> 1 (log10 X -> 0 from below), and sees no fluid motion (Y ~ 0).
+                lub = summary["lubrication"]
+                print("  lubrication: U_T %.5f m/s, max log10 X %.4f" % (lub["terminal_velocity_m_per_s"],
+                                                                         lub["max_log10_X"]))
+                if abs(lub["terminal_velocity_m_per_s"] / terminal_velocity(1.0, d, rho_s, rho, mu, g) - 1) > 1e-6:
+                    failures.append("lubrication U_T is not the law's terminal velocity")
+                if not -0.02 < lub["max_log10_X"] < 0.005 or lub["significant_fraction"] != 0:
+                    failures.append("lubrication X of a grain at terminal velocity should be ~1: %s" % lub)
                 if abs(float(last["pressure_force_mean_N"]) / buoyancy - 1) > 0.01:
                     failures.append("pressure force in timeseries.csv is not the buoyancy")
                 if abs(summary["particle_drag_y_last"] / drag_expected - 1) > 0.01:
