@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "io/checkpoint_views.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 namespace shoal::cfd {
@@ -19,6 +20,27 @@ KOKKOS_FORCEINLINE_FUNCTION double shifted(const Field& f, int i, int j, int k, 
 template <class Field>
 KOKKOS_FORCEINLINE_FUNCTION double shifted2(const Field& f, int i, int j, int k, int a, int s, int b, int t) {
   return f(i + (a == 0) * s + (b == 0) * t, j + (a == 1) * s + (b == 1) * t, k + (a == 2) * s + (b == 2) * t);
+}
+/// p(high cell) - p(low cell) across velocity face (i, j, k) (ghosted indices) of axis a, as the
+/// projection sees it: an outlet face has p' = 0 half a cell out (ghost value -p of the cell
+/// inside), face 0 of a periodic axis wraps to cell n - 1. Only for faces that carry a velocity.
+template <class Field>
+KOKKOS_INLINE_FUNCTION double face_pressure_difference(const Field& p, int i, int j, int k, int a, int n,
+                                                       bool periodic) {
+  int c[3] = {i - G, j - G, k - G};  // cell on the high side of the face
+  const int f = c[a];
+  int m[3] = {c[0], c[1], c[2]};
+  m[a] = f - 1;
+  if (f == n) {  // high outlet face
+    m[a] = n - 1;
+    return -2 * p(m[0], m[1], m[2]);
+  }
+  const double p_hi = p(c[0], c[1], c[2]);
+  if (f == 0) {
+    if (!periodic) return 2 * p_hi;  // low outlet face
+    m[a] = n - 1;
+  }
+  return p_hi - p(m[0], m[1], m[2]);
 }
 /// Compile-time-axis shift, so the stencil's index arithmetic folds away.
 template <int A, class Field>
@@ -386,33 +408,13 @@ PoissonResult FluidSolver<ExecSpace>::project(double dt_stage, double dt_step, d
         "shoal::cfd::correct_velocity",
         Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
         KOKKOS_LAMBDA(const int i, const int j, const int k) {
-          int c[3] = {i - G, j - G, k - G};  // cell on the high side of the face
-          const int f = c[a];
-          double p_hi, p_lo;
-          int m[3] = {c[0], c[1], c[2]};
-          m[a] = f - 1;
-          if (f == n) {  // high outlet face: p' = 0 outside (ghost -p_c)
-            m[a] = n - 1;
-            p_lo = p(m[0], m[1], m[2]);
-            p_hi = -p_lo;
-          } else if (f == 0) {
-            p_hi = p(c[0], c[1], c[2]);
-            if (periodic) {
-              m[a] = n - 1;
-              p_lo = p(m[0], m[1], m[2]);
-            } else {
-              p_lo = -p_hi;  // low outlet face
-            }
-          } else {
-            p_hi = p(c[0], c[1], c[2]);
-            p_lo = p(m[0], m[1], m[2]);
-          }
+          const double dp = face_pressure_difference(p, i, j, k, a, n, periodic);
           double damping = 1;
           if (drag) {
             const double e = 0.5 * (epsn_face(i, j, k) + shifted(epsn_face, i, j, k, a, -1));
             damping = e / (e + cdt * beta(i, j, k));
           }
-          q(i, j, k) -= coef * damping * (p_hi - p_lo);
+          q(i, j, k) -= coef * damping * dp;
         });
   }
   fill_ghosts();
@@ -498,28 +500,8 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
           "shoal::cfd::pressure_force_sum",
           Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
           KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
-            int c[3] = {i - G, j - G, k - G};
-            const int f = c[a];
-            int m[3] = {c[0], c[1], c[2]};
-            m[a] = f - 1;
-            double p_hi, p_lo;
-            if (f == n) {
-              m[a] = n - 1;
-              p_lo = p(m[0], m[1], m[2]);
-              p_hi = -p_lo;
-            } else if (f == 0) {
-              p_hi = p(c[0], c[1], c[2]);
-              if (periodic) {
-                m[a] = n - 1;
-                p_lo = p(m[0], m[1], m[2]);
-              } else {
-                p_lo = -p_hi;
-              }
-            } else {
-              p_hi = p(c[0], c[1], c[2]);
-              p_lo = p(m[0], m[1], m[2]);
-            }
-            acc += p_hi - p_lo;
+            const double dp = face_pressure_difference(p, i, j, k, a, n, periodic);
+            acc += dp;
           },
           sum);
       boundary_impulse_[std::size_t(a)] -= dt * grid_.cell_volume() / grid_.h[a] * sum;
@@ -533,42 +515,20 @@ FluidStepInfo FluidSolver<ExecSpace>::step(double dt) {
   return info;
 }
 
-namespace {
-template <class F>
-std::vector<double> field_to_vector(const F& f) {
-  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), f);
-  std::vector<double> out;
-  out.reserve(h.size());
-  for (std::size_t i = 0; i < h.extent(0); ++i)
-    for (std::size_t j = 0; j < h.extent(1); ++j)
-      for (std::size_t k = 0; k < h.extent(2); ++k) out.push_back(h(i, j, k));
-  return out;
-}
-template <class F>
-void vector_to_field(const F& f, const std::vector<double>& v, const std::string& key) {
-  if (v.size() != f.size()) throw std::runtime_error("shoal::io: checkpoint field '" + key + "' has the wrong size");
-  auto h = Kokkos::create_mirror_view(f);
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < h.extent(0); ++i)
-    for (std::size_t j = 0; j < h.extent(1); ++j)
-      for (std::size_t k = 0; k < h.extent(2); ++k) h(i, j, k) = v[n++];
-  Kokkos::deep_copy(f, h);
-}
-}  // namespace
 
 template <class ExecSpace>
 void FluidSolver<ExecSpace>::save_state(io::Checkpoint& c) const {
   c.set("fluid.time", time_);
   c.set_int("fluid.steps", steps_);
   const char* names = "uvw";
-  for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.") + names[d]] = field_to_vector(vel_[d]);
-  c.reals["fluid.eps"] = field_to_vector(eps_);
-  c.reals["fluid.eps_next"] = field_to_vector(eps_next_);
-  c.reals["fluid.pressure"] = field_to_vector(pressure_);
+  for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.") + names[d]] = io::flat_reals(vel_[d]);
+  c.reals["fluid.eps"] = io::flat_reals(eps_);
+  c.reals["fluid.eps_next"] = io::flat_reals(eps_next_);
+  c.reals["fluid.pressure"] = io::flat_reals(pressure_);
   c.reals["fluid.boundary_impulse"] = {boundary_impulse_[0], boundary_impulse_[1], boundary_impulse_[2]};
   if (drag_enabled_) {
-    c.reals["fluid.pressure_mean"] = field_to_vector(pressure_mean_);
-    for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.exchange_") + names[d]] = field_to_vector(exchange_[d]);
+    c.reals["fluid.pressure_mean"] = io::flat_reals(pressure_mean_);
+    for (int d = 0; d < 3; ++d) c.reals[std::string("fluid.exchange_") + names[d]] = io::flat_reals(exchange_[d]);
   }
 }
 
@@ -579,19 +539,19 @@ void FluidSolver<ExecSpace>::restore_state(const io::Checkpoint& c) {
   const char* names = "uvw";
   for (int d = 0; d < 3; ++d) {
     const std::string key = std::string("fluid.") + names[d];
-    vector_to_field(vel_[d], c.array(key), key);
+    io::fill_from(vel_[d], c.array(key), key);
   }
-  vector_to_field(eps_, c.array("fluid.eps"), "fluid.eps");
-  vector_to_field(eps_next_, c.array("fluid.eps_next"), "fluid.eps_next");
-  vector_to_field(pressure_, c.array("fluid.pressure"), "fluid.pressure");
+  io::fill_from(eps_, c.array("fluid.eps"), "fluid.eps");
+  io::fill_from(eps_next_, c.array("fluid.eps_next"), "fluid.eps_next");
+  io::fill_from(pressure_, c.array("fluid.pressure"), "fluid.pressure");
   const auto& b = c.array("fluid.boundary_impulse");
   boundary_impulse_ = {b.at(0), b.at(1), b.at(2)};
   if (c.has("fluid.pressure_mean")) {
     enable_drag();
-    vector_to_field(pressure_mean_, c.array("fluid.pressure_mean"), "fluid.pressure_mean");
+    io::fill_from(pressure_mean_, c.array("fluid.pressure_mean"), "fluid.pressure_mean");
     for (int d = 0; d < 3; ++d) {
       const std::string key = std::string("fluid.exchange_") + names[d];
-      vector_to_field(exchange_[d], c.array(key), key);
+      io::fill_from(exchange_[d], c.array(key), key);
     }
   }
   fill_ghosts();
@@ -618,34 +578,15 @@ void FluidSolver<ExecSpace>::accumulate_exchange(double dt) {
         "shoal::cfd::accumulate_exchange",
         Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}),
         KOKKOS_LAMBDA(const int i, const int j, const int k) {
-          // grad p_mean at the face, as the projection takes it (outlet: p' = 0 half a cell out).
-          int c[3] = {i - G, j - G, k - G};
-          const int f = c[a];
-          int m[3] = {c[0], c[1], c[2]};
-          m[a] = f - 1;
-          double p_hi, p_lo;
-          if (f == n) {
-            m[a] = n - 1;
-            p_lo = p(m[0], m[1], m[2]);
-            p_hi = -p_lo;
-          } else if (f == 0) {
-            p_hi = p(c[0], c[1], c[2]);
-            if (periodic) {
-              m[a] = n - 1;
-              p_lo = p(m[0], m[1], m[2]);
-            } else {
-              p_lo = -p_hi;
-            }
-          } else {
-            p_hi = p(c[0], c[1], c[2]);
-            p_lo = p(m[0], m[1], m[2]);
-          }
+          // grad p_mean at the face, as the projection takes it
+          const double dp = face_pressure_difference(p, i, j, k, a, n, periodic);
           const double e = 0.5 * (epsn(i, j, k) + shifted(epsn, i, j, k, a, -1));
           const double drag = 0.5 * dt * (2 * beta_v(i, j, k) - beta(i, j, k) * (q1(i, j, k) + q2(i, j, k)));
           // The grains' pressure force sums to (1 - eps_face) grad p over faces, half of it on a
           // boundary face (only one cell beside it).
+          const int f = (a == 0 ? i : (a == 1 ? j : k)) - G;
           const double share = (!periodic && (f == 0 || f == n)) ? 0.5 : 1.0;
-          out(i, j, k) += volume * (drag + share * dt * (1 - e) * (p_hi - p_lo) * ih);
+          out(i, j, k) += volume * (drag + share * dt * (1 - e) * dp * ih);
         });
     // An inflow face carries no velocity of its own, but the grains in the half cell behind it
     // feel the interior gradient carried through it (Coupler::particle_forces) and the drag of

@@ -35,6 +35,18 @@ KOKKOS_INLINE_FUNCTION void weights_of(const GridGeometry& q, double x, double y
   wy = transfer::axis_weights(y, q.lo[1], q.h[1], q.n[1], q.periodic[1], q.width);
   wz = transfer::axis_weights(z, q.lo[2], q.h[2], q.n[2], q.periodic[2], q.width);
 }
+
+/// Calls visit(I, J, K, w) for every cell the transfer kernel of a grain at (x, y, z) touches:
+/// the one loop that deposition and interpolation share, so both use the same weights.
+template <class Visit>
+KOKKOS_INLINE_FUNCTION void for_each_cell(const GridGeometry& q, double x, double y, double z, Visit&& visit) {
+  transfer::AxisWeights wx, wy, wz;
+  weights_of(q, x, y, z, wx, wy, wz);
+  for (int a = 0; a < wx.count; ++a)
+    for (int b = 0; b < wy.count; ++b)
+      for (int c = 0; c < wz.count; ++c)
+        visit(wx.cell[a], wy.cell[b], wz.cell[c], wx.weight[a] * wy.weight[b] * wz.weight[c]);
+}
 }  // namespace
 
 template <class ExecSpace>
@@ -75,23 +87,17 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
     Kokkos::parallel_for(
         "shoal::coupling::grain_impulse_to_cells", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)),
         KOKKOS_LAMBDA(int i) {
-          transfer::AxisWeights wx, wy, wz;
-          weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
           const double m = grains.mass(i);
           auto am = sm.access();
           auto a0 = s0.access();
           auto a1 = s1.access();
           auto a2 = s2.access();
-          for (int a = 0; a < wx.count; ++a)
-            for (int b = 0; b < wy.count; ++b)
-              for (int c = 0; c < wz.count; ++c) {
-                const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
-                const int I = wx.cell[a], K = wy.cell[b], L = wz.cell[c];
-                am(I, K, L) += wt * m;
-                a0(I, K, L) += wt * J(i, 0);
-                a1(I, K, L) += wt * J(i, 1);
-                a2(I, K, L) += wt * J(i, 2);
-              }
+          for_each_cell(q, x(i, 0), x(i, 1), x(i, 2), [&](int I, int K, int L, double wt) {
+            am(I, K, L) += wt * m;
+            a0(I, K, L) += wt * J(i, 0);
+            a1(I, K, L) += wt * J(i, 1);
+            a2(I, K, L) += wt * J(i, 2);
+          });
         });
     Kokkos::Experimental::contribute(grain_mass_, sm);
     Kokkos::Experimental::contribute(excess_[0], s0);
@@ -156,18 +162,12 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
   const Field d0 = excess_[0], d1 = excess_[1], d2 = excess_[2];
   Kokkos::parallel_for(
       "shoal::coupling::shift_grains", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
-        transfer::AxisWeights wx, wy, wz;
-        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
         double s[3] = {0, 0, 0};
-        for (int a = 0; a < wx.count; ++a)
-          for (int b = 0; b < wy.count; ++b)
-            for (int c = 0; c < wz.count; ++c) {
-              const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
-              const int I = wx.cell[a], K = wy.cell[b], L = wz.cell[c];
-              s[0] += wt * d0(I, K, L);
-              s[1] += wt * d1(I, K, L);
-              s[2] += wt * d2(I, K, L);
-            }
+        for_each_cell(q, x(i, 0), x(i, 1), x(i, 2), [&](int I, int K, int L, double wt) {
+          s[0] += wt * d0(I, K, L);
+          s[1] += wt * d1(I, K, L);
+          s[2] += wt * d2(I, K, L);
+        });
         for (int c = 0; c < 3; ++c) v(i, c) -= s[c];
       });
   // The fluid's share, cell -> its faces that carry a velocity (halves, or all to the one).
@@ -217,15 +217,11 @@ double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, doub
   const double ahead = lookahead;
   Kokkos::parallel_for(
       "shoal::coupling::deposit_volume", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
-        transfer::AxisWeights wx, wy, wz;
-        weights_of(q, x(i, 0) + ahead * v(i, 0), x(i, 1) + ahead * v(i, 1), x(i, 2) + ahead * v(i, 2), wx, wy, wz);
         const double r = radius(i);
         const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
         auto acc = scatter.access();
-        for (int a = 0; a < wx.count; ++a)
-          for (int b = 0; b < wy.count; ++b)
-            for (int c = 0; c < wz.count; ++c)
-              acc(wx.cell[a], wy.cell[b], wz.cell[c]) += volume * wx.weight[a] * wy.weight[b] * wz.weight[c];
+        for_each_cell(q, x(i, 0) + ahead * v(i, 0), x(i, 1) + ahead * v(i, 1), x(i, 2) + ahead * v(i, 2),
+                      [&](int I, int J, int K, double wt) { acc(I, J, K) += volume * wt; });
       });
   Kokkos::Experimental::contribute(solid_, scatter);
   const Field solid = solid_, eps = fluid.volume_fraction_next();
@@ -269,8 +265,6 @@ void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid,
   const int k0lo = kind[0], k0hi = kind[1], k1lo = kind[2], k1hi = kind[3], k2lo = kind[4], k2hi = kind[5];
   Kokkos::parallel_for(
       "shoal::coupling::particle_forces", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
-        transfer::AxisWeights wx, wy, wz;
-        weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
         // grad p' at a cell centre: mean of the two face gradients; a wall face has none,
         // an outlet face sees p' = 0 half a cell out, a periodic one wraps.
         auto face_gradient = [&](int a, int ci, int cj, int ck, int side) {
@@ -305,19 +299,14 @@ void Coupler<ExecSpace>::particle_forces(const Particles& p, const Fluid& fluid,
           return side ? (pn - pc) / q.h[a] : (pc - pn) / q.h[a];
         };
         double uf[3] = {0, 0, 0}, gp[3] = {0, 0, 0}, e = 0;
-        for (int a = 0; a < wx.count; ++a)
-          for (int b = 0; b < wy.count; ++b)
-            for (int c = 0; c < wz.count; ++c) {
-              const double wt = wx.weight[a] * wy.weight[b] * wz.weight[c];
-              const int I = wx.cell[a], J = wy.cell[b], K = wz.cell[c];
-              const int gi = I + G, gj = J + G, gk = K + G;
-              uf[0] += wt * 0.5 * (u(gi, gj, gk) + u(gi + 1, gj, gk));
-              uf[1] += wt * 0.5 * (v(gi, gj, gk) + v(gi, gj + 1, gk));
-              uf[2] += wt * 0.5 * (w(gi, gj, gk) + w(gi, gj, gk + 1));
-              e += wt * eps(gi, gj, gk);
-              for (int d = 0; d < 3; ++d)
-                gp[d] += wt * 0.5 * (face_gradient(d, I, J, K, 0) + face_gradient(d, I, J, K, 1));
-            }
+        for_each_cell(q, x(i, 0), x(i, 1), x(i, 2), [&](int I, int J, int K, double wt) {
+          const int gi = I + G, gj = J + G, gk = K + G;
+          uf[0] += wt * 0.5 * (u(gi, gj, gk) + u(gi + 1, gj, gk));
+          uf[1] += wt * 0.5 * (v(gi, gj, gk) + v(gi, gj + 1, gk));
+          uf[2] += wt * 0.5 * (w(gi, gj, gk) + w(gi, gj, gk + 1));
+          e += wt * eps(gi, gj, gk);
+          for (int d = 0; d < 3; ++d) gp[d] += wt * 0.5 * (face_gradient(d, I, J, K, 0) + face_gradient(d, I, J, K, 1));
+        });
         e = max(e, eps_min);
         if (keep_eps) fluid_fraction(i) = e;
         const double r = radius(i), diameter = 2 * r;
@@ -349,23 +338,18 @@ void Coupler<ExecSpace>::deposit_drag(const Particles& p, const ScalarView& drag
     const double inv_volume = 1.0 / grid_.cell_volume();
     Kokkos::parallel_for(
         "shoal::coupling::deposit_drag", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
-          transfer::AxisWeights wx, wy, wz;
-          weights_of(q, x(i, 0), x(i, 1), x(i, 2), wx, wy, wz);
           const double beta = drag(i) * inv_volume;
           auto ab = sb.access();
           auto a0 = s0.access();
           auto a1 = s1.access();
           auto a2 = s2.access();
-          for (int a = 0; a < wx.count; ++a)
-            for (int b = 0; b < wy.count; ++b)
-              for (int c = 0; c < wz.count; ++c) {
-                const double wt = beta * wx.weight[a] * wy.weight[b] * wz.weight[c];
-                const int I = wx.cell[a], J = wy.cell[b], K = wz.cell[c];
-                ab(I, J, K) += wt;
-                a0(I, J, K) += wt * vp(i, 0);
-                a1(I, J, K) += wt * vp(i, 1);
-                a2(I, J, K) += wt * vp(i, 2);
-              }
+          for_each_cell(q, x(i, 0), x(i, 1), x(i, 2), [&](int I, int J, int K, double w) {
+            const double wt = beta * w;
+            ab(I, J, K) += wt;
+            a0(I, J, K) += wt * vp(i, 0);
+            a1(I, J, K) += wt * vp(i, 1);
+            a2(I, J, K) += wt * vp(i, 2);
+          });
         });
     Kokkos::Experimental::contribute(beta_, sb);
     Kokkos::Experimental::contribute(beta_v_[0], s0);

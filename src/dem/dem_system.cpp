@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "dem/pair_laws.hpp"
+#include "io/checkpoint_views.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 namespace shoal::dem {
@@ -416,33 +417,54 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   }
 }
 
+namespace {
+/// One grain's kick of length h, shared by kick() and kick_drift(): v' = (v + h F/m + (h beta/m) u_f)
+/// / (1 + h beta/m) with the drag semi-implicit (explicit drag is already in F), and the
+/// impulse the fluid gave (drag and dynamic-pressure force; buoyancy excluded) booked for the
+/// coupling's momentum settlement.
+template <class Particles, class Hydro>
+struct GrainKick {
+  Particles p;
+  Hydro hy;
+  bool semi_implicit = false, book = false;
+  double buoyancy = 0;  // rho_f 4/3 pi
+  double g[3] = {0, 0, 0};
+
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double h) const {
+    const double a = h / p.mass(i), b = h / p.inertia(i);
+    const double k = semi_implicit ? a * hy.drag(i) : 0.0;
+    const double r = p.radius(i);
+    for (int c = 0; c < 3; ++c) {
+      const double v0 = p.v(i, c);
+      const double target = semi_implicit ? k * hy.fluid_velocity(i, c) : 0.0;
+      p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
+      p.w(i, c) += b * p.t(i, c);
+      // explicit drag: at the velocity before the kick (what the force held, to O(h))
+      if (book)
+        hy.impulse(i, c) += h * (hy.force(i, c) + buoyancy * r * r * r * g[c] +
+                                 hy.drag(i) * (hy.fluid_velocity(i, c) - (semi_implicit ? p.v(i, c) : v0)));
+    }
+  }
+};
+}  // namespace
+
+template <class ExecSpace>
+auto DemSystem<ExecSpace>::make_kick() const {
+  GrainKick<ParticleSet<memory_space>, Hydrodynamics> k{particles_, hydro_};
+  k.semi_implicit = hydro_enabled_ && !hydro_explicit_;
+  k.book = hydro_enabled_;
+  k.buoyancy = fluid_density_ * 4.0 / 3.0 * shoal::pi;
+  for (int c = 0; c < 3; ++c) k.g[c] = gravity_[c];
+  return k;
+}
+
 template <class ExecSpace>
 void DemSystem<ExecSpace>::kick(double fraction) {
   const int n = static_cast<int>(particles_.n);
-  auto p = particles_;
   const double h = fraction * dt_;
-  const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
-  const bool book = hydro_enabled_;
-  const auto drag = hydro_.drag;
-  const auto uf = hydro_.fluid_velocity;
-  const auto hf = hydro_.force;
-  const auto J = hydro_.impulse;
-  const double buoy = fluid_density_ * 4.0 / 3.0 * shoal::pi, g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  const auto grain_kick = make_kick();
   Kokkos::parallel_for(
-      "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-        const double a = h / p.mass(i), b = h / p.inertia(i);
-        // Semi-implicit drag: v' = (v + h F/m + h beta/m u_f) / (1 + h beta/m).
-        const double k = hydro ? a * drag(i) : 0.0;
-        const double r = p.radius(i), gb[3] = {g0, g1, g2};
-        for (int c = 0; c < 3; ++c) {
-          const double v0 = p.v(i, c);
-          const double target = hydro ? k * uf(i, c) : 0.0;
-          p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
-          p.w(i, c) += b * p.t(i, c);
-          // explicit drag: at the velocity before the kick (what the force held, to O(h))
-          if (book) J(i, c) += h * (hf(i, c) + buoy * r * r * r * gb[c] + drag(i) * (uf(i, c) - (hydro ? p.v(i, c) : v0)));
-        }
-      });
+      "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) { grain_kick(i, h); });
 }
 
 template <class ExecSpace>
@@ -455,27 +477,14 @@ double DemSystem<ExecSpace>::kick_drift() {
   const double h = (euler_ || velocities_lag_ ? 1.0 : 0.5) * dt_;
   velocities_lag_ = false;
   const double dt = dt_;
-  const bool hydro = hydro_enabled_ && !hydro_explicit_;  // explicit drag is already in f
-  const bool book = hydro_enabled_;
-  const auto drag = hydro_.drag;
-  const auto uf = hydro_.fluid_velocity;
-  const auto hf = hydro_.force;
-  const auto J = hydro_.impulse;
-  const double buoy = fluid_density_ * 4.0 / 3.0 * shoal::pi, g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  const auto grain_kick = make_kick();
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
-        const double a = h / p.mass(i), b = h / p.inertia(i);
-        const double k = hydro ? a * drag(i) : 0.0;  // semi-implicit drag, as in kick()
-        const double r = p.radius(i), gb[3] = {g0, g1, g2};
+        grain_kick(i, h);
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
-          const double v0 = p.v(i, c);
-          const double target = hydro ? k * uf(i, c) : 0.0;
-          p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
-          if (book) J(i, c) += h * (hf(i, c) + buoy * r * r * r * gb[c] + drag(i) * (uf(i, c) - (hydro ? p.v(i, c) : v0)));
-          p.w(i, c) += b * p.t(i, c);
           p.x(i, c) += dt * p.v(i, c);
           const double d = p.x(i, c) - x0(i, c);
           d2 += d * d;
@@ -727,51 +736,6 @@ HostParticles DemSystem<ExecSpace>::to_host() {
   return h;
 }
 
-namespace {
-// Layout-independent copies between Kokkos views and flat host arrays (row-major).
-template <class View>
-std::vector<double> flat_reals(const View& v) {
-  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
-  std::vector<double> out;
-  out.reserve(h.size());
-  if constexpr (View::rank == 1) {
-    for (std::size_t i = 0; i < h.extent(0); ++i) out.push_back(double(h(i)));
-  } else if constexpr (View::rank == 2) {
-    for (std::size_t i = 0; i < h.extent(0); ++i)
-      for (std::size_t j = 0; j < h.extent(1); ++j) out.push_back(double(h(i, j)));
-  } else {
-    for (std::size_t i = 0; i < h.extent(0); ++i)
-      for (std::size_t j = 0; j < h.extent(1); ++j)
-        for (std::size_t k = 0; k < h.extent(2); ++k) out.push_back(double(h(i, j, k)));
-  }
-  return out;
-}
-template <class View, class T>
-void fill_from(const View& v, const std::vector<T>& data, const std::string& key) {
-  if (data.size() != v.size()) throw std::runtime_error("shoal::io: checkpoint array '" + key + "' has the wrong size");
-  auto h = Kokkos::create_mirror_view(v);
-  std::size_t n = 0;
-  using value = typename View::non_const_value_type;
-  if constexpr (View::rank == 1) {
-    for (std::size_t i = 0; i < h.extent(0); ++i) h(i) = value(data[n++]);
-  } else if constexpr (View::rank == 2) {
-    for (std::size_t i = 0; i < h.extent(0); ++i)
-      for (std::size_t j = 0; j < h.extent(1); ++j) h(i, j) = value(data[n++]);
-  } else {
-    for (std::size_t i = 0; i < h.extent(0); ++i)
-      for (std::size_t j = 0; j < h.extent(1); ++j)
-        for (std::size_t k = 0; k < h.extent(2); ++k) h(i, j, k) = value(data[n++]);
-  }
-  Kokkos::deep_copy(v, h);
-}
-template <class View>
-std::vector<std::int64_t> flat_ints(const View& v) {
-  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
-  std::vector<std::int64_t> out(h.extent(0));
-  for (std::size_t i = 0; i < h.extent(0); ++i) out[i] = std::int64_t(h(i));
-  return out;
-}
-}  // namespace
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
@@ -780,25 +744,25 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   c.set_int("dem.steps", steps_);
   c.set_int("dem.rebuilds", rebuilds_);
   c.set_int("dem.reorders", reorders_);
-  c.reals["dem.x"] = flat_reals(particles_.x);
-  c.reals["dem.v"] = flat_reals(particles_.v);
-  c.reals["dem.w"] = flat_reals(particles_.w);
-  c.reals["dem.radius"] = flat_reals(particles_.radius);
-  c.ints["dem.id"] = flat_ints(particles_.id);
-  c.ints["dem.list.offsets"] = flat_ints(list_.offsets);
-  c.ints["dem.list.neighbors"] = flat_ints(list_.neighbors);
-  c.reals["dem.list.history"] = flat_reals(list_.history);
-  c.reals["dem.f"] = flat_reals(particles_.f);
-  c.reals["dem.t"] = flat_reals(particles_.t);
-  c.reals["dem.wall_force"] = flat_reals(wall_force_);
-  c.reals["dem.wall_history"] = flat_reals(wall_history_);
-  c.ints["dem.wall_mask"] = flat_ints(wall_mask_);
+  c.reals["dem.x"] = io::flat_reals(particles_.x);
+  c.reals["dem.v"] = io::flat_reals(particles_.v);
+  c.reals["dem.w"] = io::flat_reals(particles_.w);
+  c.reals["dem.radius"] = io::flat_reals(particles_.radius);
+  c.ints["dem.id"] = io::flat_ints(particles_.id);
+  c.ints["dem.list.offsets"] = io::flat_ints(list_.offsets);
+  c.ints["dem.list.neighbors"] = io::flat_ints(list_.neighbors);
+  c.reals["dem.list.history"] = io::flat_reals(list_.history);
+  c.reals["dem.f"] = io::flat_reals(particles_.f);
+  c.reals["dem.t"] = io::flat_reals(particles_.t);
+  c.reals["dem.wall_force"] = io::flat_reals(wall_force_);
+  c.reals["dem.wall_history"] = io::flat_reals(wall_history_);
+  c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
   if (hydro_enabled_) {
-    c.reals["dem.hydro.force"] = flat_reals(hydro_.force);
-    c.reals["dem.hydro.fluid_velocity"] = flat_reals(hydro_.fluid_velocity);
-    c.reals["dem.hydro.drag"] = flat_reals(hydro_.drag);
-    c.reals["dem.hydro.impulse"] = flat_reals(hydro_.impulse);
-    c.reals["dem.hydro.fluid_fraction"] = flat_reals(hydro_.fluid_fraction);
+    c.reals["dem.hydro.force"] = io::flat_reals(hydro_.force);
+    c.reals["dem.hydro.fluid_velocity"] = io::flat_reals(hydro_.fluid_velocity);
+    c.reals["dem.hydro.drag"] = io::flat_reals(hydro_.drag);
+    c.reals["dem.hydro.impulse"] = io::flat_reals(hydro_.impulse);
+    c.reals["dem.hydro.fluid_fraction"] = io::flat_reals(hydro_.fluid_fraction);
   }
 }
 
@@ -844,9 +808,9 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   list_.offsets = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbor_offsets", offsets.size());
   list_.neighbors = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbors", neighbors.size());
   list_.history = typename NeighborList<ExecSpace>::history_view("shoal::dem::contact_history", neighbors.size());
-  fill_from(list_.offsets, offsets, "dem.list.offsets");
-  fill_from(list_.neighbors, neighbors, "dem.list.neighbors");
-  fill_from(list_.history, c.array("dem.list.history"), "dem.list.history");
+  io::fill_from(list_.offsets, offsets, "dem.list.offsets");
+  io::fill_from(list_.neighbors, neighbors, "dem.list.neighbors");
+  io::fill_from(list_.history, c.array("dem.list.history"), "dem.list.history");
   list_.entries = static_cast<int>(neighbors.size());
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
@@ -859,8 +823,8 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     if constexpr (V::rank == 1) tmp = V(view.label(), view.extent(0));
     else if constexpr (V::rank_dynamic == 2) tmp = V(view.label(), view.extent(0), view.extent(1));
     else tmp = V(view.label(), view.extent(0));
-    if (integer) fill_from(tmp, c.int_array(key), key);
-    else fill_from(tmp, c.array(key), key);
+    if (integer) io::fill_from(tmp, c.int_array(key), key);
+    else io::fill_from(tmp, c.array(key), key);
     permute_rows(space_, tmp, old_of_new);
     view = tmp;
   };
@@ -876,7 +840,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   // The forces of the last evaluation, as they were (re-evaluating would advance the springs).
   restore_rows(particles_.f, "dem.f", false);
   restore_rows(particles_.t, "dem.t", false);
-  fill_from(wall_force_, c.array("dem.wall_force"), "dem.wall_force");
+  io::fill_from(wall_force_, c.array("dem.wall_force"), "dem.wall_force");
   velocities_lag_ = false;
   ++layout_generation_;  // the per-thread scatter copies follow the new arrays
 }

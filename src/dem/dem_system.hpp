@@ -147,6 +147,7 @@ class DemSystem {
 
   // Step phases; public only because CUDA device lambdas may not live in private members.
   void kick(double fraction);
+  auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
   double kick_drift();  // returns the largest squared displacement since the last build
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
   void remember_build_positions();

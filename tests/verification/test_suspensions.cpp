@@ -115,6 +115,22 @@ std::vector<double> fluid_velocity_y(Coupled& c) {
   return out;
 }
 
+/// The momentum tests' cloud: 216 grains at 0.1 m/s along x in water at rest, 4^3 cells.
+shoal::core::Scene cloud_scene(const std::string& hi, const std::string& periodic, double gravity,
+                               const std::string& region, const std::string& coupling, double t_end) {
+  std::ostringstream s;
+  s.precision(15);
+  s << "[scene]\nname = \"cloud\"\nreference_diameter = " << kD << "\n"
+    << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = " << hi << "\n" << periodic << "gravity = [0.0, " << gravity << ", 0.0]\n"
+    << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
+    << region << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
+    << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
+    << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
+    << "[coupling]\n" << coupling << "[time]\nt_end = " << t_end
+    << "\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
+  return shoal::core::load_scene_text(s.str(), "cloud.toml");
+}
+
 }  // namespace
 
 TEST(Suspension, HinderedSettlingVelocityFollowsTheDragLaw) {
@@ -210,7 +226,9 @@ TEST(Suspension, FixedBedPressureDropFollowsTheDragLawAndErgun) {
       // Gidaspow is Ergun below eps 0.8. The other laws are not Ergun: Syamlal-O'Brien with
       // MFiX's default C1 = 0.8, D1 = 2.65 gives 30-18% less at Re_p 0.5-20 here (its V_r is
       // calibrated on U_mf, docs/validation.md); the table in docs/data/fixed_bed_*.csv.
-      if (name == "gidaspow") EXPECT_NEAR(measured / ergun, 1.0, 0.10) << "U " << U;
+      if (name == "gidaspow") {
+        EXPECT_NEAR(measured / ergun, 1.0, 0.10) << "U " << U;
+      }
       shoal::test::record("fixed_bed", "law,superficial_velocity_m_per_s,reynolds,eps,gradient_measured_Pa_per_m,"
                           "gradient_law_Pa_per_m,gradient_ergun_Pa_per_m",
                           shoal::test::row("%s,%.4e,%.4f,%.6f,%.6e,%.6e,%.6e", name.c_str(), U, kRho * U * kD / kMu,
@@ -322,19 +340,9 @@ TEST(Suspension, GrainAndFluidMomentumIsConservedInAPeriodicBox) {
   // cell as one common velocity. Without it the drift is several percent.
   for (const double g : {0.0, -9.81})
     for (const bool conserve : {true, false}) {
-      std::ostringstream s;
-      s.precision(15);
-      s << "[scene]\nname = \"periodic_box\"\nreference_diameter = " << kD << "\n"
-        << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [\"12 d\", \"12 d\", \"12 d\"]\nperiodic = [true, true, true]\n"
-        << "gravity = [0.0, " << g << ", 0.0]\n"
-        << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
-        << "region_hi = [\"8 d\", \"8 d\", \"8 d\"]\n"
-        << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
-        << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
-        << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
-        << "[coupling]\nconserve_momentum = " << (conserve ? "true" : "false")
-        << "\n[time]\nt_end = 0.05\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
-      const auto scene = shoal::core::load_scene_text(s.str(), "periodic_box.toml");
+      const auto scene = cloud_scene("[\"12 d\", \"12 d\", \"12 d\"]", "periodic = [true, true, true]\n", g,
+                                     "region_hi = [\"8 d\", \"8 d\", \"8 d\"]\n",
+                                     std::string("conserve_momentum = ") + (conserve ? "true" : "false") + "\n", 0.05);
       Dem dem(scene, shoal::dem::make_initial_particles(scene));
       Coupled c(scene, dem);
       const double buoyant_mass = 216 * (kRhoS - kRho) * M_PI / 6 * kD * kD * kD;
@@ -367,17 +375,9 @@ TEST(Suspension, GrainAndFluidMomentumChangeOnlyByGravityAndWallsInAClosedBox) {
   // clear of the walls (no grain-wall contact): grain + fluid momentum changes by gravity on
   // the grains' buoyant mass plus what the walls push on the fluid (pressure, viscous stress:
   // FluidSolver::boundary_impulse()).
-  std::ostringstream s;
-  s.precision(15);
-  s << "[scene]\nname = \"closed_box\"\nreference_diameter = " << kD << "\n"
-    << "[domain]\nlo = [0.0, 0.0, 0.0]\nhi = [\"16 d\", \"16 d\", \"16 d\"]\ngravity = [0.0, -9.81, 0.0]\n"
-    << "[particles]\ncount = 216\ndiameter = \"1 d\"\nspacing_factor = 1.3\njitter = 0.1\nvelocity = [0.1, 0.0, 0.0]\n"
-    << "region_lo = [\"4 d\", \"4 d\", \"4 d\"]\nregion_hi = [\"12 d\", \"12 d\", \"12 d\"]\n"
-    << "[particles.material]\ndensity = " << kRhoS << "\nyoungs_modulus = 1e6\n"
-    << "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
-    << "[fluid]\ncells = [4, 4, 4]\ndensity = " << kRho << "\nviscosity = " << kMu << "\n"
-    << "[coupling]\n[time]\nt_end = 0.03\ndt_factor = 20\nimpact_velocity = 0.2\n[output]\nprogress = \"never\"\n";
-  const auto scene = shoal::core::load_scene_text(s.str(), "closed_box.toml");
+  const auto scene = cloud_scene("[\"16 d\", \"16 d\", \"16 d\"]", "", -9.81,
+                                 "region_lo = [\"4 d\", \"4 d\", \"4 d\"]\nregion_hi = [\"12 d\", \"12 d\", \"12 d\"]\n", "",
+                                 0.03);
   Dem dem(scene, shoal::dem::make_initial_particles(scene));
   Coupled c(scene, dem);
   const double buoyant_mass = 216 * (kRhoS - kRho) * M_PI / 6 * kD * kD * kD;
@@ -419,21 +419,21 @@ TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
   const auto initial = shoal::dem::make_initial_particles(scene);
   const std::int64_t n_steps = static_cast<std::int64_t>(std::llround(scene.time.t_end / scene.time.dt));
   const std::int64_t half = n_steps / 2;
-  auto run = [&](Dem& dem, Coupled& c, std::int64_t from, std::int64_t to) {
+  auto run = [&](Coupled& c, std::int64_t from, std::int64_t to) {
     for (std::int64_t s = from; s < to; ++s) c.step(n_steps - s);
   };
   Dem straight(scene, initial);
   Coupled cs(scene, straight);
-  run(straight, cs, 0, half);
+  run(cs, 0, half);
   {
     shoal::io::Checkpoint unused;
     straight.save_state(unused);  // the run that writes a checkpoint synchronises there too
   }
-  run(straight, cs, half, n_steps);
+  run(cs, half, n_steps);
 
   Dem first(scene, initial);
   Coupled c1(scene, first);
-  run(first, c1, 0, half);
+  run(c1, 0, half);
   shoal::io::Checkpoint saved;
   first.save_state(saved);
   c1.save_state(saved);
@@ -447,7 +447,7 @@ TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
   c2.restore_state(loaded);
   EXPECT_EQ(second.steps(), half);
   EXPECT_DOUBLE_EQ(second.time(), first.time());
-  run(second, c2, half, n_steps);
+  run(c2, half, n_steps);
 
   const auto a = straight.to_host(), b = second.to_host();
   ASSERT_EQ(a.size(), b.size());
