@@ -20,6 +20,8 @@ namespace {
 /// overlap: d = x_j - x_i (minimum image), dist2 = |d|^2 < (r_i + r_j)^2.
 struct PairResult {
   Vec3 force_i, torque_i, torque_j;
+  Vec3 normal;       // unit vector from i to j
+  double delta = 0;  // overlap
 };
 
 KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const Vec3& d, double dist2,
@@ -41,7 +43,21 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   out.force_i = c.force;
   out.torque_i = cross(ri * n, c.tangential) + c.rolling_torque;
   out.torque_j = cross(rj * n, c.tangential) - c.rolling_torque;
+  out.normal = n;
+  out.delta = delta;
   return out;
+}
+
+/// A grain (centre xi, radius r, mass m) against one wall: false when apart; otherwise the
+/// contact force `c` from the spring, the normal `nrm` (grain to wall) and the overlap.
+KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time, double dt, const Vec3& xi,
+                                         const Vec3& vi, const Vec3& wi, double r, double m, Vec3& spring,
+                                         contact::ContactForce& c, Vec3& nrm, double& delta) {
+  delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
+  if (delta <= 0) return false;
+  const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
+  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
+  return true;
 }
 
 template <class View>
@@ -246,6 +262,7 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
   permute_rows(space_, p.id, old_of_new);
   permute_rows(space_, wall_mask_, old_of_new);
   permute_rows(space_, wall_history_, old_of_new);
+  if (grouped_) permute_rows(space_, group_, old_of_new);
   if (hydro_enabled_) {
     permute_rows(space_, hydro_.force, old_of_new);
     permute_rows(space_, hydro_.fluid_velocity, old_of_new);
@@ -351,14 +368,11 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
         const int touched = wall_mask(i);
         int touching = 0;
         for (int k = 0; k < nw; ++k) {
-          const contact::Wall& wall = walls(k);
           Vec3 nrm;
-          const double delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
-          if (delta <= 0) continue;
+          double delta;
+          contact::ContactForce c;
           Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
-          const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
-          const contact::ContactForce c =
-              contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
+          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta)) continue;
           f += c.force;
           tq += cross(r * nrm, c.tangential) + c.rolling_torque;
           Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
@@ -422,15 +436,25 @@ namespace {
 /// / (1 + h beta/m) with the drag semi-implicit (explicit drag is already in F), and the
 /// impulse the fluid gave (drag and dynamic-pressure force; buoyancy excluded) booked for the
 /// coupling's momentum settlement.
-template <class Particles, class Hydro>
+template <class Particles, class Hydro, class Groups>
 struct GrainKick {
   Particles p;
   Hydro hy;
-  bool semi_implicit = false, book = false;
+  Groups group;  // empty: every grain is free
+  bool semi_implicit = false, book = false, grouped = false;
   double buoyancy = 0;  // rho_f 4/3 pi
   double g[3] = {0, 0, 0};
+  double plate_v[3] = {0, 0, 0};
 
   KOKKOS_INLINE_FUNCTION void operator()(int i, double h) const {
+    if (grouped && group(i) != 0) {  // fixed grains rest, plate grains move with the plate
+      const bool plate = group(i) == 2;
+      for (int c = 0; c < 3; ++c) {
+        p.v(i, c) = plate ? plate_v[c] : 0.0;
+        p.w(i, c) = 0.0;
+      }
+      return;
+    }
     const double a = h / p.mass(i), b = h / p.inertia(i);
     const double k = semi_implicit ? a * hy.drag(i) : 0.0;
     const double r = p.radius(i);
@@ -450,7 +474,10 @@ struct GrainKick {
 
 template <class ExecSpace>
 auto DemSystem<ExecSpace>::make_kick() const {
-  GrainKick<ParticleSet<memory_space>, Hydrodynamics> k{particles_, hydro_};
+  GrainKick<ParticleSet<memory_space>, Hydrodynamics, Kokkos::View<int*, memory_space>> k{particles_, hydro_,
+                                                                                        group_};
+  k.grouped = grouped_;
+  for (int c = 0; c < 3; ++c) k.plate_v[c] = plate_.velocity[c];
   k.semi_implicit = hydro_enabled_ && !hydro_explicit_;
   k.book = hydro_enabled_;
   k.buoyancy = fluid_density_ * 4.0 / 3.0 * shoal::pi;
@@ -516,6 +543,7 @@ void DemSystem<ExecSpace>::step() {
   compute_forces();
   shoal::fence(space_, "shoal::dem::forces");
   times_.contact += elapsed_and_reset(timer);
+  if (grouped_) update_plate();
   if (!euler_) velocities_lag_ = true;  // closing half kick deferred (see kick_drift)
   ++steps_;
 }
@@ -757,6 +785,11 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   c.reals["dem.wall_force"] = io::flat_reals(wall_force_);
   c.reals["dem.wall_history"] = io::flat_reals(wall_history_);
   c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
+  if (grouped_) {
+    c.ints["dem.group"] = io::flat_ints(group_);
+    c.reals["dem.plate"] = {plate_.velocity[0], plate_.velocity[1], plate_.velocity[2], plate_.position,
+                            plate_.force[0],    plate_.force[1],    plate_.force[2]};
+  }
   if (hydro_enabled_) {
     c.reals["dem.hydro.force"] = io::flat_reals(hydro_.force);
     c.reals["dem.hydro.fluid_velocity"] = io::flat_reals(hydro_.fluid_velocity);
@@ -830,6 +863,17 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   };
   restore_rows(wall_history_, "dem.wall_history", false);
   restore_rows(wall_mask_, "dem.wall_mask", true);
+  if (c.has("dem.group")) {
+    group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", particles_.n);
+    restore_rows(group_, "dem.group", true);
+    grouped_ = true;
+    const auto& pl = c.array("dem.plate");
+    for (int a = 0; a < 3; ++a) {
+      plate_.velocity[a] = pl.at(std::size_t(a));
+      plate_.force[a] = pl.at(std::size_t(4 + a));
+    }
+    plate_.position = pl.at(3);
+  }
   if (hydro_enabled_ && c.has("dem.hydro.drag")) {
     restore_rows(hydro_.force, "dem.hydro.force", false);
     restore_rows(hydro_.fluid_velocity, "dem.hydro.fluid_velocity", false);
@@ -944,6 +988,107 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
     if (host_memory) bytes += 2.0 * 3 * sizeof(double) * n * ExecSpace().concurrency();
   }
   return bytes / n;
+}
+
+template <class ExecSpace>
+Kokkos::View<double* [6], typename ExecSpace::memory_space> DemSystem<ExecSpace>::grain_stress() {
+  synchronize();
+  const int n = static_cast<int>(particles_.n);
+  Kokkos::View<double* [6], memory_space> s("shoal::dem::grain_stress", n);
+  auto p = particles_;
+  auto walls = walls_;
+  auto wall_hist = wall_history_;
+  auto wall_mask = wall_mask_;
+  const int nw = static_cast<int>(walls_.extent(0));
+  const double time = time_, dt = dt_;
+  const bool half = list_.half;
+  const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
+                                         grain_law_, box_, dt, false};
+  // Adds the symmetric part of b (x) F to row i (atomically: half-list partners add to it too).
+  auto add = KOKKOS_LAMBDA(int i, const Vec3& b, const Vec3& f) {
+    Kokkos::atomic_add(&s(i, 0), b.x * f.x);
+    Kokkos::atomic_add(&s(i, 1), b.y * f.y);
+    Kokkos::atomic_add(&s(i, 2), b.z * f.z);
+    Kokkos::atomic_add(&s(i, 3), 0.5 * (b.x * f.y + b.y * f.x));
+    Kokkos::atomic_add(&s(i, 4), 0.5 * (b.x * f.z + b.z * f.x));
+    Kokkos::atomic_add(&s(i, 5), 0.5 * (b.y * f.z + b.z * f.y));
+  };
+  Kokkos::parallel_for(
+      "shoal::dem::grain_stress", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        const double r = p.radius(i), m = p.mass(i);
+        const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+        const int touched = wall_mask(i);
+        for (int k = 0; k < nw; ++k) {
+          Vec3 nrm;
+          double delta;
+          contact::ContactForce c;
+          Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
+          if (wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta))
+            add(i, (r - 0.5 * delta) * nrm, c.force);
+        }
+        Vec3 fi{}, ti{};
+        sweep(i, fi, ti, [&](int j, const PairResult& pr) {
+          add(i, (r - 0.5 * pr.delta) * pr.normal, pr.force_i);
+          if (half) add(j, (-(p.radius(j) - 0.5 * pr.delta)) * pr.normal, -1.0 * pr.force_i);
+        });
+      });
+  return s;
+}
+
+template <class ExecSpace>
+std::array<std::size_t, 2> DemSystem<ExecSpace>::assign_groups(int axis, double bottom, double top) {
+  synchronize();
+  const int n = static_cast<int>(particles_.n);
+  group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", n);
+  auto group = group_;
+  auto x = particles_.x;
+  std::size_t fixed = 0, plate = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::assign_groups", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, std::size_t& nf, std::size_t& np) {
+        const double y = x(i, axis);
+        group(i) = y < bottom ? 1 : (y > top ? 2 : 0);
+        nf += group(i) == 1;
+        np += group(i) == 2;
+      },
+      fixed, plate);
+  grouped_ = true;
+  plate_.axis = axis;
+  plate_.position = 0;
+  double mass = 0;
+  auto p = particles_;
+  Kokkos::parallel_reduce(
+      "shoal::dem::plate_mass", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
+  plate_.mass = mass;
+  return {fixed, plate};
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::update_plate() {
+  const int n = static_cast<int>(particles_.n);
+  auto group = group_;
+  auto f = particles_.f;
+  double fx = 0, fy = 0, fz = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::plate_force", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& a, double& b, double& c) {
+        if (group(i) == 2) {
+          a += f(i, 0);
+          b += f(i, 1);
+          c += f(i, 2);
+        }
+      },
+      fx, fy, fz);
+  plate_.force[0] = fx;
+  plate_.force[1] = fy;
+  plate_.force[2] = fz;
+  const int a = plate_.axis;
+  plate_.position += dt_ * plate_.velocity[a];
+  if (plate_.servo && plate_.mass > 0) {
+    // The pressure pushes the plate towards the assembly (the plate lies on the +axis side).
+    plate_.velocity[a] += dt_ * (plate_.force[a] - plate_.pressure * plate_.area) / plate_.mass;
+  }
 }
 
 #define SHOAL_INSTANTIATE_DEM(SPACE) template class DemSystem<SPACE>;

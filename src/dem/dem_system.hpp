@@ -58,6 +58,19 @@ struct DepositProfile {
   double bin = 0;                 ///< bin width [m], bins start at the domain's lower bound
 };
 
+/// A rigid plate made of grains (group 2, see DemSystem::assign_groups): it moves with
+/// `velocity`; with `servo` its velocity along `axis` follows M dV/dt = F - P A, the force F
+/// the rest of the assembly puts on its grains against an imposed pressure P over area A
+/// (a pressure-controlled shear-cell wall).
+struct Plate {
+  double velocity[3] = {0, 0, 0};  // [m/s]
+  bool servo = false;
+  int axis = 1;
+  double pressure = 0, area = 0, mass = 0;  // [Pa], [m^2], [kg]
+  double force[3] = {0, 0, 0};  // force on the plate's grains at the last step [N]
+  double position = 0;          // displacement of the plate along `axis` since assign_groups [m]
+};
+
 template <class ExecSpace>
 class DemSystem {
  public:
@@ -84,6 +97,19 @@ class DemSystem {
   /// downstream (+flow_axis). `up_axis` is the vertical axis.
   DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold);
   HostParticles to_host();
+  /// Per-grain contact stress moment S_i = sum over grain i's contacts (grains and walls) of
+  /// b (x) F, b from the centre to the contact point (the middle of the overlap), F the force
+  /// on i; symmetric part as xx, yy, zz, xy, xz, yz [N m], rows as in particles(). The
+  /// Love-Weber stress of a volume V is -(1/V) sum S_i (compression positive).
+  Kokkos::View<double* [6], memory_space> grain_stress();
+  /// Grain groups (shear cells): grains with centre below `bottom` along `axis` are held fixed
+  /// (group 1), those above `top` form a rigid plate (group 2) that moves with plate().velocity.
+  /// Returns the counts {fixed, plate}.
+  std::array<std::size_t, 2> assign_groups(int axis, double bottom, double top);
+  Plate& plate() { return plate_; }
+  bool grouped() const { return grouped_; }
+  /// Group of every grain (0 free, 1 fixed, 2 plate), rows as in particles(); empty if none.
+  Kokkos::View<int*, memory_space> groups() const { return group_; }
   /// Largest grain speed [m/s] (one reduction).
   double max_speed();
   /// Shortest particle relaxation time m / drag [s] of a coupled run (infinity without drag).
@@ -172,6 +198,10 @@ class DemSystem {
   double fluid_density_ = 0;
   Hydrodynamics hydro_;
   Kokkos::View<double* [3], memory_space> wall_force_;
+  Kokkos::View<int*, memory_space> group_;  // empty unless assign_groups() was called
+  bool grouped_ = false;
+  Plate plate_;
+  void update_plate();
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
   vector_scatter scatter_f_, scatter_t_;

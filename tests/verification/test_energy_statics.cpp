@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <random>
 
+#include "analysis/coarse_grain.hpp"
 #include "dem/dem_system.hpp"
 #include "harness/exec_space.hpp"
 #include "harness/scenes.hpp"
@@ -85,7 +86,7 @@ TEST(Statics, SettledBedBaseForceEqualsWeight) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1, 1);
   shoal::dem::HostParticles h;
-  for (int j = 0; j < 8; ++j)
+  for (int j = 0; j < 14; ++j)
     for (int i = 0; i < 6; ++i)
       for (int k = 0; k < 6; ++k)
         shoal::test::add_grain(h, (i + 0.5) * 0.005 + 3e-4 * u(rng), 0.0025 + j * 0.005, (k + 0.5) * 0.005 + 3e-4 * u(rng),
@@ -110,4 +111,49 @@ TEST(Statics, SettledBedBaseForceEqualsWeight) {
   std::printf("[measured] settled bed of %zu grains: floor force / weight = %.5f (t = %.3f s)\n", h.size(),
               -d.wall_force[floor_index][1] / weight, sys.time());
   EXPECT_NEAR(-d.wall_force[floor_index][1] / weight, 1.0, 0.005);
+
+  // Grain stress moments (Love-Weber): in equilibrium on a floor at y = 0 the virial gives
+  // sum_i S_i,yy = -sum_i m_i g y_i exactly (contact points shared, the floor's at y = 0).
+  const auto stress = sys.grain_stress();
+  auto hs = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), stress);
+  auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sys.particles().x);
+  double syy = 0, virial = 0;
+  auto hr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sys.particles().radius);
+  for (std::size_t i = 0; i < hr.extent(0); ++i) {
+    syy += hs(i, 1);
+    virial += 2500 * 4.0 / 3.0 * M_PI * std::pow(hr(i), 3) * 9.81 * hx(i, 1);
+  }
+  std::printf("[measured] settled bed virial: sum S_yy / (-sum m g y) = %.6f\n", -syy / virial);
+  EXPECT_NEAR(-syy / virial, 1.0, 0.005);
+
+  // Coarse-grained vertical stress in horizontal slabs about 2 d thick vs the overburden: the slab
+  // average of (weight above the plane y) / area, grains cut by the plane by volume fraction.
+  shoal::analysis::CgSettings cs;
+  cs.bins = {1, 12, 1};  // slabs 8.3 mm: about 2 grain diameters
+  cs.lo = {0, 0, 0};
+  cs.hi = {0.03, 0.1, 0.03};
+  cs.periodic = {true, false, true};
+  shoal::analysis::CoarseGrainer<ExecSpace> cg(cs);
+  cg.compute(sys.particles().x, sys.particles().v, sys.particles().radius, stress, 2500 * 4.0 / 3.0 * M_PI);
+  const double area = 0.03 * 0.03, slab = 0.1 / 12;
+  auto overburden = [&](double y) {
+    double w = 0;
+    for (std::size_t i = 0; i < hr.extent(0); ++i)
+      w += 2500 * 4.0 / 3.0 * M_PI * std::pow(hr(i), 3) * 9.81 *
+           (1 - shoal::analysis::sphere_fraction_below((y - hx(i, 1)) / hr(i)));
+    return w / area;
+  };
+  const double base = overburden(0.0);
+  int checked = 0;
+  for (int b = 0; b < 12; ++b) {
+    double expected = 0;
+    for (int q = 0; q < 40; ++q) expected += overburden((b + (q + 0.5) / 40) * slab) / 40;
+    if (expected < 0.25 * base) continue;  // the loose top of the bed: few grains, little stress
+    const double measured = cg.value(b, shoal::analysis::kSyy);
+    std::printf("[measured] slab %d (y = %.1f mm): sigma_yy %.2f Pa, overburden %.2f Pa, ratio %.4f\n", b,
+                (b + 0.5) * slab * 1e3, measured, expected, measured / expected);
+    EXPECT_NEAR(measured / expected, 1.0, 0.02) << "slab " << b;
+    ++checked;
+  }
+  EXPECT_GE(checked, 2);
 }
