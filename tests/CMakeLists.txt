@@ -80,6 +80,11 @@ add_test(NAME regression.collapse
 # One thread: the collapse is chaotic, so its numbers are those of a fixed thread count.
 set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
+add_test(NAME regression.rheology
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_rheology.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.rheology PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
 add_test(NAME regression.coupling
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_coupling.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})

@@ -6,7 +6,12 @@
 
 #include "core/scene.hpp"
 #include "kernels/kokkos_compat.hpp"
+#include "analysis/rheology_fit.hpp"
+#include "sim/analyze.hpp"
 #include "sim/run.hpp"
+#include <fstream>
+#include <sstream>
+#include <nlohmann/json.hpp>
 #include "shoal/version.hpp"
 
 namespace {
@@ -45,6 +50,29 @@ int main(int argc, char** argv) {
   check->add_option("scene", check_file, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
   check->add_option("--set", check_overrides, "Override a scene key: section.key=value (repeatable)");
 
+  std::string analyze_dir;
+  shoal::sim::AnalyzeOptions analyze_options;
+  auto* analyze = app.add_subcommand(
+      "analyze", "Coarse-grain every particle frame of a run into OUTPUT_DIR/analysis (cg_*.h5, cg.xmf, "
+                 "cg_probes.csv, rheology_samples.csv, rheology_fit.json)");
+  analyze->add_option("output_dir", analyze_dir, "Output folder of a shoal run")->required()->check(CLI::ExistingDirectory);
+  analyze->add_option("--out", analyze_options.out_dir, "Where to write (default OUTPUT_DIR/analysis)");
+  analyze->add_option("--bin", analyze_options.bin, "Cubic RVE bin size, e.g. \"4 d\" or 0.004 (default: the scene's [coarse_grain], else 4 mean diameters)");
+  analyze->add_option("--flowing-fraction", analyze_options.flowing_fraction,
+                      "Rheology samples: bins with a deviatoric rate of at least this fraction of the frame's largest");
+  analyze->add_option("--alpha", analyze_options.alpha, "K = I_v + alpha I^2");
+  analyze->add_option("--threads", threads, "Host threads");
+
+  std::string fit_file, fit_law = "mu_i", fit_out;
+  shoal::analysis::FitOptions fit_options;
+  auto* fit = app.add_subcommand("fit", "Fit mu(I), mu(I_v) or mu(K) to a CSV with columns inertial_number, viscous_number, friction");
+  fit->add_option("csv", fit_file, "CSV file with a header row")->required()->check(CLI::ExistingFile);
+  fit->add_option("--law", fit_law, "mu_i | mu_iv | mu_k")->check(CLI::IsMember({"mu_i", "mu_iv", "mu_k"}));
+  fit->add_option("--alpha", fit_options.alpha, "mu_k: K = I_v + alpha I^2");
+  fit->add_flag("--fit-alpha", fit_options.fit_alpha, "mu_k: fit alpha too");
+  fit->add_option("--phi-m", fit_options.phi_m, "mu_iv: phi_m of Boyer et al.");
+  fit->add_option("--out", fit_out, "Also write the JSON here");
+
   auto* info = app.add_subcommand("info", "Version, Kokkos version, backends, threads, device");
   info->add_option("--threads", threads, "Host threads");
 
@@ -60,6 +88,62 @@ int main(int argc, char** argv) {
       std::cout << scene.resolved_toml;
       std::cout << "\n# Derived values\n" << shoal::sim::describe_scene(scene).dump(2) << "\n";
       std::cout << "# scene OK: " << check_file << "\n";
+      return 0;
+    }
+    if (*fit) {
+      std::ifstream in(fit_file);
+      std::string line;
+      std::getline(in, line);
+      std::vector<std::string> header;
+      {
+        std::stringstream hs(line);
+        std::string cell;
+        while (std::getline(hs, cell, ',')) header.push_back(cell);
+      }
+      auto column = [&](const std::string& name) {
+        for (std::size_t k = 0; k < header.size(); ++k)
+          if (header[k] == name) return int(k);
+        return -1;
+      };
+      const int ci = column("inertial_number"), cv = column("viscous_number"), cm = column("friction");
+      if (cm < 0) throw std::runtime_error(fit_file + ": no 'friction' column");
+      shoal::analysis::RheologyData data;
+      while (std::getline(in, line)) {
+        if (line.empty()) continue;
+        std::vector<double> row;
+        std::stringstream ls(line);
+        std::string cell;
+        while (std::getline(ls, cell, ',')) row.push_back(cell.empty() ? 0.0 : std::stod(cell));
+        auto get = [&](int c) { return c >= 0 && c < int(row.size()) ? row[std::size_t(c)] : 0.0; };
+        if (ci >= 0) data.inertial.push_back(get(ci));
+        if (cv >= 0) data.viscous.push_back(get(cv));
+        data.friction.push_back(get(cm));
+      }
+      const auto law = shoal::analysis::rheology_law(fit_law);
+      if (law == shoal::analysis::RheologyLaw::mu_k && data.viscous.empty())
+        data.viscous.assign(data.friction.size(), 0.0);  // dry: K = alpha I^2
+      const auto r = shoal::analysis::fit_rheology(law, data, fit_options);
+      nlohmann::json j;
+      j["law"] = r.law;
+      for (std::size_t k = 0; k < r.names.size(); ++k) {
+        j[r.names[k]] = r.values[k];
+        j[r.names[k] + "_standard_error"] = r.errors[k];
+      }
+      j["r_squared"] = r.r_squared;
+      j["rms"] = r.rms;
+      j["samples"] = r.samples;
+      j["converged"] = r.converged;
+      if (law == shoal::analysis::RheologyLaw::mu_k && !fit_options.fit_alpha) j["alpha"] = fit_options.alpha;
+      j["source"] = fit_file;
+      std::cout << j.dump(2) << "\n";
+      if (!fit_out.empty()) std::ofstream(fit_out) << j.dump(2) << "\n";
+      return r.converged ? 0 : 1;
+    }
+    if (*analyze) {
+      KokkosSession kokkos(threads);
+      const auto j = shoal::sim::analyze_output(analyze_dir, analyze_options);
+      std::cout << "shoal analyze: " << j["frames"] << " frames coarse-grained into " << j["analysis_dir"].get<std::string>()
+                << " (" << j["rheology_samples"] << " rheology samples; fits in rheology_fit.json)\n";
       return 0;
     }
     if (*info) {

@@ -335,6 +335,56 @@ Scene build(SceneReader& reader, const std::string& file) {
   } else if (root.has("coupling")) {
     root.table("coupling").fail("", "[coupling] needs both [particles] and [fluid]");
   }
+  // [coarse_grain] (optional): RVE fields at output times
+  if (sc.has_particles && root.has("coarse_grain")) {
+    Section cg = root.table("coarse_grain");
+    CoarseGrainSpec& c = sc.coarse_grain;
+    c.enabled = true;
+    if (cg.has("bins") == cg.has("bin")) cg.fail("", "give either bins = [nx, ny, nz] or a cubic bin size bin");
+    const double largest = sc.particles.max_diameter();
+    if (cg.has("bins")) {
+      const auto b = cg.vec3("bins", std::nullopt, false, Range::positive());
+      for (std::size_t a = 0; a < 3; ++a) {
+        c.bins[a] = static_cast<int>(std::lround(b[a]));
+        if (std::fabs(b[a] - c.bins[a]) > 1e-9) cg.fail("bins", "bin counts must be whole numbers");
+      }
+    } else {
+      const double size = cg.length("bin", std::nullopt, Range::positive());
+      for (std::size_t a = 0; a < 3; ++a)
+        c.bins[a] = std::max(1, static_cast<int>(std::lround((sc.hi[a] - sc.lo[a]) / size)));
+    }
+    for (std::size_t a = 0; a < 3; ++a)
+      if (largest > 0 && (sc.hi[a] - sc.lo[a]) / c.bins[a] < largest)
+        cg.fail(cg.has("bins") ? "bins" : "bin", std::string("bins must be at least one grain diameter wide (axis ") +
+                                                     "xyz"[a] + "); RVEs of 3-5 d are usual");
+    c.interval = cg.has("interval") ? cg.real("interval", std::nullopt, Range::positive()) : -1.0;  // -1: output.interval
+    c.kinetic = cg.boolean("kinetic", false);
+    c.alpha = cg.real("alpha", 1.232, Range::positive());
+    c.min_grains = cg.real("min_grains", 3.0, Range::positive());
+  }
+  // [shear_cell] (optional)
+  if (sc.has_particles && root.has("shear_cell")) {
+    Section sh = root.table("shear_cell");
+    ShearCellSpec& c = sc.shear_cell;
+    c.enabled = true;
+    c.flow_axis = sh.has("flow_axis") ? axis_index(sh, "flow_axis") : 0;
+    c.gradient_axis = sh.has("gradient_axis") ? axis_index(sh, "gradient_axis") : 1;
+    if (c.flow_axis == c.gradient_axis) sh.fail("gradient_axis", "must differ from shear_cell.flow_axis");
+    const int vorticity = 3 - c.flow_axis - c.gradient_axis;
+    if (!sc.periodic[std::size_t(c.flow_axis)] || !sc.periodic[std::size_t(vorticity)])
+      sh.fail("", "a shear cell needs periodic flow and vorticity axes (domain.periodic)");
+    c.wall_thickness = sh.length("wall_thickness", std::nullopt, Range::positive());
+    c.pressure = sh.real("pressure", std::nullopt, Range::positive());
+    c.inertial_number = sh.real("inertial_number", 0.0, Range::non_negative());
+    c.viscous_number = sh.real("viscous_number", 0.0, Range::non_negative());
+    if ((c.inertial_number > 0) == (c.viscous_number > 0))
+      sh.fail("", "impose one of inertial_number or viscous_number");
+    if (c.viscous_number > 0 && !sc.fluid.enabled) sh.fail("viscous_number", "a viscous number needs a [fluid]");
+    c.compress_time = sh.real("compress_time", 0.0, Range::non_negative());
+    c.steady_strain = sh.real("steady_strain", 1.0, Range::non_negative());
+    c.core_margin = sh.length("core_margin", 0.0, Range::non_negative());
+    c.plate_mass_factor = sh.real("plate_mass_factor", 1.0, Range::positive());
+  }
   // [[probe]]: fluid sampling points
   for (Section& ps : root.tables("probe")) {
     ProbeSpec pr;
@@ -349,7 +399,9 @@ Scene build(SceneReader& reader, const std::string& file) {
       if (pr.position[ua] < sc.lo[ua] || pr.position[ua] > sc.hi[ua])
         ps.fail("position", "the probe must lie inside the domain");
     }
-    if (!sc.coupling.enabled) ps.fail("", "[[probe]] samples the fluid of a CFD-DEM scene: it needs [particles] and [fluid]");
+    if (!sc.coupling.enabled && !sc.coarse_grain.enabled)
+      ps.fail("", "[[probe]] samples the fluid of a CFD-DEM scene or the [coarse_grain] fields: it needs [fluid] or "
+                  "[coarse_grain]");
     sc.probes.push_back(pr);
   }
   if (!sc.has_particles) {
@@ -363,6 +415,7 @@ Scene build(SceneReader& reader, const std::string& file) {
   sc.output.log_interval = out.real("log_interval", sc.time.t_end / 200, Range::positive());
   sc.output.particles = out.boolean("particles", true);
   sc.output.progress = out.string("progress", std::string("auto"), {"auto", "always", "never"});
+  if (sc.coarse_grain.enabled && sc.coarse_grain.interval < 0) sc.coarse_grain.interval = sc.output.interval;
 
   reader.reject_unknown_keys();
   sc.resolved_toml = reader.resolved_toml();

@@ -154,6 +154,31 @@ struct ProbeSpec {
   std::array<double, 3> position{};
 };
 
+/// [coarse_grain]: continuum fields on RVE bins at output times (analysis::CoarseGrainer).
+struct CoarseGrainSpec {
+  bool enabled = false;
+  std::array<int, 3> bins{1, 1, 1};  // from `bins` or from the cubic bin size `bin`
+  double interval = 0;               // between cg_*.h5 frames [s]
+  bool kinetic = false;              // add the kinetic stress to the contact stress
+  double alpha = 1.232;              // K = I_v + alpha I^2 (the study's alpha)
+  double min_grains = 3;             // bins with fewer grains are left blank
+};
+
+/// [shear_cell]: plane shear between two rough walls made of grains; the top wall is held at
+/// a pressure and driven along flow_axis (periodic flow and vorticity axes).
+struct ShearCellSpec {
+  bool enabled = false;
+  int flow_axis = 0, gradient_axis = 1;
+  double wall_thickness = 0;   // grains with centres this close to the packing's bottom/top are wall grains [m]
+  double pressure = 0;         // [Pa] on the top wall
+  double inertial_number = 0;  // imposed: wall speed U = I H sqrt(P/rho_s)/d at the start of shearing
+  double viscous_number = 0;   // imposed instead (wet): U = I_v H P / mu_f
+  double compress_time = 0;    // [s] the top wall settles at the pressure before shearing starts
+  double steady_strain = 1.0;  // averages start at this shear strain U t / H
+  double core_margin = 0;      // [m] the sheared core keeps this far from either wall's grains
+  double plate_mass_factor = 1.0;  // servo mass / mass of the top wall's grains
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -181,6 +206,8 @@ struct Scene {
   FluidSpec fluid;
   CouplingSpec coupling;
   std::vector<ProbeSpec> probes;
+  CoarseGrainSpec coarse_grain;
+  ShearCellSpec shear_cell;
   bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 

@@ -350,6 +350,15 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const auto hydro_drag = hydro_.drag;
   const auto hydro_uf = hydro_.fluid_velocity;
   Kokkos::deep_copy(space_, wall_force_, 0.0);
+  // A servo plate's backing plane (see Plate::backing): free grains only.
+  const bool backing = grouped_ && plate_.servo;
+  const int backing_axis = plate_.axis;
+  const double backing_at = plate_.backing + plate_.position;
+  const Vec3 plate_v{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
+  const auto group = group_;
+  const auto backing_force = backing_force_;
+  const contact::PairLaw backing_law = grain_law_;
+  if (backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
 
   // Body forces and walls: each grain writes only its own force, so this pass
   // also initialises f and t for the contact pass.
@@ -386,6 +395,19 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
           touching |= 1 << k;
         }
         if (update && touching != touched) wall_mask(i) = touching;
+        if (backing && group(i) == 0 && xi[backing_axis] + r > backing_at) {
+          // Frictionless in effect: the tangential spring starts from zero every step.
+          Vec3 nrm{}, spring{};
+          (backing_axis == 0 ? nrm.x : (backing_axis == 1 ? nrm.y : nrm.z)) = 1.0;
+          const double delta = xi[backing_axis] + r - backing_at;
+          const contact::ContactForce c =
+              contact::evaluate_contact(backing_law, delta, r, m, nrm, vi + cross(r * wi, nrm) - plate_v, wi, spring, dt);
+          f += c.force;
+          tq += cross(r * nrm, c.tangential);
+          Kokkos::atomic_add(&backing_force(0), -c.force.x);
+          Kokkos::atomic_add(&backing_force(1), -c.force.y);
+          Kokkos::atomic_add(&backing_force(2), -c.force.z);
+        }
         p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
         p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
       });
@@ -788,7 +810,7 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   if (grouped_) {
     c.ints["dem.group"] = io::flat_ints(group_);
     c.reals["dem.plate"] = {plate_.velocity[0], plate_.velocity[1], plate_.velocity[2], plate_.position,
-                            plate_.force[0],    plate_.force[1],    plate_.force[2]};
+                            plate_.force[0],    plate_.force[1],    plate_.force[2],    plate_.backing};
   }
   if (hydro_enabled_) {
     c.reals["dem.hydro.force"] = io::flat_reals(hydro_.force);
@@ -873,6 +895,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
       plate_.force[a] = pl.at(std::size_t(4 + a));
     }
     plate_.position = pl.at(3);
+    plate_.backing = pl.at(7);
   }
   if (hydro_enabled_ && c.has("dem.hydro.drag")) {
     restore_rows(hydro_.force, "dem.hydro.force", false);
@@ -1061,6 +1084,14 @@ std::array<std::size_t, 2> DemSystem<ExecSpace>::assign_groups(int axis, double 
       "shoal::dem::plate_mass", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
   plate_.mass = mass;
+  double lowest = 1e300;
+  Kokkos::parallel_reduce(
+      "shoal::dem::plate_backing", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+      KOKKOS_LAMBDA(int i, double& m) {
+        if (group(i) == 2 && x(i, axis) < m) m = x(i, axis);
+      },
+      Kokkos::Min<double>(lowest));
+  plate_.backing = lowest;
   return {fixed, plate};
 }
 
@@ -1080,9 +1111,10 @@ void DemSystem<ExecSpace>::update_plate() {
         }
       },
       fx, fy, fz);
-  plate_.force[0] = fx;
-  plate_.force[1] = fy;
-  plate_.force[2] = fz;
+  auto hb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), backing_force_);
+  plate_.force[0] = fx + hb(0);
+  plate_.force[1] = fy + hb(1);
+  plate_.force[2] = fz + hb(2);
   const int a = plate_.axis;
   plate_.position += dt_ * plate_.velocity[a];
   if (plate_.servo && plate_.mass > 0) {

@@ -69,6 +69,9 @@ struct Plate {
   double pressure = 0, area = 0, mass = 0;  // [Pa], [m^2], [kg]
   double force[3] = {0, 0, 0};  // force on the plate's grains at the last step [N]
   double position = 0;          // displacement of the plate along `axis` since assign_groups [m]
+  /// A plane at the plate grains' lowest centre (moving with the plate) that free grains
+  /// cannot pass: polydisperse plate grains leave holes a small grain would slip through.
+  double backing = 0;
 };
 
 template <class ExecSpace>
@@ -199,6 +202,7 @@ class DemSystem {
   Hydrodynamics hydro_;
   Kokkos::View<double* [3], memory_space> wall_force_;
   Kokkos::View<int*, memory_space> group_;  // empty unless assign_groups() was called
+  Kokkos::View<double[3], memory_space> backing_force_{"shoal::dem::plate_backing_force"};
   bool grouped_ = false;
   Plate plate_;
   void update_plate();

@@ -22,7 +22,9 @@
 #include "io/xdmf.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "shoal/version.hpp"
+#include "sim/cg_output.hpp"
 #include "sim/probes.hpp"
+#include "sim/shear_cell.hpp"
 
 namespace shoal::sim {
 
@@ -243,10 +245,11 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   for (const auto& entry : fs::directory_iterator(out)) {
     if (restart) break;
     const std::string name = entry.path().filename().string();
-    const bool ours = (name.rfind("particles_", 0) == 0 || name.rfind("fields_", 0) == 0) &&
+    const bool ours = (name.rfind("particles_", 0) == 0 || name.rfind("fields_", 0) == 0 ||
+                       name.rfind("cg_", 0) == 0) &&
                       entry.path().extension() == ".h5";
-    if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "summary.json" ||
-        name == "timeseries.csv" || name == "probes.csv" || name == "checkpoint.bin")
+    if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "cg.xmf" || name == "summary.json" ||
+        name == "timeseries.csv" || name == "probes.csv" || name == "cg_probes.csv" || name == "checkpoint.bin")
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
@@ -273,6 +276,14 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   }
   io::XdmfGridSeries fields_xdmf((out / "fields.xmf").string());
   int field_frames = 0;
+  std::unique_ptr<CgOutput<ExecSpace>> cg;
+  if (scene.coarse_grain.enabled) cg = std::make_unique<CgOutput<ExecSpace>>(scene, out.string(), restart);
+  std::unique_ptr<ShearCell<ExecSpace>> shear;
+  if (scene.shear_cell.enabled) shear = std::make_unique<ShearCell<ExecSpace>>(scene, system, restart);
+  if (restart) {
+    if (cg) cg->restore(checkpoint);
+    if (shear) shear->restore(checkpoint);
+  }
   const double setup_s = setup_timer.seconds();
 
   const auto& walls = system.wall_names();
@@ -291,6 +302,14 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     std::snprintf(name, sizeof name, "particles_%06d.h5", frames++);
     io::ParticleFrame frame = make_frame(system.to_host(), system.time(), system.steps(), scene.name);
     if (fluid) frame.reals.push_back({"drag_force", 3, system.drag_forces_host()});
+    {
+      // The contact stress moments, for `shoal analyze` (rows in to_host()'s order).
+      auto hs = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), system.grain_stress());
+      std::vector<double> flat(hs.extent(0) * 6);
+      for (std::size_t i = 0; i < hs.extent(0); ++i)
+        for (std::size_t c = 0; c < 6; ++c) flat[6 * i + c] = hs(i, c);
+      frame.reals.push_back({"stress_moment", 6, std::move(flat)});
+    }
     io::write_particle_frame((out / name).string(), frame);
     xdmf.add(name, frame);
     xdmf.write();
@@ -331,6 +350,14 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const std::int64_t log_every = std::max<std::int64_t>(1, std::llround(scene.output.log_interval / dt));
   const std::int64_t frame_every =
       scene.output.interval > 0 ? std::max<std::int64_t>(1, std::llround(scene.output.interval / dt)) : 0;
+  const std::int64_t cg_every =
+      cg && scene.coarse_grain.interval > 0 ? std::max<std::int64_t>(1, std::llround(scene.coarse_grain.interval / dt))
+                                            : 0;
+  auto record_cg = [&]() {
+    Kokkos::Timer t;
+    cg->record(system, coupled.get());
+    output_s += t.seconds();
+  };
 
   if (restart) {
     // Frames continue their numbering; the XDMF series lists the earlier ones again.
@@ -348,8 +375,9 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     }
     if (frames > 0) xdmf.write();
     if (field_frames > 0) fields_xdmf.write();
-  } else if (scene.output.particles) {
-    write_frame();
+  } else {
+    if (scene.output.particles) write_frame();
+    if (cg) record_cg();
   }
   dem::Diagnostics last = restart ? system.diagnostics() : log_row();
 
@@ -382,6 +410,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     system.save_state(c);
     if (coupled) coupled->save_state(c);
     probes.save(c);
+    if (cg) cg->save(c);
+    if (shear) shear->save(c);
     c.set_int("run.frames", frames);
     c.set_int("run.field_frames", field_frames);
     c.set_int("run.prep_phase", prep_phase);
@@ -394,13 +424,16 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   for (std::int64_t s = system.steps() + 1; s <= total_steps; ++s) {
     // The last fluid step is not cut at t_end: the fluid may end up to one step ahead of the
     // grains, and a run continued from its checkpoint goes on exactly as one never stopped.
+    if (shear) shear->before_step(system);
     if (coupled)
       coupled->step();
     else
       system.step();
     const bool log_now = s % log_every == 0 || s == total_steps;
+    if (cg_every > 0 && s % cg_every == 0 && s != total_steps) record_cg();
     if (log_now) {
       last = log_row();
+      if (shear) shear->sample(system);
       // A blown-up run stops at once, keeping its last good frame, and says what went bad where.
       const double fluid_ke = fluid ? fluid->kinetic_energy() : 0.0;
       const char* bad = !std::isfinite(last.kinetic())  ? "grain kinetic energy"
@@ -457,6 +490,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (failure.empty()) {
     if (!(system.steps() % log_every == 0 || system.steps() == total_steps)) last = log_row();
     if (scene.output.particles) write_frame();
+    if (cg) record_cg();
     save_checkpoint();
   }
   progress.finish(system.time(), system.steps(), stopped_by);
@@ -519,6 +553,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
            "log10 Y > 0 and log10 X/log10 Y > 1; A = 1 (grain diameters), v_rel = |u_f - v_p|, v_f = |u_f|, "
            "alpha = eps^4.14, every grain at every log row"}};
     }
+  }
+  if (cg) j["coarse_grain"] = cg->summary();
+  if (shear) {
+    const nlohmann::json sc = shear->summary();
+    j["shear_cell"] = sc;
+    for (const char* key : {"inertial_number", "viscous_number", "friction_mu", "packing_fraction"})
+      if (sc.contains(key)) j[key] = sc[key];
   }
   if (ro.enabled) {
     const double front = deposit.front;

@@ -1,0 +1,22 @@
+// `shoal analyze OUTPUT_DIR`: coarse-grains every saved particle frame of a run (their
+// contact stress moments included) into OUTPUT_DIR/analysis/: cg_*.h5 + cg.xmf, cg_probes.csv
+// at the scene's probes, rheology_samples.csv (the flowing bins of every frame: I, I_v, K,
+// mu, phi, ...) and rheology_fit.json (mu(I) for a dry run, mu(I_v) and mu(K) for a wet one).
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace shoal::sim {
+
+struct AnalyzeOptions {
+  std::string out_dir;         // default OUTPUT_DIR/analysis
+  std::string bin;             // cubic bin size ("4 d" or metres); default the scene's [coarse_grain] or 4 d
+  double flowing_fraction = 0.1;  // rheology samples: bins whose deviatoric rate is at least this x the frame's largest
+  double alpha = 1.232;
+};
+
+nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOptions& options);
+
+}  // namespace shoal::sim

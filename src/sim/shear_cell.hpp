@@ -1,0 +1,46 @@
+// Plane shear cell ([shear_cell] in the scene): the bottom wall's grains are fixed, the top
+// wall's grains form a rigid plate held at a pressure P by a servo and driven along the flow
+// axis at U = I H sqrt(P/rho_s)/d (or U = I_v H P/mu_f). After a compression stage the plate
+// moves; from the steady shear strain on, the sheared core (slabs away from both walls) is
+// coarse-grained at every log row and averaged: inertial/viscous number, friction tau/P,
+// packing fraction; the walls give a second friction, F_flow/F_gradient on the plate.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "analysis/coarse_grain.hpp"
+#include "core/scene.hpp"
+#include "dem/dem_system.hpp"
+#include "io/checkpoint.hpp"
+
+namespace shoal::sim {
+
+template <class ExecSpace>
+class ShearCell {
+ public:
+  /// Assigns the wall groups (not on a restart: the checkpoint holds them).
+  ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, bool restart);
+  /// Before each step: starts the drive once the compression stage is over.
+  void before_step(dem::DemSystem<ExecSpace>& dem);
+  /// At log rows: strain, and the core averages once steady.
+  void sample(dem::DemSystem<ExecSpace>& dem);
+  nlohmann::json summary() const;
+  void save(io::Checkpoint& c) const;
+  void restore(const io::Checkpoint& c);
+
+ private:
+  /// Gap between the walls: mean plate-grain minus mean fixed-grain coordinate [m]; sets the
+  /// lower and upper edges of the sheared core.
+  double gap(dem::DemSystem<ExecSpace>& dem, double& bottom_top, double& plate_bottom);
+  core::ShearCellSpec spec_;
+  double density_ = 0, viscosity_ = 0, mean_diameter_ = 0, area_ = 0;
+  analysis::CoarseGrainer<ExecSpace> grainer_;
+  bool driving_ = false;
+  double speed_ = 0, drive_start_ = 0, gap_at_start_ = 0, strain_ = 0, last_time_ = 0;
+  std::array<std::size_t, 2> wall_grains_{};
+  // Steady-state sums.
+  double n_ = 0, sum_i_ = 0, sum_iv_ = 0, sum_mu_ = 0, sum_phi_ = 0, sum_p_ = 0, sum_mu_wall_ = 0, sum_rate_ = 0;
+  double sum_mu2_ = 0, sum_i2_ = 0, sum_plane_ = 0;
+};
+
+}  // namespace shoal::sim

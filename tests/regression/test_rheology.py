@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Coarse-graining and rheology end to end (issue 8).
+
+    /usr/bin/python3 tests/regression/test_rheology.py PATH/TO/shoal SOURCE_DIR
+
+* A short dry shear cell (cases/rheology/shear_cell_dry.toml at I = 0.03): the steady
+  shear-plane friction sigma_xy/sigma_yy of the coarse-grained core equals the top plate's
+  F_x/F_y (momentum balance: the shear and normal stresses are uniform across the gap)
+  within 10%; the core pressure is the imposed one within 15%; the measured inertial number
+  is near the imposed one; mu and phi lie in the published range for mu_p = 0.5 spheres.
+* `shoal analyze` on that folder recomputes the run's own cg_*.h5 fields from the saved
+  particle frames (same bins) to round-off, and writes rheology_samples.csv and fits.
+* `shoal fit` recovers mu(I) parameters from exact synthetic data.
+* Scene errors: [coarse_grain] with both bins and bin; a shear cell without periodic axes.
+"""
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import h5py
+import numpy as np
+
+SHOAL, SOURCE = sys.argv[1], sys.argv[2]
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        failures.append(what)
+
+
+def run(*args, timeout=900):
+    return subprocess.run([SHOAL, *args], capture_output=True, text=True, timeout=timeout)
+
+
+tmp = tempfile.mkdtemp(prefix="shoal_rheology_")
+scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_dry.toml")
+out = os.path.join(tmp, "shear")
+# I = 0.03: gamma_dot = 19 1/s; compression 0.1 s, then a strain of about 1.7.
+p = run("run", scene, "-o", out, "-q", "--set", "shear_cell.inertial_number=0.03", "--set", "time.t_end=0.19",
+        "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=0.045", "--set", "coarse_grain.interval=0.045",
+        "--set", "output.log_interval=0.001")
+check(p.returncode == 0, "shear cell runs (exit %d) %s" % (p.returncode, p.stderr[-400:]))
+s = json.load(open(os.path.join(out, "summary.json")))
+sc = s.get("shear_cell", {})
+for key in ("inertial_number", "friction_mu", "packing_fraction"):
+    check(key in s, "summary.json has top-level %s" % key)
+print("[measured] shear cell I = %.4f (imposed 0.03), mu = tau/P %.3f, sigma_xy/sigma_yy %.3f, plate %.3f, "
+      "phi %.3f, core P %.0f Pa, strain %.2f, %d samples" % (
+          sc.get("inertial_number", 0), sc.get("friction_mu", 0), sc.get("friction_shear_plane", 0),
+          sc.get("friction_mu_wall", 0), sc.get("packing_fraction", 0), sc.get("core_pressure_Pa", 0),
+          sc.get("shear_strain", 0), sc.get("steady_samples", 0)))
+check(sc.get("steady_samples", 0) >= 20, "enough steady samples")
+check(abs(sc.get("friction_shear_plane", 0) / max(sc.get("friction_mu_wall", 1e-9), 1e-9) - 1) < 0.10,
+      "core sigma_xy/sigma_yy equals the plate's F_x/F_y within 10%")
+check(abs(sc.get("core_pressure_Pa", 0) / 1000.0 - 1) < 0.15, "core pressure is the imposed 1 kPa within 15%")
+check(0.3 * 0.03 < sc.get("inertial_number", 0) < 3 * 0.03, "measured I within a factor 3 of the imposed one")
+check(0.25 < sc.get("friction_mu", 0) < 0.6, "mu = tau/P in 0.25-0.6 (mu_p = 0.5 spheres)")
+check(0.54 < sc.get("packing_fraction", 0) < 0.63, "packing fraction of a sheared dense core")
+cg_frames = sorted(f for f in os.listdir(out) if f.startswith("cg_") and f.endswith(".h5"))
+check(len(cg_frames) >= 3 and os.path.exists(os.path.join(out, "cg.xmf")), "cg_*.h5 and cg.xmf written")
+with h5py.File(os.path.join(out, cg_frames[-1])) as g:
+    vx = np.array(g["velocity_x"]).ravel()
+    check("friction" in g and "inertial_number" in g and "stress_xy" in g, "cg frame holds the rheology fields")
+finite = vx[np.isfinite(vx)]
+check(finite.size > 5 and finite[-1] > finite[0] + 0.05, "velocity rises from the fixed wall to the plate")
+
+# shoal analyze: the same bins from the saved particle frames -> the run's own fields.
+p = run("analyze", out)
+check(p.returncode == 0, "shoal analyze succeeds (exit %d) %s" % (p.returncode, p.stderr[-300:]))
+ana = os.path.join(out, "analysis")
+ana_frames = sorted(f for f in os.listdir(ana) if f.startswith("cg_") and f.endswith(".h5"))
+check(len(ana_frames) == len([f for f in os.listdir(out) if f.startswith("particles_")]),
+      "one analysis frame per particle frame")
+with h5py.File(os.path.join(out, cg_frames[-1])) as a, h5py.File(os.path.join(ana, ana_frames[-1])) as b:
+    worst = 0.0
+    for name in ("packing_fraction", "stress_yy", "stress_xy", "L_xy", "friction"):
+        x, y = np.array(a[name]).ravel(), np.array(b[name]).ravel()
+        m = np.isfinite(x) & np.isfinite(y)
+        check(np.array_equal(np.isfinite(x), np.isfinite(y)), "analyze blanks the same bins (%s)" % name)
+        scale = max(np.abs(x[m]).max(), 1e-300)
+        worst = max(worst, np.abs(x[m] - y[m]).max() / scale)
+    print("[measured] analyze vs in-run coarse-graining: largest relative difference %.2e" % worst)
+    check(worst < 1e-9, "analyze recomputes the in-run fields to round-off")
+fit = json.load(open(os.path.join(ana, "rheology_fit.json")))
+check("mu_i" in fit["fits"] and fit["rheology_samples"] > 0, "rheology_fit.json holds a mu(I) fit of flowing bins")
+rows = list(csv.DictReader(open(os.path.join(ana, "rheology_samples.csv"))))
+check(len(rows) == fit["rheology_samples"], "rheology_samples.csv lists every sample")
+
+# shoal fit on exact synthetic mu(I) data.
+synthetic = os.path.join(tmp, "mu_i.csv")
+with open(synthetic, "w") as f:
+    f.write("inertial_number,friction\n")
+    for k in range(25):
+        I = 10 ** (-3 + 3 * k / 24)
+        f.write("%.12g,%.12g\n" % (I, 0.383 + (0.643 - 0.383) / (1 + 0.279 / I)))
+p = run("fit", synthetic, "--law", "mu_i")
+check(p.returncode == 0, "shoal fit succeeds")
+j = json.loads(p.stdout)
+check(abs(j["mu_s"] - 0.383) < 1e-6 and abs(j["mu_2"] - 0.643) < 1e-6 and abs(j["I_0"] - 0.279) < 1e-6,
+      "shoal fit recovers exact mu(I) parameters (%.6f %.6f %.6f)" % (j["mu_s"], j["mu_2"], j["I_0"]))
+
+# Scene errors.
+text = open(scene).read()
+bad = os.path.join(tmp, "bad.toml")
+open(bad, "w").write(text.replace('bins = [1, 30, 1]', 'bins = [1, 30, 1]\nbin = "4 d"'))
+p = run("check", bad)
+check(p.returncode == 2 and "bins" in p.stderr, "[coarse_grain] with both bins and bin is refused")
+open(bad, "w").write(text.replace("periodic = [true, false, true]", "periodic = [false, false, true]"))
+p = run("check", bad)
+check(p.returncode == 2 and "periodic" in p.stderr, "a shear cell without a periodic flow axis is refused")
+
+if failures:
+    print("%d check(s) failed" % len(failures))
+    sys.exit(1)
+print("all rheology checks passed")

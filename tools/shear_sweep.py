@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""mu(I) sweep of the dry shear cell (issue 8).
+
+Runs cases/rheology/shear_cell_dry.toml at imposed inertial numbers, each for a shear strain
+of `--strain` after the compression stage, collects the steady-state inertial_number,
+friction_mu (tau/P), friction_shear_plane (sigma_xy/sigma_yy), friction_mu_wall and
+packing_fraction from each summary.json into OUT/shear_sweep.csv, fits
+mu(I) = mu_s + (mu_2 - mu_s)/(1 + I_0/I) with `shoal fit` (to both friction definitions) and
+writes OUT/mu_I_fit.json and (with matplotlib) docs/figures/shear_cell_mu_I.png.
+
+  python3 tools/shear_sweep.py --out results/shear_sweep [--inertial 0.003,0.01,0.03,0.1,0.3]
+"""
+import argparse, csv, json, math, os, subprocess, sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=os.path.join(ROOT, "results", "shear_sweep"))
+    ap.add_argument("--shoal", default=os.path.join(ROOT, "build", "shoal"))
+    ap.add_argument("--scene", default=os.path.join(ROOT, "cases", "rheology", "shear_cell_dry.toml"))
+    ap.add_argument("--inertial", default="0.003,0.01,0.03,0.1,0.3")
+    ap.add_argument("--strain", type=float, default=3.0, help="shear strain per run (averages from strain 1)")
+    ap.add_argument("--threads", default="2")
+    ap.add_argument("--figure", default=os.path.join(ROOT, "docs", "figures", "shear_cell_mu_I.png"))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    rows = []
+    pressure, density, diameter, gap, compress = 1000.0, 2500.0, 1e-3, 0.0176, 0.1
+    for I in [float(s) for s in args.inertial.split(",")]:
+        rate = I * math.sqrt(pressure / density) / diameter
+        t_end = compress + args.strain / rate
+        run_dir = os.path.join(args.out, "I_%g" % I)
+        # The contact time at the grains' relative speeds: faster shear, shorter contacts.
+        impact = max(0.5, 2.0 * rate * diameter)
+        cmd = [args.shoal, "run", args.scene, "-o", run_dir, "-q", "--threads", args.threads,
+               "--set", "shear_cell.inertial_number=%g" % I, "--set", "time.t_end=%g" % t_end,
+               "--set", "time.impact_velocity=%g" % impact,
+               "--set", "output.log_interval=%g" % (t_end / 400), "--set", "output.interval=%g" % (t_end / 6),
+               "--set", "coarse_grain.interval=%g" % (t_end / 6)]
+        print("[shear_sweep] I = %g: t_end = %.3g s" % (I, t_end), flush=True)
+        subprocess.run(cmd, check=True)
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            s = json.load(f)
+        sc = s["shear_cell"]
+        rows.append({"imposed_inertial_number": I, "inertial_number": sc["inertial_number"],
+                     "inertial_number_std": sc["inertial_number_std"], "friction": sc["friction_mu"],
+                     "friction_std": sc["friction_mu_std"], "friction_shear_plane": sc["friction_shear_plane"],
+                     "friction_mu_wall": sc["friction_mu_wall"], "packing_fraction": sc["packing_fraction"],
+                     "core_pressure_Pa": sc["core_pressure_Pa"], "shear_strain": sc["shear_strain"],
+                     "wall_time_s": s["wall_time_s"]})
+    table = os.path.join(args.out, "shear_sweep.csv")
+    with open(table, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    # Fits: tau/P (friction) and sigma_xy/sigma_yy (the usual mu of plane-shear studies).
+    fits = {}
+    for label, column in (("tau_over_P", "friction"), ("shear_plane", "friction_shear_plane")):
+        tmp = os.path.join(args.out, "fit_%s.csv" % label)
+        with open(tmp, "w") as f:
+            f.write("inertial_number,friction\n")
+            for r in rows:
+                f.write("%.10g,%.10g\n" % (r["inertial_number"], r[column]))
+        out = subprocess.run([args.shoal, "fit", tmp, "--law", "mu_i"], capture_output=True, text=True)
+        fits[label] = json.loads(out.stdout) if out.stdout.strip() else {"error": out.stderr}
+    result = {"scene": os.path.relpath(args.scene, ROOT), "runs": rows, "fits": fits,
+              "command": "python3 tools/shear_sweep.py --inertial %s --strain %g" % (args.inertial, args.strain)}
+    with open(os.path.join(args.out, "mu_I_fit.json"), "w") as f:
+        json.dump(result, f, indent=2)
+    print(json.dumps(fits, indent=2))
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import numpy as np
+    except ImportError:
+        print("[shear_sweep] no matplotlib: figure skipped")
+        return
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
+    I = np.array([r["inertial_number"] for r in rows])
+    grid = np.logspace(math.log10(I.min() / 2), math.log10(max(I.max() * 2, 0.5)), 100)
+    for label, column, marker in (("tau/P", "friction", "o"), ("sigma_xy/sigma_yy", "friction_shear_plane", "s")):
+        ax[0].plot(I, [r[column] for r in rows], marker, label="shoal " + label)
+        fit = fits["tau_over_P" if column == "friction" else "shear_plane"]
+        if "mu_s" in fit:
+            ax[0].plot(grid, fit["mu_s"] + (fit["mu_2"] - fit["mu_s"]) / (1 + fit["I_0"] / grid), "-",
+                       label="fit: mu_s %.3f, mu_2 %.3f, I_0 %.3f" % (fit["mu_s"], fit["mu_2"], fit["I_0"]))
+    ax[0].plot(I, [r["friction_mu_wall"] for r in rows], "x", label="plate F_x/F_y")
+    ax[0].plot(grid, 0.383 + (0.643 - 0.383) / (1 + 0.279 / grid), "k--", lw=0.8, label="Jop et al. 2006 (glass beads)")
+    ax[0].set_xscale("log"); ax[0].set_xlabel("I"); ax[0].set_ylabel("mu"); ax[0].legend(fontsize=7)
+    ax[1].plot(I, [r["packing_fraction"] for r in rows], "o")
+    ax[1].set_xscale("log"); ax[1].set_xlabel("I"); ax[1].set_ylabel("packing fraction (core)")
+    fig.suptitle("Dry shear cell (cases/rheology/shear_cell_dry.toml), mu_p = 0.5, P = 1 kPa", fontsize=9)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(args.figure), exist_ok=True)
+    fig.savefig(args.figure, dpi=120)
+    print("[shear_sweep] figure", args.figure)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
