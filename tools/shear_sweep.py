@@ -23,6 +23,7 @@ def main():
     ap.add_argument("--inertial", default="0.003,0.01,0.03,0.1,0.3")
     ap.add_argument("--strain", type=float, default=3.0, help="shear strain per run (averages from strain 1)")
     ap.add_argument("--threads", default="2")
+    ap.add_argument("--rerun", action="store_true", help="rerun even where a finished run of the same length exists")
     ap.add_argument("--figure", default=os.path.join(ROOT, "docs", "figures", "shear_cell_mu_I.png"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
@@ -30,25 +31,36 @@ def main():
     pressure, density, diameter, gap, compress = 1000.0, 2500.0, 1e-3, 0.0176, 0.1
     for I in [float(s) for s in args.inertial.split(",")]:
         rate = I * math.sqrt(pressure / density) / diameter
-        t_end = compress + args.strain / rate
+        # An impulsive start: the layer needs a strain of about phi I^2 (H/d)^2 / (2 mu) to take up the
+        # plate's momentum (rho phi H U / 2 per area at a shear stress mu P); averages start well after.
+        accel = 0.6 * I * I * (gap / diameter) ** 2 / (2 * 0.4)
+        strain = args.strain + 4 * accel
+        steady = 1.0 + 3 * accel
+        t_end = compress + strain / rate
         run_dir = os.path.join(args.out, "I_%g" % I)
         # The contact time at the grains' relative speeds: faster shear, shorter contacts.
         impact = max(0.5, 2.0 * rate * diameter)
         cmd = [args.shoal, "run", args.scene, "-o", run_dir, "-q", "--threads", args.threads,
                "--set", "shear_cell.inertial_number=%g" % I, "--set", "time.t_end=%g" % t_end,
-               "--set", "time.impact_velocity=%g" % impact,
+               "--set", "time.impact_velocity=%g" % impact, "--set", "shear_cell.steady_strain=%g" % steady,
                "--set", "output.log_interval=%g" % (t_end / 400), "--set", "output.interval=%g" % (t_end / 6),
                "--set", "coarse_grain.interval=%g" % (t_end / 6)]
-        print("[shear_sweep] I = %g: t_end = %.3g s" % (I, t_end), flush=True)
-        subprocess.run(cmd, check=True)
-        with open(os.path.join(run_dir, "summary.json")) as f:
-            s = json.load(f)
+        summary = os.path.join(run_dir, "summary.json")
+        s = json.load(open(summary)) if os.path.exists(summary) else {}
+        # Reused when a finished run of (within 2%) this length is there (--rerun: always run).
+        if abs(s.get("simulated_time_s", -1) - t_end) > 0.02 * t_end or args.rerun:
+            print("[shear_sweep] I = %g: t_end = %.3g s, averages from strain %.2f" % (I, t_end, steady), flush=True)
+            subprocess.run(cmd, check=True)
+            with open(summary) as f:
+                s = json.load(f)
+        else:
+            print("[shear_sweep] I = %g: reusing %s" % (I, summary), flush=True)
         sc = s["shear_cell"]
         rows.append({"imposed_inertial_number": I, "inertial_number": sc["inertial_number"],
                      "inertial_number_std": sc["inertial_number_std"], "friction": sc["friction_mu"],
                      "friction_std": sc["friction_mu_std"], "friction_shear_plane": sc["friction_shear_plane"],
                      "friction_mu_wall": sc["friction_mu_wall"], "packing_fraction": sc["packing_fraction"],
-                     "core_pressure_Pa": sc["core_pressure_Pa"], "shear_strain": sc["shear_strain"],
+                     "core_pressure_Pa": sc["core_pressure_Pa"], "shear_strain": sc["shear_strain"], "steady_from_strain": steady,
                      "wall_time_s": s["wall_time_s"]})
     table = os.path.join(args.out, "shear_sweep.csv")
     with open(table, "w", newline="") as f:

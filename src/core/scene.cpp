@@ -404,6 +404,27 @@ Scene build(SceneReader& reader, const std::string& file) {
                   "[coarse_grain]");
     sc.probes.push_back(pr);
   }
+  // [permeability] (optional): names two probes of a fixed-bed CFD-DEM scene
+  if (root.has("permeability")) {
+    Section pm = root.table("permeability");
+    PermeabilitySpec& k = sc.permeability;
+    k.enabled = true;
+    k.lower = pm.string("lower", std::nullopt);
+    k.upper = pm.string("upper", std::nullopt);
+    k.axis = pm.has("axis") ? axis_index(pm, "axis") : 1;
+    auto known = [&](const std::string& name) {
+      for (const auto& p : sc.probes)
+        if (p.name == name) return true;
+      return false;
+    };
+    if (!known(k.lower)) pm.fail("lower", "no [[probe]] is named '" + k.lower + "'");
+    if (!known(k.upper)) pm.fail("upper", "no [[probe]] is named '" + k.upper + "'");
+    if (!sc.coupling.enabled || !sc.particles.fixed)
+      pm.fail("", "[permeability] measures a fixed bed: it needs [fluid] and particles.fixed = true");
+    const auto& inflow = sc.fluid.faces[std::size_t(2 * k.axis)];
+    if (inflow.kind != "inflow" || !(inflow.velocity[std::size_t(k.axis)] > 0))
+      pm.fail("axis", "the flow axis' low face must be an inflow with a positive velocity along it");
+  }
   if (!sc.has_particles) {
     Section time = root.table("time");
     sc.time.t_end = time.real("t_end", std::nullopt, Range::positive());

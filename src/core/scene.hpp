@@ -179,6 +179,14 @@ struct ShearCellSpec {
   double plate_mass_factor = 1.0;  // servo mass / mass of the top wall's grains
 };
 
+/// [permeability]: Darcy permeability of a fixed bed from the excess-pressure difference between
+/// two [[probe]]s along the flow axis and the inflow face's (superficial) velocity.
+struct PermeabilitySpec {
+  bool enabled = false;
+  std::string lower, upper;  // probe names, lower upstream
+  int axis = 1;
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -208,6 +216,7 @@ struct Scene {
   std::vector<ProbeSpec> probes;
   CoarseGrainSpec coarse_grain;
   ShearCellSpec shear_cell;
+  PermeabilitySpec permeability;
   bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 

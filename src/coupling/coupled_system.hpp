@@ -79,6 +79,7 @@ class CoupledSystem {
   Fluid& fluid() { return *fluid_; }
   const Fluid& fluid() const { return *fluid_; }
   Coupler<ExecSpace>& coupler() { return *coupler_; }
+  const Coupler<ExecSpace>& coupler() const { return *coupler_; }
   dem::DemSystem<ExecSpace>& dem() { return dem_; }
   const CouplingStats& stats() const { return stats_; }
   /// Total momentum of the fluid, sum rho eps u V over faces [kg m/s].

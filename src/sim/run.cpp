@@ -20,6 +20,7 @@
 #include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/xdmf.hpp"
+#include "kernels/drag/drag_laws.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "shoal/version.hpp"
 #include "sim/cg_output.hpp"
@@ -138,6 +139,46 @@ nlohmann::json preparation_json(const dem::HostParticles& h, const core::Scene& 
   char name[64];
   std::snprintf(name, sizeof name, "particles_%06d.h5", frames - 1);
   j["packing_file"] = frames > 0 ? name : "";
+  return j;
+}
+
+/// Darcy permeability of a fixed bed: k = mu_f U dx / (p'_lower - p'_upper), U the inflow's
+/// superficial velocity, beside Kozeny-Carman and the drag law's own prediction.
+nlohmann::json permeability_json(const core::Scene& scene, const coupling::CoupledSystem<ExecSpace>& coupled,
+                                 const dem::HostParticles& grains) {
+  const auto& pm = scene.permeability;
+  std::array<double, 3> lo{}, hi{};
+  for (const auto& p : scene.probes) {
+    if (p.name == pm.lower) lo = p.position;
+    if (p.name == pm.upper) hi = p.position;
+  }
+  const auto s = coupled.sample({lo, hi});
+  const auto a = std::size_t(pm.axis);
+  const double U = scene.fluid.faces[2 * a].velocity[a];
+  const double mu = scene.fluid.viscosity, rho = scene.fluid.density;
+  const double dx = hi[a] - lo[a];
+  const double dp = s[0].excess_pressure - s[1].excess_pressure;
+  const double gradient = dp / dx;
+  const double n = 0.5 * (s[0].fluid_fraction + s[1].fluid_fraction);
+  double d = 0;
+  for (double r : grains.radius) d += 2 * r / double(std::max<std::size_t>(grains.size(), 1));
+  const double k = mu * U / gradient;
+  const double k_kc = d * d * n * n * n / (180 * (1 - n) * (1 - n));
+  const double k_law = mu * U / drag::bed_pressure_gradient(coupled.coupler().settings().law, n, U, d, rho, mu);
+  nlohmann::json j;
+  j["permeability_m2"] = k;
+  j["porosity"] = n;
+  j["superficial_velocity_m_per_s"] = U;
+  j["pressure_gradient_Pa_per_m"] = gradient;
+  j["reynolds_number"] = rho * U * d / mu;
+  j["mean_diameter_m"] = d;
+  j["permeability_kozeny_carman_m2"] = k_kc;
+  j["permeability_drag_law_m2"] = k_law;
+  j["drag_law"] = scene.coupling.drag_law;
+  j["definition"] =
+      "k = mu_f U dx / (p'_lower - p'_upper) between the probes (U the superficial inflow velocity); porosity = "
+      "mean fluid fraction at the probes; Kozeny-Carman d^2 n^3/(180 (1-n)^2); drag law: mu_f U / "
+      "((1-n) DgA(n, U/n) U / n^2)";
   return j;
 }
 
@@ -539,6 +580,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["cells_clamped_at_min_fluid_fraction"] = coupled->coupler().clamped_cells();
     j["fluid_kinetic_energy_J"] = fluid->kinetic_energy();
     if (!probes.empty()) j["probes"] = probes.summary();
+    if (scene.permeability.enabled) j["permeability"] = permeability_json(scene, *coupled, system.to_host());
     if (!scene.particles.fixed) {
       const auto& lub = coupled->lubrication();
       j["lubrication"] = {
@@ -560,6 +602,11 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["shear_cell"] = sc;
     for (const char* key : {"inertial_number", "viscous_number", "friction_mu", "packing_fraction"})
       if (sc.contains(key)) j[key] = sc[key];
+  }
+  if (j.contains("permeability")) {
+    const nlohmann::json pj = j["permeability"];
+    j["permeability_m2"] = pj["permeability_m2"];
+    j["porosity"] = pj["porosity"];
   }
   if (ro.enabled) {
     const double front = deposit.front;
