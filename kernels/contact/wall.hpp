@@ -15,13 +15,15 @@ struct Wall {
   double open_time = 1e300;  ///< gate: removed or set moving at this time
   int open_mode = 0;         ///< 0: removed, 1: moves with open_velocity
   double open_velocity[3] = {0, 0, 0};
+  double drift[3] = {0, 0, 0};  ///< velocity of a servo-controlled wall (its position is moved by the host)
   PairLaw law;
 
   KOKKOS_INLINE_FUNCTION bool active(double time) const { return !(open_mode == 0 && time >= open_time); }
 
   KOKKOS_INLINE_FUNCTION Vec3 velocity(double time) const {
-    if (open_mode == 1 && time >= open_time) return {open_velocity[0], open_velocity[1], open_velocity[2]};
-    return {};
+    if (open_mode == 1 && time >= open_time)
+      return {open_velocity[0] + drift[0], open_velocity[1] + drift[1], open_velocity[2] + drift[2]};
+    return {drift[0], drift[1], drift[2]};
   }
 
   /// Overlap with a sphere (centre c, radius r): returns delta > 0 on contact and

@@ -404,6 +404,22 @@ Scene build(SceneReader& reader, const std::string& file) {
                   "[coarse_grain]");
     sc.probes.push_back(pr);
   }
+  // [triaxial] (optional)
+  if (sc.has_particles && root.has("triaxial")) {
+    Section tx = root.table("triaxial");
+    TriaxialSpec& t = sc.triaxial;
+    t.enabled = true;
+    t.axis = tx.has("axis") ? axis_index(tx, "axis") : 1;
+    for (int a = 0; a < 3; ++a)
+      if (sc.periodic[std::size_t(a)]) tx.fail("", "a triaxial specimen needs walls on every side (no periodic axis)");
+    if (!sc.domain_walls) tx.fail("", "a triaxial specimen needs the domain walls (domain.walls = true)");
+    t.stresses = tx.reals("stresses", Range::positive());
+    t.stage_time = tx.real("stage_time", std::nullopt, Range::positive());
+    t.servo_rate = tx.real("servo_rate", 5.0, Range::positive());
+    t.shear_rate = tx.real("shear_rate", 0.0, Range::non_negative());
+    t.shear_strain = tx.real("shear_strain", 0.05, Range::left_open(0, 0.5));
+    t.shear_confinement = tx.real("shear_confinement", t.stresses.back(), Range::positive());
+  }
   // [permeability] (optional): names two probes of a fixed-bed CFD-DEM scene
   if (root.has("permeability")) {
     Section pm = root.table("permeability");

@@ -187,6 +187,21 @@ struct PermeabilitySpec {
   int axis = 1;
 };
 
+/// [triaxial]: a specimen between the six domain walls; the three walls on the high sides are
+/// servo-controlled. Isotropic stages hold each mean stress in turn (loading, then unloading);
+/// a drained shear stage then moves the axial wall at a constant strain rate at constant
+/// lateral stress (poromechanics: the compressibility E and dilation strength beta).
+struct TriaxialSpec {
+  bool enabled = false;
+  int axis = 1;                       // axial (loading) axis
+  std::vector<double> stresses;       // [Pa] isotropic stages; the first loads, the others unload
+  double stage_time = 0;              // [s] per isotropic stage
+  double servo_rate = 5;              // [1/s] wall speed = rate x length x relative stress error (capped at 1)
+  double shear_rate = 0;              // [1/s] axial strain rate of the shear stage (0: none)
+  double shear_strain = 0.05;         // axial strain of the shear stage
+  double shear_confinement = 0;       // [Pa] lateral stress while shearing (default: the last stage's)
+};
+
 struct OutputSpec {
   double interval = 0;      // between particle frames [s] (0: first and last only)
   double log_interval = 0;  // between timeseries rows [s]
@@ -217,6 +232,7 @@ struct Scene {
   CoarseGrainSpec coarse_grain;
   ShearCellSpec shear_cell;
   PermeabilitySpec permeability;
+  TriaxialSpec triaxial;
   bool has_particles = true;  // false: a fluid-only scene
   std::string resolved_toml;  // scene.resolved.toml content
 

@@ -245,6 +245,23 @@ std::array<double, 3> Section::vec3(const std::string& key,
   return out;
 }
 
+std::vector<double> Section::reals(const std::string& key, Range range) {
+  mark(key);
+  const toml::node* n = node(key);
+  if (!n) fail(key, "missing required array of numbers" + typo_hint(key));
+  auto a = n->as_array();
+  if (!a || a->empty()) fail(key, "expected a non-empty array of numbers, got " + describe_node(*n));
+  std::vector<double> out;
+  for (std::size_t c = 0; c < a->size(); ++c) {
+    const std::optional<double> x = as_number(*a->get(c));
+    if (!x) fail(key, "element " + std::to_string(c) + ": expected a number, got " + describe_node(*a->get(c)));
+    if (!std::isfinite(*x) || !range.contains(*x))
+      fail(key, "element " + std::to_string(c) + ": expected " + range.describe() + ", got " + format_number(*x));
+    out.push_back(*x);
+  }
+  return out;
+}
+
 std::array<bool, 3> Section::bool3(const std::string& key, std::array<bool, 3> fallback) {
   mark(key);
   const toml::node* n = node(key);

@@ -61,6 +61,8 @@ class Section {
   std::array<double, 3> vec3(const std::string& key, std::optional<std::array<double, 3>> fallback,
                              bool is_length = false, Range range = Range::any());
   std::array<bool, 3> bool3(const std::string& key, std::array<bool, 3> fallback);
+  /// A required non-empty array of numbers, each in `range`.
+  std::vector<double> reals(const std::string& key, Range range = Range::any());
 
   /// The sub-table `key`, created empty when absent so that its defaults are recorded.
   Section table(const std::string& key);

@@ -807,6 +807,11 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   c.reals["dem.wall_force"] = io::flat_reals(wall_force_);
   c.reals["dem.wall_history"] = io::flat_reals(wall_history_);
   c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
+  {
+    std::vector<double> walls;
+    for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
+    c.reals["dem.wall_positions"] = walls;
+  }
   if (grouped_) {
     c.ints["dem.group"] = io::flat_ints(group_);
     c.reals["dem.plate"] = {plate_.velocity[0], plate_.velocity[1], plate_.velocity[2], plate_.position,
@@ -885,6 +890,11 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   };
   restore_rows(wall_history_, "dem.wall_history", false);
   restore_rows(wall_mask_, "dem.wall_mask", true);
+  if (c.has("dem.wall_positions")) {
+    const auto& wp = c.array("dem.wall_positions");
+    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
+      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
+  }
   if (c.has("dem.group")) {
     group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", particles_.n);
     restore_rows(group_, "dem.group", true);
@@ -1056,6 +1066,26 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> DemSystem<ExecSpace>
         });
       });
   return s;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::move_wall(int k, double position, double velocity) {
+  auto& w = host_walls_.at(std::size_t(k));
+  w.position = position;
+  for (double& d : w.drift) d = 0;
+  w.drift[w.axis] = velocity;
+  auto one = Kokkos::subview(walls_, k);
+  auto h = Kokkos::create_mirror_view(one);
+  h() = w;
+  Kokkos::deep_copy(space_, one, h);
+}
+
+template <class ExecSpace>
+std::vector<std::array<double, 3>> DemSystem<ExecSpace>::wall_forces() {
+  auto hf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), wall_force_);
+  std::vector<std::array<double, 3>> out(hf.extent(0));
+  for (std::size_t k = 0; k < hf.extent(0); ++k) out[k] = {hf(k, 0), hf(k, 1), hf(k, 2)};
+  return out;
 }
 
 template <class ExecSpace>

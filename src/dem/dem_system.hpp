@@ -140,6 +140,13 @@ class DemSystem {
   bool half_list() const { return list_.half; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
+  /// Servo-controlled walls: wall k's position and velocity along its axis (the contact law
+  /// sees the velocity; the position is the caller's to integrate). A few bytes to the device.
+  void move_wall(int k, double position, double velocity);
+  double wall_position(int k) const { return host_walls_[std::size_t(k)].position; }
+  int wall_axis(int k) const { return host_walls_[std::size_t(k)].axis; }
+  /// Force on every wall from the last force evaluation [N] (one small copy to the host).
+  std::vector<std::array<double, 3>> wall_forces();
   const PhaseTimes& phase_times() const { return times_; }
   /// Device memory of the DEM state, neighbour list and histories, per grain.
   double bytes_per_particle() const;

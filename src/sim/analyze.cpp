@@ -117,12 +117,7 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
   std::vector<int> probe_bins;
   for (const auto& p : scene.probes) probe_bins.push_back(cg.bin_of(p.position));
   std::ofstream probes_csv(out / "cg_probes.csv");
-  probes_csv << "time_s";
-  for (const auto& p : scene.probes)
-    probes_csv << ',' << p.name << "_friction," << p.name << "_normalised_pore_pressure," << p.name
-               << "_effective_normal_stress_Pa," << p.name << "_deviatoric_strain_rate_per_s," << p.name
-               << "_packing_fraction," << p.name << "_volumetric_strain," << p.name << "_deviatoric_strain";
-  probes_csv << '\n';
+  probes_csv << cg_probe_header(scene.probes);
   std::ofstream samples(out / "rheology_samples.csv");
   samples << "time_s,x_m,y_m,z_m,inertial_number,viscous_number,K,friction,packing_fraction,pressure_Pa,"
              "deviatoric_strain_rate_per_s,normalised_pore_pressure,shear_zone\n";
@@ -171,15 +166,7 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
       dev.push_back(cg.value(b, analysis::kDeviatoricRate));
     }
     strain.add(f.time, vol, dev);
-    probes_csv << std::setprecision(10) << f.time;
-    for (std::size_t k = 0; k < probe_bins.size(); ++k) {
-      const int b = probe_bins[k];
-      probes_csv << ',' << cg.value(b, analysis::kFriction) << ',' << cg.value(b, analysis::kNormalisedPorePressure)
-                 << ',' << cg.value(b, analysis::kEffectiveNormalStress) << ','
-                 << cg.value(b, analysis::kDeviatoricRate) << ',' << cg.value(b, analysis::kPhi) << ','
-                 << strain.volumetric[k] << ',' << strain.deviatoric[k];
-    }
-    probes_csv << '\n';
+    probes_csv << cg_probe_row(f.time, cg, probe_bins, strain);
     // Rheology samples: the flowing bins.
     double max_rate = 0;
     for (int b = 0; b < cg.bin_count(); ++b)

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
+#include <sstream>
 
 #include "io/hdf5_io.hpp"
 
@@ -37,6 +38,28 @@ const std::vector<std::pair<std::string, int>>& probe_columns() {
 }
 }  // namespace
 
+std::string cg_probe_header(const std::vector<core::ProbeSpec>& probes) {
+  std::string h = "time_s";
+  for (const auto& p : probes) {
+    for (const auto& c : probe_columns()) h += "," + p.name + "_" + c.first;
+    h += "," + p.name + "_volumetric_strain," + p.name + "_deviatoric_strain";
+  }
+  return h + "\n";
+}
+
+template <class Grainer>
+std::string cg_probe_row(double time, const Grainer& cg, const std::vector<int>& bins,
+                         const analysis::StrainTracker& strain) {
+  std::ostringstream row;
+  row << std::setprecision(10) << time;
+  for (std::size_t k = 0; k < bins.size(); ++k) {
+    for (const auto& c : probe_columns()) row << ',' << cg.value(bins[k], c.second);
+    row << ',' << strain.volumetric[k] << ',' << strain.deviatoric[k];
+  }
+  row << '\n';
+  return row.str();
+}
+
 template <class ExecSpace>
 CgOutput<ExecSpace>::CgOutput(const core::Scene& scene, const std::string& out_dir, bool append)
     : scene_(scene),
@@ -48,14 +71,7 @@ CgOutput<ExecSpace>::CgOutput(const core::Scene& scene, const std::string& out_d
   if (!scene.probes.empty()) {
     csv_.open(path, append ? std::ios::app : std::ios::trunc);
     if (!csv_) throw std::runtime_error("shoal::io: cannot write " + path.string());
-    if (!append) {
-      csv_ << "time_s";
-      for (const auto& p : scene.probes) {
-        for (const auto& c : probe_columns()) csv_ << ',' << p.name << '_' << c.first;
-        csv_ << ',' << p.name << "_volumetric_strain," << p.name << "_deviatoric_strain";
-      }
-      csv_ << '\n';
-    }
+    if (!append) csv_ << cg_probe_header(scene.probes);
   }
 }
 
@@ -85,12 +101,7 @@ void CgOutput<ExecSpace>::record(dem::DemSystem<ExecSpace>& dem, const coupling:
     dev.push_back(grainer_.value(b, analysis::kDeviatoricRate));
   }
   strain_.add(dem.time(), vol, dev);
-  csv_ << std::setprecision(10) << dem.time();
-  for (std::size_t k = 0; k < probe_bins_.size(); ++k) {
-    for (const auto& c : probe_columns()) csv_ << ',' << grainer_.value(probe_bins_[k], c.second);
-    csv_ << ',' << strain_.volumetric[k] << ',' << strain_.deviatoric[k];
-  }
-  csv_ << '\n';
+  csv_ << cg_probe_row(dem.time(), grainer_, probe_bins_, strain_);
   csv_.flush();
 }
 
@@ -148,7 +159,10 @@ void CgOutput<ExecSpace>::restore(const io::Checkpoint& c) {
   if (frames_ > 0) xdmf_.write();
 }
 
-#define SHOAL_INSTANTIATE_CG_OUTPUT(SPACE) template class CgOutput<SPACE>;
+#define SHOAL_INSTANTIATE_CG_OUTPUT(SPACE)                                                                   \
+  template class CgOutput<SPACE>;                                                                          \
+  template std::string cg_probe_row(double, const analysis::CoarseGrainer<SPACE>&, const std::vector<int>&, \
+                                    const analysis::StrainTracker&);
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_CG_OUTPUT)
 
 }  // namespace shoal::sim

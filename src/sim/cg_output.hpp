@@ -22,6 +22,13 @@ namespace shoal::sim {
 /// Settings of the coarse-grainer for a scene (domain, bins, grain density, fluid viscosity).
 analysis::CgSettings cg_settings(const core::Scene& scene);
 
+/// cg_probes.csv, shared by runs and `shoal analyze`: the header for these probes, and one row
+/// (the fields of each probe's bin and its accumulated strains).
+std::string cg_probe_header(const std::vector<core::ProbeSpec>& probes);
+template <class Grainer>
+std::string cg_probe_row(double time, const Grainer& cg, const std::vector<int>& bins,
+                         const analysis::StrainTracker& strain);
+
 template <class ExecSpace>
 class CgOutput {
  public:

@@ -26,6 +26,7 @@
 #include "sim/cg_output.hpp"
 #include "sim/probes.hpp"
 #include "sim/shear_cell.hpp"
+#include "sim/triaxial.hpp"
 
 namespace shoal::sim {
 
@@ -290,7 +291,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
                        name.rfind("cg_", 0) == 0) &&
                       entry.path().extension() == ".h5";
     if (ours || name == "particles.xmf" || name == "fields.xmf" || name == "cg.xmf" || name == "summary.json" ||
-        name == "timeseries.csv" || name == "probes.csv" || name == "cg_probes.csv" || name == "checkpoint.bin")
+        name == "timeseries.csv" || name == "probes.csv" || name == "cg_probes.csv" || name == "checkpoint.bin" ||
+        name == "triaxial.csv")
       fs::remove(entry.path());
   }
   io::write_text_file_atomic((out / "scene.resolved.toml").string(), scene.resolved_toml);
@@ -321,9 +323,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (scene.coarse_grain.enabled) cg = std::make_unique<CgOutput<ExecSpace>>(scene, out.string(), restart);
   std::unique_ptr<ShearCell<ExecSpace>> shear;
   if (scene.shear_cell.enabled) shear = std::make_unique<ShearCell<ExecSpace>>(scene, system, restart);
+  std::unique_ptr<Triaxial<ExecSpace>> triaxial;
+  if (scene.triaxial.enabled)
+    triaxial = std::make_unique<Triaxial<ExecSpace>>(scene, system, (out / "triaxial.csv").string(), restart);
   if (restart) {
     if (cg) cg->restore(checkpoint);
     if (shear) shear->restore(checkpoint);
+    if (triaxial) triaxial->restore(checkpoint, system);
   }
   const double setup_s = setup_timer.seconds();
 
@@ -367,7 +373,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   // Probes: the early window opens with the first gate (or at t = 0), the late one is the run's second half.
   double first_gate = std::numeric_limits<double>::infinity();
   for (const auto& w : scene.walls) first_gate = std::min(first_gate, w.open_time);
-  ProbeLog probes(scene.probes, (out / "probes.csv").string(), std::isfinite(first_gate) ? first_gate : 0.0, 0.1,
+  // Fluid probes (a dry scene's [[probe]]s serve the coarse-graining only).
+  ProbeLog probes(coupled ? scene.probes : std::vector<core::ProbeSpec>{}, (out / "probes.csv").string(), std::isfinite(first_gate) ? first_gate : 0.0, 0.1,
                   0.5 * scene.time.t_end, restart);
   if (restart && !probes.empty()) probes.restore(checkpoint);
   auto log_row = [&]() {
@@ -453,6 +460,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     probes.save(c);
     if (cg) cg->save(c);
     if (shear) shear->save(c);
+    if (triaxial) triaxial->save(c);
     c.set_int("run.frames", frames);
     c.set_int("run.field_frames", field_frames);
     c.set_int("run.prep_phase", prep_phase);
@@ -466,6 +474,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     // The last fluid step is not cut at t_end: the fluid may end up to one step ahead of the
     // grains, and a run continued from its checkpoint goes on exactly as one never stopped.
     if (shear) shear->before_step(system);
+    if (triaxial) triaxial->before_step(system);
     if (coupled)
       coupled->step();
     else
@@ -475,6 +484,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     if (log_now) {
       last = log_row();
       if (shear) shear->sample(system);
+      if (triaxial) {
+        triaxial->log(system);
+        if (triaxial->finished()) stopped_by = "triaxial_done";
+      }
       // A blown-up run stops at once, keeping its last good frame, and says what went bad where.
       const double fluid_ke = fluid ? fluid->kinetic_energy() : 0.0;
       const char* bad = !std::isfinite(last.kinetic())  ? "grain kinetic energy"
@@ -602,6 +615,12 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["shear_cell"] = sc;
     for (const char* key : {"inertial_number", "viscous_number", "friction_mu", "packing_fraction"})
       if (sc.contains(key)) j[key] = sc[key];
+  }
+  if (triaxial) {
+    const nlohmann::json tj = triaxial->summary();
+    j["triaxial"] = tj;
+    for (const char* key : {"compressibility_E_per_Pa", "dilation_strength_beta"})
+      if (tj.contains(key)) j[key] = tj[key];
   }
   if (j.contains("permeability")) {
     const nlohmann::json pj = j["permeability"];

@@ -1,0 +1,57 @@
+// Triaxial test ([triaxial] in the scene): the specimen fills the box of the six domain
+// walls; the walls on the high side of each axis are servo-controlled (the low ones stay
+// put). Isotropic stages hold each mean stress for stage_time (the first loads the
+// specimen, the later ones unload it); the last fifth of each stage is averaged into one
+// point (p', eps_v). A drained shear stage then moves the axial wall inward at a constant
+// strain rate with the lateral walls held at the confinement, logging q = sigma_1 - sigma_3,
+// eps_v and eps_a. Results: triaxial.csv (every log row) and summary.json: the unloading
+// compressibility E = d eps_v / d p' (least squares over the unloading points) and the dilation
+// strength beta = 1 + (1/2E) d eps_v / d q (least squares over the shear stage up to half the
+// largest q), with their ranges.
+#pragma once
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/scene.hpp"
+#include "dem/dem_system.hpp"
+#include "io/checkpoint.hpp"
+
+namespace shoal::sim {
+
+template <class ExecSpace>
+class Triaxial {
+ public:
+  Triaxial(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, const std::string& csv_path, bool append);
+  /// Before each step: wall stresses from the last forces, servo velocities, wall positions.
+  void before_step(dem::DemSystem<ExecSpace>& dem);
+  /// At log rows: a triaxial.csv row.
+  void log(dem::DemSystem<ExecSpace>& dem);
+  bool finished() const { return finished_; }
+  nlohmann::json summary() const;
+  void save(io::Checkpoint& c) const;
+  void restore(const io::Checkpoint& c, dem::DemSystem<ExecSpace>& dem);
+
+ private:
+  struct Point {
+    double p = 0, q = 0, eps_v = 0, eps_a = 0, sigma1 = 0, sigma3 = 0;
+  };
+  Point measure(dem::DemSystem<ExecSpace>& dem) const;
+  core::TriaxialSpec spec_;
+  double dt_ = 0;
+  int lo_[3] = {-1, -1, -1}, hi_[3] = {-1, -1, -1};  // wall index of each face
+  double volume0_ = 0, length0_ = 0;                  // reference: end of the first stage
+  int stage_ = 0;                                     // isotropic stages, then shear (== stresses.size())
+  double stage_start_ = 0, shear_start_ = 0;
+  bool finished_ = false, reference_set_ = false;
+  std::vector<Point> stage_points_;                   // one per isotropic stage
+  std::vector<Point> shear_points_;
+  Point sum_;
+  double sum_n_ = 0;
+  std::ofstream csv_;
+};
+
+}  // namespace shoal::sim
