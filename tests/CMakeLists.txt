@@ -85,6 +85,11 @@ add_test(NAME regression.rheology
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 set_tests_properties(regression.rheology PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
+add_test(NAME regression.poromechanics
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_poromechanics.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.poromechanics PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
 add_test(NAME regression.coupling
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_coupling.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})

@@ -77,6 +77,12 @@ def main():
                 f.write("%.10g,%.10g\n" % (r["inertial_number"], r[column]))
         out = subprocess.run([args.shoal, "fit", tmp, "--law", "mu_i"], capture_output=True, text=True)
         fits[label] = json.loads(out.stdout) if out.stdout.strip() else {"error": out.stderr}
+        f = fits[label]
+        if "I_0" in f and f["I_0"] > 10 * max(r["inertial_number"] for r in rows):
+            # No saturation inside the sweep: only mu_s and the initial slope are determined.
+            f["degenerate"] = ("mu_2 and I_0 are not constrained (mu still rises linearly at the largest I); "
+                               "the initial slope (mu_2 - mu_s)/I_0 is")
+            f["slope_dmu_dI"] = (f["mu_2"] - f["mu_s"]) / f["I_0"]
     result = {"scene": os.path.relpath(args.scene, ROOT), "runs": rows, "fits": fits,
               "command": "python3 tools/shear_sweep.py --inertial %s --strain %g" % (args.inertial, args.strain)}
     with open(os.path.join(args.out, "mu_I_fit.json"), "w") as f:
@@ -97,8 +103,9 @@ def main():
         ax[0].plot(I, [r[column] for r in rows], marker, label="shoal " + label)
         fit = fits["tau_over_P" if column == "friction" else "shear_plane"]
         if "mu_s" in fit:
-            ax[0].plot(grid, fit["mu_s"] + (fit["mu_2"] - fit["mu_s"]) / (1 + fit["I_0"] / grid), "-",
-                       label="fit: mu_s %.3f, mu_2 %.3f, I_0 %.3f" % (fit["mu_s"], fit["mu_2"], fit["I_0"]))
+            text = ("fit: mu_s %.3f, slope %.2f (no saturation)" % (fit["mu_s"], fit["slope_dmu_dI"])
+                    if "degenerate" in fit else "fit: mu_s %.3f, mu_2 %.3f, I_0 %.3f" % (fit["mu_s"], fit["mu_2"], fit["I_0"]))
+            ax[0].plot(grid, fit["mu_s"] + (fit["mu_2"] - fit["mu_s"]) / (1 + fit["I_0"] / grid), "-", label=text)
     ax[0].plot(I, [r["friction_mu_wall"] for r in rows], "x", label="plate F_x/F_y")
     ax[0].plot(grid, 0.383 + (0.643 - 0.383) / (1 + 0.279 / grid), "k--", lw=0.8, label="Jop et al. 2006 (glass beads)")
     ax[0].set_xscale("log"); ax[0].set_xlabel("I"); ax[0].set_ylabel("mu"); ax[0].legend(fontsize=7)

@@ -135,6 +135,7 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
         volume0_ = 1;
         for (int a = 0; a < 3; ++a) volume0_ *= dem.wall_position(hi_[a]) - dem.wall_position(lo_[a]);
         length0_ = dem.wall_position(hi_[spec_.axis]) - dem.wall_position(lo_[spec_.axis]);
+        shear_points_.push_back(measure(dem));  // the shear's starting point (strains zero)
         if (spec_.shear_rate <= 0) finished_ = true;
       }
     }
@@ -181,13 +182,14 @@ nlohmann::json Triaxial<ExecSpace>::summary() const {
     std::vector<double> q, v;
     const double q0 = shear_points_.front().q;
     for (const auto& s : shear_points_)
-      if (s.q <= 0.5 * qmax) {
+      if (s.q <= 0.5 * qmax || q.size() < 3) {  // at least three points: a fast rise
         q.push_back(s.q - q0);
         v.push_back(s.eps_v);
       }
     const auto [dv_dq, se] = slope(q, v);
     j["shear_dEps_v_dq_per_Pa"] = dv_dq;
-    j["shear_fit_q_range_Pa"] = {q0, 0.5 * qmax};
+    j["shear_fit_q_range_Pa"] = {q0, q0 + q.back()};
+    j["shear_fit_points"] = q.size();
     j["peak_q_Pa"] = qmax;
     j["peak_friction_angle_deg"] =
         std::asin(qmax / (qmax + 2 * spec_.shear_confinement)) * 180 / M_PI;  // sin phi = (s1 - s3)/(s1 + s3)

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Poromechanics scenes end to end (issue 9).
+
+    /usr/bin/python3 tests/regression/test_poromechanics.py PATH/TO/shoal SOURCE_DIR
+
+* Permeability of a fixed bed through the [permeability] path: a uniform simple-cubic bed
+  (12 layers, periodic sides, no wall layer) held fixed: Darcy's k between the probes equals
+  the drag law's own prediction mu U / ((1-n) DgA U / n^2) within 5%, Kozeny-Carman within a
+  factor 2, and k does not depend on U in the Darcy regime (Re_p 0.01 vs 0.1, within 2%).
+  (cases/poromechanics/permeability_{dense,loose}.toml measure the column packings.)
+* Triaxial (cases/poromechanics/triaxial_unloading.toml, shortened): the servo holds every
+  isotropic stage within 2% of its target, the specimen swells monotonically as the mean
+  stress is taken off (E > 0), and the drained shear reports beta.
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+SHOAL, SOURCE = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        failures.append(what)
+
+
+def run(*args, timeout=900):
+    return subprocess.run([SHOAL, *args], capture_output=True, text=True, timeout=timeout)
+
+
+tmp = tempfile.mkdtemp(prefix="shoal_poro_")
+LATTICE_BED = """\
+[scene]
+name = "lattice_permeability"
+reference_diameter = 1e-3
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["12 d", "30 d", "12 d"]
+periodic = [true, false, true]
+gravity = [0.0, -9.81, 0.0]
+[particles]
+count = 1728
+diameter = "1 d"
+diameter_std = 0.0
+region_lo = [0.0, "3 d", 0.0]
+region_hi = ["12 d", "15 d", "12 d"]
+spacing_factor = 1.0
+jitter = 0.0
+fixed = true
+[particles.material]
+density = 2500.0
+youngs_modulus = 1.0e7
+[time]
+t_end = 0.1
+dt = 1e-3
+force_dt = true
+[output]
+interval = 0.1
+log_interval = 0.01
+progress = "never"
+[fluid]
+cells = [2, 15, 2]
+[fluid.boundary.y_lo]
+kind = "inflow"
+velocity = [0.0, VELOCITY, 0.0]
+[fluid.boundary.y_hi]
+kind = "outlet"
+[coupling]
+drag_law = "gidaspow"
+fluid_dt = 0.002
+[permeability]
+lower = "lower"
+upper = "upper"
+[[probe]]
+name = "lower"
+position = ["6 d", "6 d", "6 d"]
+[[probe]]
+name = "upper"
+position = ["6 d", "12 d", "6 d"]
+"""
+ks = {}
+for U in (1e-5, 1e-4):
+    path = os.path.join(tmp, "bed_%g.toml" % U)
+    open(path, "w").write(LATTICE_BED.replace("VELOCITY", "%g" % U))
+    out = os.path.join(tmp, "bed_%g" % U)
+    p = run("run", path, "-o", out, "-q")
+    check(p.returncode == 0, "lattice permeability run U = %g (exit %d) %s" % (U, p.returncode, p.stderr[-300:]))
+    s = json.load(open(os.path.join(out, "summary.json")))
+    k = s["permeability"]
+    ks[U] = k["permeability_m2"]
+    print("[measured] lattice bed U = %g: k = %.4e m2, drag law %.4e, Kozeny-Carman %.4e, porosity %.4f" % (
+        U, k["permeability_m2"], k["permeability_drag_law_m2"], k["permeability_kozeny_carman_m2"], k["porosity"]))
+    check(abs(k["porosity"] - (1 - 3.14159265 / 6)) < 0.01, "porosity of the simple-cubic bed (0.476)")
+    check(abs(k["permeability_m2"] / k["permeability_drag_law_m2"] - 1) < 0.05,
+          "Darcy k equals the drag law's own prediction within 5%")
+    check(0.5 < k["permeability_m2"] / k["permeability_kozeny_carman_m2"] < 2, "Kozeny-Carman within a factor 2")
+    check(s["permeability_m2"] == k["permeability_m2"] and "porosity" in s, "summary.json has permeability_m2, porosity")
+check(abs(ks[1e-5] / ks[1e-4] - 1) < 0.02, "k independent of U in the Darcy regime")
+
+# Triaxial, shortened: 1 ms stages and 0.5% axial strain.
+scene = os.path.join(SOURCE, "cases", "poromechanics", "triaxial_unloading.toml")
+packing = os.path.join(SOURCE, "results", "quick_prepare_small", "packing.h5")
+if not os.path.exists(packing):
+    # The column preparation of the collapse test is not here: make a small packing by pouring.
+    prep = os.path.join(SOURCE, "cases", "column_collapse", "quick_prepare_small.toml")
+    p = run("run", prep, "-o", os.path.join(tmp, "prep"), "-q")
+    check(p.returncode == 0, "packing preparation runs")
+    packing = os.path.join(tmp, "prep", "packing.h5")
+out = os.path.join(tmp, "triaxial")
+p = run("run", scene, "-o", out, "-q", "--set", "particles.from=\"%s\"" % packing, "--set", "triaxial.stage_time=0.0015",
+        "--set", "triaxial.shear_strain=0.004", "--set", "triaxial.stresses=[100e3, 60e3, 20e3]",
+        "--set", "output.interval=0.01", "--set", "output.log_interval=0.00005")
+check(p.returncode == 0, "triaxial runs (exit %d) %s" % (p.returncode, p.stderr[-300:]))
+s = json.load(open(os.path.join(out, "summary.json")))
+t = s.get("triaxial", {})
+check(s.get("stopped_by") == "triaxial_done", "the run ends when the shear stage is done")
+stages = t.get("isotropic_stages", [])
+check(len(stages) == 3, "three isotropic stages")
+for st, target in zip(stages, (100e3, 60e3, 20e3)):
+    check(abs(st["mean_stress_Pa"] / target - 1) < 0.02, "stage at %g Pa held within 2%% (%.0f)" % (target, st["mean_stress_Pa"]))
+ev = [st["eps_v"] for st in stages]
+check(all(b < a for a, b in zip(ev, ev[1:])), "the specimen swells as the stress is taken off (eps_v %s)" % ev)
+print("[measured] triaxial (shortened): E = %.3e 1/Pa, beta = %.3f, d eps_v/d q = %.3e 1/Pa" % (
+    s.get("compressibility_E_per_Pa", float("nan")), s.get("dilation_strength_beta", float("nan")),
+    t.get("shear_dEps_v_dq_per_Pa", float("nan"))))
+check(s.get("compressibility_E_per_Pa", 0) > 0, "E > 0")
+check("dilation_strength_beta" in s and t.get("peak_q_Pa", 0) > 0, "beta reported, q rises in the shear")
+check(os.path.exists(os.path.join(out, "triaxial.csv")), "triaxial.csv written")
+
+if failures:
+    print("%d check(s) failed" % len(failures))
+    sys.exit(1)
+print("all poromechanics checks passed")
