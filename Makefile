@@ -45,10 +45,21 @@ build: configure
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 
+# The submerged collapse of the small dense column (issue 7): prepare the packing (once),
+# remove the gate under water, plot front, deposit, pore pressure at the probes and the
+# excess-pressure / effective-stress fields (about 15 minutes on 2 cores).
 demo: build
+	@test -f results/quick_prepare_small/packing.h5 || $(BUILD_DIR)/shoal run cases/column_collapse/quick_prepare_small.toml --out results/quick_prepare_small
+	$(BUILD_DIR)/shoal run cases/column_collapse/quick_wet_dense.toml --out results/quick_wet_dense
+	@$(PYTHON) tools/plot_collapse.py results/quick_wet_dense
+	@$(PYTHON) tools/plot_pore_pressure.py results/quick_wet_dense
+	@echo "shoal demo: plots in results/quick_wet_dense/*.png; open results/quick_wet_dense/particles.xmf, fields.xmf, cg.xmf in ParaView"
+
+# The one-minute demo: 2000 grains settle in a box.
+demo-settling: build
 	$(BUILD_DIR)/shoal run $(DEMO_SCENE) --out results/demo
-	@$(PYTHON) tools/plot_timeseries.py results/demo && echo "shoal demo: plots in results/demo/*.png"
-	@echo "shoal demo: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
+	@$(PYTHON) tools/plot_timeseries.py results/demo && echo "shoal demo-settling: plots in results/demo/*.png"
+	@echo "shoal demo-settling: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
 
 # The dry column collapse on the small column (issue 4): prepare the packing, remove the
 # gate, plot front, deposit and side views (about 10 minutes on 2 cores).
