@@ -62,6 +62,15 @@ int main(int argc, char** argv) {
                       "Rheology samples: bins with a deviatoric rate of at least this fraction of the frame's largest");
   analyze->add_option("--alpha", analyze_options.alpha, "K = I_v + alpha I^2");
   analyze->add_option("--threads", threads, "Host threads");
+  analyze->add_flag("--breaching", analyze_options.breaching,
+                    "Also compare the excess pore pressure ahead of the retreating face with You et al.'s solution "
+                    "(breaching.csv; needs E, beta and k)");
+  analyze->add_option("--triaxial", analyze_options.triaxial_summary, "summary.json of a triaxial run (E, beta)");
+  analyze->add_option("--permeability", analyze_options.permeability_summary, "summary.json of a permeability run (k)");
+  analyze->add_option("--E", analyze_options.compressibility, "compressibility dε_v/dp' [1/Pa] (instead of --triaxial)");
+  analyze->add_option("--beta", analyze_options.dilation, "dilation strength (instead of --triaxial)");
+  analyze->add_option("--k", analyze_options.permeability, "permeability [m^2] (instead of --permeability)");
+  analyze->add_option("--row-height", analyze_options.row_height, "height of the examined bin row [m] (default H_i/4)");
 
   std::string fit_file, fit_law = "mu_i", fit_out;
   shoal::analysis::FitOptions fit_options;
@@ -144,6 +153,7 @@ int main(int argc, char** argv) {
       const auto j = shoal::sim::analyze_output(analyze_dir, analyze_options);
       std::cout << "shoal analyze: " << j["frames"] << " frames coarse-grained into " << j["analysis_dir"].get<std::string>()
                 << " (" << j["rheology_samples"] << " rheology samples; fits in rheology_fit.json)\n";
+      if (j.contains("breaching")) std::cout << "shoal analyze: breaching " << j["breaching"].dump() << "\n";
       return 0;
     }
     if (*info) {

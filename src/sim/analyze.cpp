@@ -8,6 +8,11 @@
 #include <iomanip>
 #include <stdexcept>
 
+#include <Eigen/Dense>
+#include <unsupported/Eigen/NonLinearOptimization>
+#include <unsupported/Eigen/NumericalDiff>
+
+#include "analysis/breaching.hpp"
 #include "analysis/coarse_grain.hpp"
 #include "analysis/rheology_fit.hpp"
 #include "core/scene.hpp"
@@ -69,6 +74,151 @@ View device_copy(const std::vector<double>& flat, std::size_t n, const char* lab
   return v;
 }
 
+/// sigma_3(x_hat) = s_inf - s0 exp(-eta x_hat) by Levenberg-Marquardt (eta through its log).
+struct Sigma3Fit {
+  using Scalar = double;
+  using InputType = Eigen::VectorXd;
+  using ValueType = Eigen::VectorXd;
+  using JacobianType = Eigen::MatrixXd;
+  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+  const std::vector<double>* x;
+  const std::vector<double>* y;
+  int inputs() const { return 3; }
+  int values() const { return int(x->size()); }
+  int operator()(const Eigen::VectorXd& q, Eigen::VectorXd& r) const {
+    for (std::size_t k = 0; k < x->size(); ++k) r(long(k)) = q(0) - q(1) * std::exp(-std::exp(q(2)) * (*x)[k]) - (*y)[k];
+    return 0;
+  }
+};
+
+template <class Row>
+nlohmann::json breaching_analysis(const core::Scene& scene, const std::vector<Row>& rows, double h, int fa, double row_y,
+                                  const AnalyzeOptions& o, const fs::path& out) {
+  nlohmann::json j;
+  auto read = [](const std::string& path, const char* key, double given) {
+    if (given > 0 || path.empty()) return given;
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("shoal analyze: cannot read " + path);
+    const auto s = nlohmann::json::parse(in);
+    if (!s.contains(key) || !s[key].is_number()) throw std::runtime_error("shoal analyze: " + path + " has no " + key);
+    return s[key].get<double>();
+  };
+  analysis::BreachingParameters bp;
+  bp.compressibility = read(o.triaxial_summary, "compressibility_E_per_Pa", o.compressibility);
+  bp.dilation = read(o.triaxial_summary, "dilation_strength_beta", o.dilation);
+  bp.permeability = read(o.permeability_summary, "permeability_m2", o.permeability);
+  bp.viscosity = scene.fluid.enabled ? scene.fluid.viscosity : 1e-3;
+  j["row_height_m"] = row_y;
+  j["compressibility_E_per_Pa"] = bp.compressibility;
+  j["dilation_strength_beta"] = bp.dilation;
+  j["permeability_m2"] = bp.permeability;
+  if (!(bp.compressibility > 0 && bp.permeability > 0)) {
+    j["error"] = "needs E and k (--triaxial/--permeability summaries or --E/--k)";
+    return j;
+  }
+  // Face: where the row's packing fraction first falls below half its initial value near the back wall.
+  const double lo = scene.lo[std::size_t(fa)];
+  double first_gate = 0;
+  for (const auto& w : scene.walls)
+    if (std::isfinite(w.open_time)) first_gate = std::max(first_gate, w.open_time);
+  const Row* ref = nullptr;
+  for (const auto& r : rows)
+    if (r.time >= first_gate) {
+      ref = &r;
+      break;
+    }
+  if (!ref || ref->phi.empty()) {
+    j["error"] = "no frame after the gate opened";
+    return j;
+  }
+  const double threshold = 0.5 * ref->phi.front();
+  std::vector<double> t, face;
+  for (const auto& r : rows) {
+    if (r.time < first_gate) continue;
+    double x = std::numeric_limits<double>::quiet_NaN();
+    for (std::size_t i = 1; i < r.phi.size(); ++i)
+      if (r.phi[i] < threshold && r.phi[i - 1] >= threshold) {
+        const double a = (r.phi[i - 1] - threshold) / (r.phi[i - 1] - r.phi[i]);
+        x = lo + (double(i) - 0.5 + a) * h;
+        break;
+      }
+    t.push_back(r.time);
+    face.push_back(x);
+  }
+  // Retreat velocity: least squares of the face position over the frames where it is defined.
+  double st = 0, sx = 0, stt = 0, stx = 0, n = 0;
+  for (std::size_t k = 0; k < t.size(); ++k)
+    if (std::isfinite(face[k])) {
+      st += t[k];
+      sx += face[k];
+      stt += t[k] * t[k];
+      stx += t[k] * face[k];
+      n += 1;
+    }
+  const double slope = n > 1 ? (n * stx - st * sx) / (n * stt - st * st) : 0.0;
+  j["face_position_m"] = face;
+  j["face_times_s"] = t;
+  j["face_velocity_m_per_s"] = slope;
+  bp.front_velocity = -slope;  // retreat towards the back wall is positive
+  if (!(bp.front_velocity > 0)) {
+    j["error"] = "the face at this height does not retreat (it advances or stays): no breaching to compare";
+    return j;
+  }
+  // sigma_3 vs distance into the bank, pooled over the frames.
+  std::vector<double> xs, ys;
+  std::size_t fk = 0;
+  for (const auto& r : rows) {
+    if (r.time < first_gate) continue;
+    const double xf = face[fk++];
+    if (!std::isfinite(xf)) continue;
+    for (std::size_t i = 0; i < r.sigma3.size(); ++i) {
+      const double xh = xf - (lo + (double(i) + 0.5) * h);
+      if (xh > 0 && std::isfinite(r.sigma3[i])) {
+        xs.push_back(xh);
+        ys.push_back(r.sigma3[i]);
+      }
+    }
+  }
+  if (xs.size() < 4) {
+    j["error"] = "too few bins behind the face to fit sigma_3";
+    return j;
+  }
+  Eigen::VectorXd q(3);
+  q << *std::max_element(ys.begin(), ys.end()), *std::max_element(ys.begin(), ys.end()), std::log(1.0 / (2 * h));
+  Sigma3Fit fit{&xs, &ys};
+  Eigen::NumericalDiff<Sigma3Fit> diff(fit);
+  Eigen::LevenbergMarquardt<Eigen::NumericalDiff<Sigma3Fit>> lm(diff);
+  lm.minimize(q);
+  bp.stress_drop = q(1);
+  bp.decay = std::exp(q(2));
+  j["sigma3_far_Pa"] = q(0);
+  j["stress_drop_s0_Pa"] = bp.stress_drop;
+  j["decay_eta_per_m"] = bp.decay;
+  j["consolidation_Cv_m2_per_s"] = bp.consolidation();
+  j["delta"] = bp.delta();
+  // Profiles: measured excess pore pressure vs the analytic one, every frame after the gate.
+  std::ofstream csv(out / "breaching.csv");
+  csv << "time_s,x_hat_m,excess_pore_pressure_Pa,analytic_Pa,sigma3_Pa\n";
+  fk = 0;
+  for (const auto& r : rows) {
+    if (r.time < first_gate) continue;
+    const double xf = face[fk++];
+    if (!std::isfinite(xf)) continue;
+    for (std::size_t i = 0; i < r.excess.size(); ++i) {
+      const double xh = xf - (lo + (double(i) + 0.5) * h);
+      if (xh <= 0) continue;
+      csv << r.time << ',' << xh << ',' << r.excess[i] << ',' << analysis::breaching_excess_pressure(bp, xh) << ','
+          << r.sigma3[i] << '\n';
+    }
+  }
+  j["profiles"] = (out / "breaching.csv").string();
+  j["definition"] =
+      "row of bins at row_height_m, averaged across the width; face: where the packing fraction first falls below half "
+      "the back bin's after the gate opens; v: least-squares retreat speed; sigma_3 = s_inf - s0 exp(-eta x_hat) fitted "
+      "over all frames; analytic u(x_hat) of You et al. (2012) with E, beta, k as given";
+  return j;
+}
+
 }  // namespace
 
 nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOptions& options) {
@@ -123,6 +273,17 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
              "deviatoric_strain_rate_per_s,normalised_pore_pressure,shear_zone\n";
   analysis::StrainTracker strain;
   analysis::RheologyData dry, wet;
+  // --breaching: per frame, along the flow axis at one height (averaged across the width):
+  // packing fraction, least principal stress and excess pore pressure of each bin column.
+  struct Row {
+    double time;
+    std::vector<double> phi, sigma3, excess;
+  };
+  std::vector<Row> rows;
+  const int fa = scene.runout.enabled ? scene.runout.flow_axis : 0, ua = scene.runout.enabled ? scene.runout.up_axis : 1;
+  const int wa = 3 - fa - ua;
+  const double row_y = options.row_height > 0 ? options.row_height
+                                              : scene.lo[std::size_t(ua)] + 0.25 * (scene.runout.enabled ? scene.runout.column_height : scene.hi[std::size_t(ua)] - scene.lo[std::size_t(ua)]);
   const double mass3 = scene.particles.material.density * 4.0 / 3.0 * M_PI;
   const bool fluid = scene.fluid.enabled;
   int written = 0, without_stress = 0;
@@ -167,6 +328,36 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
     }
     strain.add(f.time, vol, dev);
     probes_csv << cg_probe_row(f.time, cg, probe_bins, strain);
+    if (options.breaching) {
+      Row row{f.time, {}, {}, {}};
+      const int nf = scene.coarse_grain.bins[std::size_t(fa)], nw = scene.coarse_grain.bins[std::size_t(wa)];
+      std::array<double, 3> probe = centres.front();
+      probe[std::size_t(ua)] = row_y;
+      for (int i = 0; i < nf; ++i) {
+        double phi = 0, s3 = 0, pe = 0, n = 0;
+        for (int k = 0; k < nw; ++k) {
+          std::array<double, 3> q = probe;
+          q[std::size_t(fa)] = scene.lo[std::size_t(fa)] + (i + 0.5) * cg.spacing()[std::size_t(fa)];
+          q[std::size_t(wa)] = scene.lo[std::size_t(wa)] + (k + 0.5) * cg.spacing()[std::size_t(wa)];
+          const int b = cg.bin_of(q);
+          const double sxx = cg.value(b, analysis::kSxx), syy = cg.value(b, analysis::kSyy), szz = cg.value(b, analysis::kSzz);
+          if (!std::isfinite(sxx)) continue;
+          Eigen::Matrix3d m;
+          m << sxx, cg.value(b, analysis::kSxy), cg.value(b, analysis::kSxz), cg.value(b, analysis::kSxy), syy,
+              cg.value(b, analysis::kSyz), cg.value(b, analysis::kSxz), cg.value(b, analysis::kSyz), szz;
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m, Eigen::EigenvaluesOnly);
+          phi += cg.value(b, analysis::kPhi);
+          s3 += es.eigenvalues()(0);  // ascending: the least principal (compression positive) stress
+          pe += std::isfinite(cg.value(b, analysis::kExcessPorePressure)) ? cg.value(b, analysis::kExcessPorePressure) : 0.0;
+          n += 1;
+        }
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        row.phi.push_back(n > 0 ? phi / n : 0.0);
+        row.sigma3.push_back(n > 0 ? s3 / n : nan);
+        row.excess.push_back(n > 0 ? pe / n : nan);
+      }
+      rows.push_back(std::move(row));
+    }
     // Rheology samples: the flowing bins.
     double max_rate = 0;
     for (int b = 0; b < cg.bin_count(); ++b)
@@ -231,6 +422,10 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
   fits["alpha"] = options.alpha;
   j["fits"] = fits;
   io::write_text_file_atomic((out / "rheology_fit.json").string(), j.dump(2) + "\n");
+  if (options.breaching) {
+    j["breaching"] = breaching_analysis(scene, rows, cg.spacing()[std::size_t(fa)], fa, row_y, options, out);
+    io::write_text_file_atomic((out / "breaching.json").string(), j["breaching"].dump(2) + "\n");
+  }
   return j;
 }
 

@@ -15,6 +15,13 @@ struct AnalyzeOptions {
   std::string bin;             // cubic bin size ("4 d" or metres); default the scene's [coarse_grain] or 4 d
   double flowing_fraction = 0.1;  // rheology samples: bins whose deviatoric rate is at least this x the frame's largest
   double alpha = 1.232;
+  /// --breaching: compare the excess pore pressure ahead of the retreating column face with
+  /// You et al.'s solution (analysis/breaching.hpp). E, beta from a triaxial run's summary.json,
+  /// k from a permeability run's (or the numbers given).
+  bool breaching = false;
+  std::string triaxial_summary, permeability_summary;
+  double compressibility = 0, dilation = 0, permeability = 0;
+  double row_height = 0;  // [m] height of the bin row examined (0: a quarter of the column height)
 };
 
 nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOptions& options);
