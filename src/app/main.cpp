@@ -61,6 +61,8 @@ int main(int argc, char** argv) {
   analyze->add_option("--flowing-fraction", analyze_options.flowing_fraction,
                       "Rheology samples: bins with a deviatoric rate of at least this fraction of the frame's largest");
   analyze->add_option("--alpha", analyze_options.alpha, "K = I_v + alpha I^2");
+  analyze->add_option("--min-packing", analyze_options.min_packing, "Rheology samples: dense bins only (packing fraction at least this)");
+  analyze->add_option("--max-inertial", analyze_options.max_inertial, "Rheology samples: I at most this (dense regime)");
   analyze->add_option("--threads", threads, "Host threads");
   analyze->add_flag("--breaching", analyze_options.breaching,
                     "Also compare the excess pore pressure ahead of the retreating face with You et al.'s solution "

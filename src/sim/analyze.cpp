@@ -367,6 +367,9 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
       const double rate = cg.value(b, analysis::kDeviatoricRate), mu = cg.value(b, analysis::kFriction);
       const double I = cg.value(b, analysis::kInertial), Iv = cg.value(b, analysis::kViscous);
       if (!(rate >= options.flowing_fraction * max_rate) || !(max_rate > 0) || !std::isfinite(mu) || !(I > 0)) continue;
+      // Dense flow only: the loose, nearly unconfined bins of the free surface and the flying front
+      // (contact stress of a few chains: mu up to sqrt(3), I >> 1) are not the rheology in question.
+      if (!(cg.value(b, analysis::kPhi) >= options.min_packing) || !(I <= options.max_inertial)) continue;
       const auto& c = centres[std::size_t(b)];
       samples << f.time << ',' << c[0] << ',' << c[1] << ',' << c[2] << ',' << I << ',' << Iv << ','
               << cg.value(b, analysis::kK) << ',' << mu << ',' << cg.value(b, analysis::kPhi) << ','
@@ -391,6 +394,8 @@ nlohmann::json analyze_output(const std::string& output_dir, const AnalyzeOption
   j["bin_size_m"] = cg.spacing();
   j["rheology_samples"] = dry.friction.size();
   j["flowing_fraction"] = options.flowing_fraction;
+  j["min_packing"] = options.min_packing;
+  j["max_inertial"] = options.max_inertial;
   auto put_fit = [&](analysis::RheologyLaw law, const analysis::RheologyData& d, analysis::FitOptions o) {
     nlohmann::json fj;
     try {

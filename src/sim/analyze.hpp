@@ -14,6 +14,8 @@ struct AnalyzeOptions {
   std::string out_dir;         // default OUTPUT_DIR/analysis
   std::string bin;             // cubic bin size ("4 d" or metres); default the scene's [coarse_grain] or 4 d
   double flowing_fraction = 0.1;  // rheology samples: bins whose deviatoric rate is at least this x the frame's largest
+  double min_packing = 0.45;      // ... and dense: at least this packing fraction, I <= max_inertial
+  double max_inertial = 1.0;
   double alpha = 1.232;
   /// --breaching: compare the excess pore pressure ahead of the retreating column face with
   /// You et al.'s solution (analysis/breaching.hpp). E, beta from a triaxial run's summary.json,
