@@ -47,6 +47,13 @@ def main():
         info["dilation_strength_beta"], info["permeability_m2"]), fontsize=7)
     ax.legend(fontsize=7)
     fig.tight_layout()
+    # RMS difference measured - analytic per frame (the "quantified" comparison).
+    print("time_after_gate_s,rms_difference_Pa,points")
+    for tt in times:
+        sel = [r for r in rows if float(r["time_s"]) == tt]
+        d = np.array([float(r["excess_pore_pressure_Pa"]) - float(r["analytic_Pa"]) for r in sel])
+        if d.size:
+            print("%.3f,%.4g,%d" % (tt - t0, float(np.sqrt(np.mean(d * d))), d.size))
     out = a.out or os.path.join(a.analysis, "breaching.png")
     fig.savefig(out, dpi=110)
     print("plot_breaching:", out)
