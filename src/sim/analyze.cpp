@@ -164,21 +164,27 @@ nlohmann::json breaching_analysis(const core::Scene& scene, const std::vector<Ro
     j["error"] = "the face at this height does not retreat (it advances or stays): no breaching to compare";
     return j;
   }
-  // sigma_3 vs distance into the bank, pooled over the frames.
-  std::vector<double> xs, ys;
-  std::size_t fk = 0;
-  for (const auto& r : rows) {
-    if (r.time < first_gate) continue;
-    const double xf = face[fk++];
-    if (!std::isfinite(xf)) continue;
-    for (std::size_t i = 0; i < r.sigma3.size(); ++i) {
-      const double xh = xf - (lo + (double(i) + 0.5) * h);
-      if (xh > 0 && std::isfinite(r.sigma3[i])) {
-        xs.push_back(xh);
-        ys.push_back(r.sigma3[i]);
+  // visit(row, i, x_hat) for every bin i behind the face (x_hat > 0) of every frame after the gate.
+  auto behind_face = [&](auto&& visit) {
+    std::size_t fk = 0;
+    for (const auto& r : rows) {
+      if (r.time < first_gate) continue;
+      const double xf = face[fk++];
+      if (!std::isfinite(xf)) continue;
+      for (std::size_t i = 0; i < r.sigma3.size(); ++i) {
+        const double xh = xf - (lo + (double(i) + 0.5) * h);
+        if (xh > 0) visit(r, i, xh);
       }
     }
-  }
+  };
+  // sigma_3 vs distance into the bank, pooled over the frames.
+  std::vector<double> xs, ys;
+  behind_face([&](const Row& r, std::size_t i, double xh) {
+    if (std::isfinite(r.sigma3[i])) {
+      xs.push_back(xh);
+      ys.push_back(r.sigma3[i]);
+    }
+  });
   if (xs.size() < 4) {
     j["error"] = "too few bins behind the face to fit sigma_3";
     return j;
@@ -199,18 +205,10 @@ nlohmann::json breaching_analysis(const core::Scene& scene, const std::vector<Ro
   // Profiles: measured excess pore pressure vs the analytic one, every frame after the gate.
   std::ofstream csv(out / "breaching.csv");
   csv << "time_s,x_hat_m,excess_pore_pressure_Pa,analytic_Pa,sigma3_Pa\n";
-  fk = 0;
-  for (const auto& r : rows) {
-    if (r.time < first_gate) continue;
-    const double xf = face[fk++];
-    if (!std::isfinite(xf)) continue;
-    for (std::size_t i = 0; i < r.excess.size(); ++i) {
-      const double xh = xf - (lo + (double(i) + 0.5) * h);
-      if (xh <= 0) continue;
-      csv << r.time << ',' << xh << ',' << r.excess[i] << ',' << analysis::breaching_excess_pressure(bp, xh) << ','
-          << r.sigma3[i] << '\n';
-    }
-  }
+  behind_face([&](const Row& r, std::size_t i, double xh) {
+    csv << r.time << ',' << xh << ',' << r.excess[i] << ',' << analysis::breaching_excess_pressure(bp, xh) << ','
+        << r.sigma3[i] << '\n';
+  });
   j["profiles"] = (out / "breaching.csv").string();
   j["definition"] =
       "row of bins at row_height_m, averaged across the width; face: where the packing fraction first falls below half "

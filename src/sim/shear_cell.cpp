@@ -1,5 +1,7 @@
 #include "sim/shear_cell.hpp"
 
+#include "sim/cg_output.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -7,19 +9,12 @@ namespace shoal::sim {
 
 namespace {
 analysis::CgSettings slab_settings(const core::Scene& scene) {
-  analysis::CgSettings s;
-  const auto& sh = scene.shear_cell;
-  s.lo = scene.lo;
-  s.hi = scene.hi;
-  s.periodic = scene.periodic;
-  s.grain_density = scene.particles.material.density;
-  s.fluid_viscosity = scene.fluid.enabled ? scene.fluid.viscosity : 0.0;
-  s.alpha = scene.coarse_grain.alpha;
-  s.kinetic = scene.coarse_grain.kinetic;
-  // Slabs across the periodic axes, about 2 mean diameters thick (or [coarse_grain]'s count).
-  s.bins = {1, 1, 1};
-  const auto g = std::size_t(sh.gradient_axis);
+  // The run's coarse-graining settings, with slabs across the periodic axes: about 2 mean
+  // diameters thick, or [coarse_grain]'s count along the gradient axis.
+  analysis::CgSettings s = cg_settings(scene);
+  const auto g = std::size_t(scene.shear_cell.gradient_axis);
   const double d = scene.particles.diameter > 0 ? scene.particles.diameter : 1e-3;
+  s.bins = {1, 1, 1};
   s.bins[g] = scene.coarse_grain.enabled ? scene.coarse_grain.bins[g]
                                          : std::max(1, int(std::lround((scene.hi[g] - scene.lo[g]) / (2 * d))));
   return s;

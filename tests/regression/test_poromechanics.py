@@ -14,23 +14,14 @@
 """
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
+from checks import Checks
+
 SHOAL, SOURCE = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        failures.append(what)
-
-
-def run(*args, timeout=900):
-    return subprocess.run([SHOAL, *args], capture_output=True, text=True, timeout=timeout)
-
+checks = Checks(SHOAL)
+check, run = checks.check, checks.run
 
 tmp = tempfile.mkdtemp(prefix="shoal_poro_")
 LATTICE_BED = """\
@@ -134,7 +125,4 @@ check(s.get("compressibility_E_per_Pa", 0) > 0, "E > 0")
 check("dilation_strength_beta" in s and t.get("peak_q_Pa", 0) > 0, "beta reported, q rises in the shear")
 check(os.path.exists(os.path.join(out, "triaxial.csv")), "triaxial.csv written")
 
-if failures:
-    print("%d check(s) failed" % len(failures))
-    sys.exit(1)
-print("all poromechanics checks passed")
+checks.finish("poromechanics")

@@ -17,26 +17,17 @@ import csv
 import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
+
+from checks import Checks
 
 import h5py
 import numpy as np
 
 SHOAL, SOURCE = sys.argv[1], sys.argv[2]
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        failures.append(what)
-
-
-def run(*args, timeout=900):
-    return subprocess.run([SHOAL, *args], capture_output=True, text=True, timeout=timeout)
-
+checks = Checks(SHOAL)
+check, run = checks.check, checks.run
 
 tmp = tempfile.mkdtemp(prefix="shoal_rheology_")
 scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_dry.toml")
@@ -115,7 +106,4 @@ open(bad, "w").write(text.replace("periodic = [true, false, true]", "periodic = 
 p = run("check", bad)
 check(p.returncode == 2 and "periodic" in p.stderr, "a shear cell without a periodic flow axis is refused")
 
-if failures:
-    print("%d check(s) failed" % len(failures))
-    sys.exit(1)
-print("all rheology checks passed")
+checks.finish("rheology")
