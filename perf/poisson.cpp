@@ -2,7 +2,7 @@
 // residual of 1e-8, variable eps between 0.4 and 1, walls on every face) on n^3
 // grids, and the same solve expressed in fine-grid smoother sweeps (one red-black
 // Gauss-Seidel sweep over every cell = 1); both timings are the minimum over
-// repeats. CSV on stdout.
+// alternating rounds. CSV on stdout.
 //   perf_poisson [n ...]        default: 32 64 128 256
 #include <algorithm>
 #include <chrono>
@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
       if (const char* e = std::getenv("SHOAL_MG_RELAXATION")) solver.settings().relaxation = std::atof(e);
       if (const char* e = std::getenv("SHOAL_MG_COARSE_SWEEPS")) solver.settings().coarse_sweeps = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_SMOOTH")) solver.settings().pre_smooth = solver.settings().post_smooth = std::atoi(e);
+      if (const char* e = std::getenv("SHOAL_MG_COARSE_SMOOTH")) solver.settings().coarse_smooth = std::atoi(e);
+      if (const char* e = std::getenv("SHOAL_MG_FUSED")) solver.settings().fused_transfers = std::atoi(e) != 0;
       Solver::Field x("x", n, n, n), rhs("rhs", n, n, n), rhs0("rhs0", n, n, n);
       auto hr = Kokkos::create_mirror_view(rhs0);
       for (int i = 0; i < n; ++i)
@@ -64,11 +66,14 @@ int main(int argc, char** argv) {
                               std::cos(shoal::pi * (k + 0.5) * h) +
                           0.1 * std::sin(12.9898 * i + 78.233 * j + 37.719 * k);
       Kokkos::deep_copy(rhs0, hr);
-      // Minimum over repeats: on a shared machine the fastest run is the one least disturbed.
-      const int repeats = n <= 64 ? 10 : (n <= 128 ? 3 : 1);
+      // Solves and sweep batches alternate, and each keeps its minimum over the rounds:
+      // on a shared VM whose speed drifts by 2x over seconds, timing them apart would
+      // put the drift into their ratio.
+      const int rounds = n <= 64 ? 10 : (n <= 128 ? 4 : 2);
+      const int sweeps = n <= 64 ? 20 : (n <= 128 ? 5 : 2);
       shoal::cfd::PoissonResult res;
-      double solve_s = 1e300;
-      for (int r = 0; r <= repeats; ++r) {  // first solve warms up
+      double solve_s = 1e300, sweep_s = 1e300;
+      for (int r = 0; r <= rounds; ++r) {  // round 0 warms up
         Kokkos::deep_copy(x, 0.0);
         Kokkos::deep_copy(rhs, rhs0);
         Kokkos::fence();
@@ -76,16 +81,10 @@ int main(int argc, char** argv) {
         res = solver.solve(x, rhs);
         Kokkos::fence();
         if (r > 0) solve_s = std::min(solve_s, seconds_since(t0));
-      }
-      const int sweeps = n <= 64 ? 50 : 10;
-      solver.smooth_once(x, rhs);
-      double sweep_s = 1e300;
-      for (int r = 0; r < 3; ++r) {
-        Kokkos::fence();
         const auto t1 = std::chrono::steady_clock::now();
         for (int s = 0; s < sweeps; ++s) solver.smooth_once(x, rhs);
         Kokkos::fence();
-        sweep_s = std::min(sweep_s, seconds_since(t1) / sweeps);
+        if (r > 0) sweep_s = std::min(sweep_s, seconds_since(t1) / sweeps);
       }
       const double cells = double(n) * n * n;
       std::printf("%s,%d,%d,%.0f,%d,%d,%.2e,%.5f,%.6f,%.1f,%.3e\n", Space::name(), Space::concurrency(), n, cells,

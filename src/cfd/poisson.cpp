@@ -5,6 +5,7 @@
 #include <string>
 
 #include "cfd/blas1.hpp"
+#include "cfd/cell_loop.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 namespace shoal::cfd {
@@ -18,7 +19,16 @@ struct Stencil {
   bool p0, p1, p2;
 
   /// sum over faces of beta_f x_nb(f), neighbour 0 outside a non-periodic boundary
+  /// KInterior: the caller guarantees 0 < k < n2 - 1 (no k-boundary tests: the
+  /// interior of a row then vectorises).
+  template <bool KInterior = false>
   KOKKOS_FORCEINLINE_FUNCTION double neighbours(const Field& x, int i, int j, int k) const {
+    return neighbour_sum<KInterior>(i, j, k, [&](int a, int b, int c) { return x(a, b, c); });
+  }
+
+  /// sum over faces of beta_f v(nb(f)) for any neighbour value v(i, j, k).
+  template <bool KInterior = false, class Value>
+  KOKKOS_FORCEINLINE_FUNCTION double neighbour_sum(int i, int j, int k, const Value& x) const {
     double s = 0;
     if (i > 0) s += bx(i, j, k) * x(i - 1, j, k);
     else if (p0) s += bx(i, j, k) * x(n0 - 1, j, k);
@@ -28,11 +38,29 @@ struct Stencil {
     else if (p1) s += by(i, j, k) * x(i, n1 - 1, k);
     if (j < n1 - 1) s += by(i, j + 1, k) * x(i, j + 1, k);
     else if (p1) s += by(i, j + 1, k) * x(i, 0, k);
-    if (k > 0) s += bz(i, j, k) * x(i, j, k - 1);
+    if (KInterior || k > 0) s += bz(i, j, k) * x(i, j, k - 1);
     else if (p2) s += bz(i, j, k) * x(i, j, n2 - 1);
-    if (k < n2 - 1) s += bz(i, j, k + 1) * x(i, j, k + 1);
+    if (KInterior || k < n2 - 1) s += bz(i, j, k + 1) * x(i, j, k + 1);
     else if (p2) s += bz(i, j, k + 1) * x(i, j, 0);
     return s;
+  }
+
+  /// Gauss-Seidel (SOR) update of one cell. first: x is all zero (only b counts);
+  /// second: x is zero on this colour (the old value is 0). A cell with no
+  /// coupling (diagonal 0) is left alone (set to 0 from a zero guess).
+  KOKKOS_FORCEINLINE_FUNCTION void gauss_seidel(const Field& x, const Field& b, int i, int j, int k, double omega,
+                                                bool first, bool second) const {
+    const double d = diag(i, j, k);
+    if (!(d > 0)) {
+      if (first || second) x(i, j, k) = 0;
+      return;
+    }
+    if (first) {
+      x(i, j, k) = omega * b(i, j, k) / d;
+    } else {
+      const double old = second ? 0.0 : x(i, j, k);
+      x(i, j, k) = old + omega * ((b(i, j, k) + neighbours(x, i, j, k)) / d - old);
+    }
   }
 };
 
@@ -86,6 +114,7 @@ PoissonSolver<ExecSpace>::PoissonSolver(ExecSpace space, std::array<int, 3> n, s
     }
     for (int d = 0; d < 3; ++d)
       if (eligible(d) && hl[d] <= 1.5 * hmin) L.factor[d] = 2;
+    L.t = Field(tag + "::t", nl[0], nl[1], nl[2] / L.factor[2]);
     levels_.push_back(L);
     for (int d = 0; d < 3; ++d) {
       nl[d] /= L.factor[d];
@@ -168,9 +197,8 @@ template <class ExecSpace>
 void PoissonSolver<ExecSpace>::apply(const Field& x, const Field& y) const {
   const Level& L = levels_[0];
   const auto st = stencil_of<Level, Field>(L, periodic_);
-  Kokkos::parallel_for(
-      "shoal::cfd::poisson::apply",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+  for_cells(
+      "shoal::cfd::poisson::apply", space_, L.n[0], L.n[1], L.n[2],
       KOKKOS_LAMBDA(const int i, const int j, const int k) {
         y(i, j, k) = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
       });
@@ -181,27 +209,55 @@ double PoissonSolver<ExecSpace>::apply_dot(const Field& x, const Field& y) const
   // y = A x and x . y in one pass (the CG step length needs both).
   const Level& L = levels_[0];
   const auto st = stencil_of<Level, Field>(L, periodic_);
-  double sum = 0;
-  Kokkos::parallel_reduce(
-      "shoal::cfd::poisson::apply_dot",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+  if constexpr (runs_on_host<ExecSpace>()) {
+    // One (i, j) row per work item; the row's interior without k-boundary tests, as a
+    // SIMD loop (the reduction's order differs from the device path's: round-off).
+    const int n1 = L.n[1], n2 = L.n[2];
+    double sum = 0;
+    Kokkos::parallel_reduce(
+        "shoal::cfd::poisson::apply_dot_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
+        [=](const int row, double& acc) {
+          const int i = row / n1, j = row - (row / n1) * n1;
+          double line = 0;
+          auto edge = [&](int k) {
+            const double v = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
+            y(i, j, k) = v;
+            line += v * x(i, j, k);
+          };
+          edge(0);
+#ifdef _OPENMP
+#pragma omp simd reduction(+ : line)
+#endif
+          for (int k = 1; k < n2 - 1; ++k) {
+            const double v = st.diag(i, j, k) * x(i, j, k) - st.template neighbours<true>(x, i, j, k);
+            y(i, j, k) = v;
+            line += v * x(i, j, k);
+          }
+          if (n2 > 1) edge(n2 - 1);
+          acc += line;
+        },
+        sum);
+    return sum;
+  }
+  return reduce_cells(
+      "shoal::cfd::poisson::apply_dot", space_, L.n[0], L.n[1], L.n[2],
       KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
         const double v = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
         y(i, j, k) = v;
         acc += v * x(i, j, k);
-      },
-      sum);
-  return sum;
+      });
 }
 
 template <class ExecSpace>
-double PoissonSolver<ExecSpace>::update_residual(double alpha, const Field& q, const Field& r) const {
-  // r -= alpha q and |r|^2 in one pass.
-  const Flat fq(q.data(), q.size()), fr(r.data(), r.size());
+double PoissonSolver<ExecSpace>::update_solution(double alpha, const Field& p, const Field& q, const Field& x,
+                                                 const Field& r) const {
+  // x += alpha p, r -= alpha q and |r|^2 in one pass.
+  const Flat fp(p.data(), p.size()), fq(q.data(), q.size()), fx(x.data(), x.size()), fr(r.data(), r.size());
   double sum = 0;
   Kokkos::parallel_reduce(
-      "shoal::cfd::poisson::update_residual", Kokkos::RangePolicy<ExecSpace>(space_, 0, fr.extent(0)),
+      "shoal::cfd::poisson::update_solution", Kokkos::RangePolicy<ExecSpace>(space_, 0, fr.extent(0)),
       KOKKOS_LAMBDA(const int i, double& acc) {
+        fx(i) += alpha * fp(i);
         const double v = fr(i) - alpha * fq(i);
         fr(i) = v;
         acc += v * v;
@@ -214,9 +270,8 @@ template <class ExecSpace>
 void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
-  Kokkos::parallel_for(
-      "shoal::cfd::poisson::residual",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], L.n[2]}),
+  for_cells(
+      "shoal::cfd::poisson::residual", space_, L.n[0], L.n[1], L.n[2],
       KOKKOS_LAMBDA(const int i, const int j, const int k) {
         // Right after an exact (omega = 1) Gauss-Seidel pass over one colour its residual is zero.
         if (only_color >= 0 && ((i + j + k + only_color) & 1)) {
@@ -228,39 +283,44 @@ void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, c
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first,
-                                      bool zero_guess) {
+double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first,
+                                        bool zero_guess, const Field& dot_with) {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
   const int n2 = L.n[2];
   const int half2 = (n2 + 1) / 2;
   const double omega = settings_.relaxation;
-  for (int s = 0; s < sweeps; ++s)
+  double dot = 0;
+  for (int s = 0; s < sweeps; ++s) {
     for (int pass = 0; pass < 2; ++pass) {
       const int color = (red_first ? pass : 1 - pass);
+      if (dot_with.data() && s == sweeps - 1 && pass == 1) {
+        // The last pass also returns dot_with . x over every cell: a cell pair
+        // (2 kk, 2 kk + 1) holds one cell of each colour, the other one already final.
+        dot = reduce_cells(
+            "shoal::cfd::poisson::gauss_seidel_dot", space_, L.n[0], L.n[1], half2,
+            KOKKOS_LAMBDA(const int i, const int j, const int kk, double& acc) {
+              const int k = 2 * kk + ((i + j + color) & 1);
+              if (k < n2) st.gauss_seidel(x, b, i, j, k, omega, false, false);
+              const int k0 = 2 * kk;
+              acc += dot_with(i, j, k0) * x(i, j, k0);
+              if (k0 + 1 < n2) acc += dot_with(i, j, k0 + 1) * x(i, j, k0 + 1);
+            });
+        continue;
+      }
       // From a zero guess the first colour sees zero neighbours and no old value,
       // the second only neighbours of the first colour: x need not be cleared first.
       const bool first = zero_guess && s == 0 && pass == 0;
       const bool second = zero_guess && s == 0 && pass == 1;
-      Kokkos::parallel_for(
-          "shoal::cfd::poisson::gauss_seidel",
-          Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {L.n[0], L.n[1], half2}),
+      for_cells(
+          "shoal::cfd::poisson::gauss_seidel", space_, L.n[0], L.n[1], half2,
           KOKKOS_LAMBDA(const int i, const int j, const int kk) {
             const int k = 2 * kk + ((i + j + color) & 1);
-            if (k >= n2) return;
-            const double d = st.diag(i, j, k);
-            if (!(d > 0)) {
-              if (first || second) x(i, j, k) = 0;
-              return;
-            }
-            if (first) {
-              x(i, j, k) = omega * b(i, j, k) / d;
-            } else {
-              const double old = second ? 0.0 : x(i, j, k);
-              x(i, j, k) = old + omega * ((b(i, j, k) + st.neighbours(x, i, j, k)) / d - old);
-            }
+            if (k < n2) st.gauss_seidel(x, b, i, j, k, omega, first, second);
           });
     }
+  }
+  return dot;
 }
 
 template <class ExecSpace>
@@ -323,45 +383,111 @@ KOKKOS_INLINE_FUNCTION int restrict_axis(int I, int factor, int nfine, bool peri
 }  // namespace
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::restrict_to(int l) {
+void PoissonSolver<ExecSpace>::residual_restrict(int l, int only_color) {
+  // Restriction = R0 x R1 x R2 (one 1D factor per axis, see restrict_axis), applied as
+  // two passes: t = (residual restricted along k), then b_coarse = t restricted along i, j.
   const Level& F = levels_[l];
   const Level& C = levels_[l + 1];
-  const Field r = F.r, cb = C.b;
+  const auto st = stencil_of<Level, Field>(F, periodic_);
+  const Field x = F.x, b = F.b, r = F.r, t = F.t, cb = C.b;
   const int f0 = F.factor[0], f1 = F.factor[1], f2 = F.factor[2];
-  const int n0 = F.n[0], n1 = F.n[1], n2 = F.n[2];
+  const int n0 = F.n[0], n1 = F.n[1], n2 = F.n[2], N2 = C.n[2];
   const bool p0 = periodic_[0], p1 = periodic_[1], p2 = periodic_[2];
-  Kokkos::parallel_for(
-      "shoal::cfd::poisson::restrict",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {C.n[0], C.n[1], C.n[2]}),
-      KOKKOS_LAMBDA(const int I, const int J, const int K) {
-        int a[4], b[4], c[4];
-        double wa[4], wb[4], wc[4];
-        const int na = restrict_axis(I, f0, n0, p0, a, wa);
-        const int nb = restrict_axis(J, f1, n1, p1, b, wb);
-        const int nc = restrict_axis(K, f2, n2, p2, c, wc);
-        double sum = 0;
-        for (int s = 0; s < na; ++s)
-          for (int t = 0; t < nb; ++t) {
-            double line = 0;
-            for (int u = 0; u < nc; ++u) line += wc[u] * r(a[s], b[t], c[u]);
-            sum += wa[s] * wb[t] * line;
+  if (runs_on_host<ExecSpace>() && settings_.fused_transfers) {
+    // One thread per (i, j) row: the residual of each cell (of one colour when the
+    // other's is zero) is computed once and scattered straight into the row of t
+    // (the transpose of prolong_axis), never stored.
+    const int start_step = only_color >= 0 ? 2 : 1;
+    for_rows(
+        "shoal::cfd::poisson::residual_restrict_rows", space_, n0 * n1, long(n0) * n1 * n2,
+        KOKKOS_LAMBDA(const int row) {
+          const int i = row / n1, j = row - (row / n1) * n1;
+          for (int K = 0; K < N2; ++K) t(i, j, K) = 0;
+          const int k0 = only_color >= 0 ? ((i + j + only_color) & 1) : 0;
+          for (int k = k0; k < n2; k += start_step) {
+            const double rho = b(i, j, k) - (st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k));
+            if (f2 == 1) {
+              t(i, j, k) = rho;
+              continue;
+            }
+            const int c0 = k / 2;
+            int c1 = (k % 2 == 0) ? c0 - 1 : c0 + 1;
+            if (c1 < 0 || c1 >= N2) c1 = p2 ? (c1 + N2) % N2 : c0;
+            t(i, j, c0) += 0.375 * rho;
+            t(i, j, c1) += 0.125 * rho;
           }
+        });
+  } else {
+    residual(l, x, b, r, only_color);
+    for_cells(
+        "shoal::cfd::poisson::restrict_k", space_, n0, n1, N2, KOKKOS_LAMBDA(const int i, const int j, const int K) {
+          int c[4];
+          double wc[4];
+          const int nc = restrict_axis(K, f2, n2, p2, c, wc);
+          double sum = 0;
+          for (int u = 0; u < nc; ++u) sum += wc[u] * r(i, j, c[u]);
+          t(i, j, K) = sum;
+        });
+  }
+  for_cells(
+      "shoal::cfd::poisson::restrict_ij", space_, C.n[0], C.n[1], C.n[2],
+      KOKKOS_LAMBDA(const int I, const int J, const int K) {
+        int a[4], bb[4];
+        double wa[4], wb[4];
+        const int na = restrict_axis(I, f0, n0, p0, a, wa);
+        const int nb = restrict_axis(J, f1, n1, p1, bb, wb);
+        double sum = 0;
+        for (int s = 0; s < na; ++s) {
+          double line = 0;
+          for (int q = 0; q < nb; ++q) line += wb[q] * t(a[s], bb[q], K);
+          sum += wa[s] * line;
+        }
         cb(I, J, K) = sum;
       });
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::prolong_add(int l) {
+void PoissonSolver<ExecSpace>::prolong_add(int l, int only_color) {
   const Level& F = levels_[l];
   const Level& C = levels_[l + 1];
   const Field x = F.x, xc = C.x;
   const int f0 = F.factor[0], f1 = F.factor[1], f2 = F.factor[2];
   const int N0 = C.n[0], N1 = C.n[1], N2 = C.n[2];
+  const int n2 = F.n[2];
   const bool p0 = periodic_[0], p1 = periodic_[1], p2 = periodic_[2];
-  Kokkos::parallel_for(
-      "shoal::cfd::poisson::prolong",
-      Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {F.n[0], F.n[1], F.n[2]}),
-      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+  // only_color >= 0: that colour only (k = 2 kk + parity), else every cell (kk = k).
+  const int step = only_color >= 0 ? 2 : 1;
+  if (runs_on_host<ExecSpace>() && settings_.fused_transfers) {
+    // One thread per fine (i, j) row: the four coarse rows it draws on interpolated in
+    // i, j once into the row of t, then along k for each cell (P = P0 x P1 x P2).
+    const Field t = F.t;
+    const int n1 = F.n[1];
+    for_rows(
+        "shoal::cfd::poisson::prolong_rows", space_, F.n[0] * n1, long(F.n[0]) * n1 * n2,
+        KOKKOS_LAMBDA(const int row) {
+          const int i = row / n1, j = row - (row / n1) * n1;
+          int a0, a1, b0, b1;
+          double wa0, wa1, wb0, wb1;
+          prolong_axis(i, f0, N0, p0, a0, a1, wa0, wa1);
+          prolong_axis(j, f1, N1, p1, b0, b1, wb0, wb1);
+          for (int K = 0; K < N2; ++K)
+            t(i, j, K) = wa0 * (wb0 * xc(a0, b0, K) + wb1 * xc(a0, b1, K)) +
+                         wa1 * (wb0 * xc(a1, b0, K) + wb1 * xc(a1, b1, K));
+          const int k0 = only_color >= 0 ? ((i + j + only_color) & 1) : 0;
+          for (int k = k0; k < n2; k += step) {
+            int c0, c1;
+            double w0, w1;
+            prolong_axis(k, f2, N2, p2, c0, c1, w0, w1);
+            x(i, j, k) += w0 * t(i, j, c0) + w1 * t(i, j, c1);
+          }
+        });
+    return;
+  }
+  for_cells(
+      "shoal::cfd::poisson::prolong", space_, F.n[0], F.n[1], only_color >= 0 ? (n2 + 1) / 2 : n2,
+      KOKKOS_LAMBDA(const int i, const int j, const int kk) {
+        const int k = step * kk + (only_color >= 0 ? ((i + j + only_color) & 1) : 0);
+        if (k >= n2) return;
         int a[2], b[2], c[2];
         double wa[2], wb[2], wc[2];
         prolong_axis(i, f0, N0, p0, a[0], a[1], wa[0], wa[1]);
@@ -376,7 +502,13 @@ void PoissonSolver<ExecSpace>::prolong_add(int l) {
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::vcycle(int l) {
+double PoissonSolver<ExecSpace>::dot_of(const Field& a, const Field& b) const {
+  const Flat fa(a.data(), a.size()), fb(b.data(), b.size());
+  return blas::dot(fa, fb);
+}
+
+template <class ExecSpace>
+double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with) {
   Level& L = levels_[l];
   if (l + 1 == int(levels_.size())) {
     // Coarsest level: symmetric sweeps until nearly exact.
@@ -384,42 +516,71 @@ void PoissonSolver<ExecSpace>::vcycle(int l) {
     const int across = std::max(L.n[0], std::max(L.n[1], L.n[2]));
     int sweeps = std::max(settings_.coarse_sweeps, 4 * across);
     sweeps += sweeps % 2;
-    for (int s = 0; s < sweeps; ++s) smooth(l, L.x, L.b, 1, s % 2 == 0, s == 0);
-    return;
+    const long cells = long(L.n[0]) * L.n[1] * L.n[2];
+    if (cells > 512) {
+      for (int s = 0; s < sweeps; ++s) smooth(l, L.x, L.b, 1, s % 2 == 0, s == 0);
+      return dot_with.data() ? dot_of(dot_with, L.x) : 0.0;
+    }
+    // A small coarsest level: the same sweeps in one work item instead of one launch
+    // per colour and sweep (the launches cost more than the work).
+    const auto st = stencil_of<Level, Field>(L, periodic_);
+    const Field x = L.x, b = L.b;
+    const double omega = settings_.relaxation;
+    const int n0 = L.n[0], n1 = L.n[1], n2 = L.n[2];
+    for_rows(
+        "shoal::cfd::poisson::coarsest", space_, 1, cells, KOKKOS_LAMBDA(const int) {
+          for (int s = 0; s < sweeps; ++s)
+            for (int pass = 0; pass < 2; ++pass) {
+              const int color = (s % 2 == 0) ? pass : 1 - pass;
+              const bool first = s == 0 && pass == 0, second = s == 0 && pass == 1;
+              for (int i = 0; i < n0; ++i)
+                for (int j = 0; j < n1; ++j)
+                  for (int k = (i + j + color) & 1; k < n2; k += 2) st.gauss_seidel(x, b, i, j, k, omega, first, second);
+            }
+        });
+    return dot_with.data() ? dot_of(dot_with, L.x) : 0.0;
   }
-  if (settings_.pre_smooth > 0) {
-    smooth(l, L.x, L.b, settings_.pre_smooth, true, true);
+  // Sweeps per side: the finest level's own, the coarser ones' (cheap: an eighth of the
+  // cells per level) as many as coarse_smooth asks when the finest level smooths at all.
+  const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? settings_.coarse_smooth : 0);
+  const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? settings_.coarse_smooth : 0);
+  if (pre > 0) {
+    smooth(l, L.x, L.b, pre, true, true);
   } else {
     Kokkos::deep_copy(space_, L.x, 0.0);
   }
   // Red first then black: the black residual vanishes when the sweep is exact.
-  const bool exact_sweep = settings_.pre_smooth > 0 && settings_.relaxation == 1.0;
-  residual(l, L.x, L.b, L.r, exact_sweep ? 0 : -1);
-  restrict_to(l);
+  const bool exact_sweep = pre > 0 && settings_.relaxation == 1.0;
+  residual_restrict(l, exact_sweep ? 0 : -1);
   vcycle(l + 1);
-  prolong_add(l);
-  smooth(l, L.x, L.b, settings_.post_smooth, false, false);
+  // Post-smoothing starts with black; with omega = 1 a black cell's new value does not
+  // depend on its old one, so the correction is needed on the red cells only.
+  const bool exact_post = post > 0 && settings_.relaxation == 1.0;
+  prolong_add(l, exact_post ? 0 : -1);
+  if (post > 0 && dot_with.data()) return smooth(l, L.x, L.b, post, false, false, dot_with);
+  smooth(l, L.x, L.b, post, false, false);
+  return dot_with.data() ? dot_of(dot_with, L.x) : 0.0;
 }
 
 template <class ExecSpace>
-void PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z) {
+double PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z) {
   if (!settings_.multigrid) {
     const Field diag = levels_[0].diag;
     const auto& n = levels_[0].n;
-    Kokkos::parallel_for(
-        "shoal::cfd::poisson::jacobi",
-        Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>(space_, {0, 0, 0}, {n[0], n[1], n[2]}),
-        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+    return reduce_cells(
+        "shoal::cfd::poisson::jacobi", space_, n[0], n[1], n[2],
+        KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
           const double d = diag(i, j, k);
           z(i, j, k) = d > 0 ? r(i, j, k) / d : 0.0;
+          acc += r(i, j, k) * z(i, j, k);
         });
-    return;
   }
   levels_[0].x = z;
   levels_[0].b = r;
-  vcycle(0);
+  const double rz = vcycle(0, r);
   levels_[0].x = Field();
   levels_[0].b = Field();
+  return rz;
 }
 
 template <class ExecSpace>
@@ -439,8 +600,7 @@ template <class ExecSpace>
 PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   PoissonResult result;
   const std::size_t size = b.size();
-  const Flat fx(x.data(), size), fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size),
-      fp(p_.data(), size);
+  const Flat fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size), fp(p_.data(), size);
   if (singular_) remove_mean(b);
   const double bnorm = std::sqrt(blas::dot(fb, fb));
   if (!(bnorm > 0)) {
@@ -455,25 +615,22 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
     result.converged = true;
     return result;
   }
-  precondition(r_, z_);
+  double rz = precondition(r_, z_);
   Kokkos::deep_copy(space_, p_, z_);
-  double rz = blas::dot(fr, fz);
   for (int it = 1; it <= settings_.max_iterations; ++it) {
-    // Stencil passes fused with the reductions they feed; the remaining vector
-    // updates and dot products go through Kokkos Kernels.
+    // Vector updates fused with the passes they follow: q = A p with p.q; x, r and
+    // r.r together; r.z in the V-cycle's last sweep. Only p = z + beta p stands alone.
     const double pq = apply_dot(p_, q_);
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;
-    blas::axpby(alpha, fp, 1.0, fx);
-    rnorm = std::sqrt(update_residual(alpha, q_, r_));
+    rnorm = std::sqrt(update_solution(alpha, p_, q_, x, r_));
     result.iterations = it;
     result.relative_residual = rnorm / bnorm;
     if (result.relative_residual <= settings_.tolerance) {
       result.converged = true;
       break;
     }
-    precondition(r_, z_);
-    const double rz_new = blas::dot(fr, fz);
+    const double rz_new = precondition(r_, z_);
     const double beta = rz_new / rz;
     rz = rz_new;
     blas::axpby(1.0, fz, beta, fp);

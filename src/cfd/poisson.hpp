@@ -24,10 +24,14 @@ namespace shoal::cfd {
 struct PoissonSettings {
   double tolerance = 1e-10;  // relative residual |b - A x| / |b|
   int max_iterations = 200;
-  int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side
+  int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side on the finest level
+  int coarse_smooth = 2;                // ... and on every coarser level (an eighth of the cells each)
   int coarse_sweeps = 8;
   double relaxation = 1.0;  // SOR factor of the red-black sweeps (symmetric either way)
   bool multigrid = true;  // false: Jacobi-preconditioned CG (for comparison)
+  // Host backends: residual and restriction along k fused in one pass over (i, j) rows.
+  // false: the device path (residual, then restriction) everywhere; same operator.
+  bool fused_transfers = true;
 };
 
 struct PoissonResult {
@@ -49,6 +53,7 @@ class PoissonSolver {
     std::array<int, 3> factor{1, 1, 1};  // coarsening factor to the next level
     Field bx, by, bz, diag;               // face coefficients (n+1 along their axis), diagonal
     Field x, b, r;
+    Field t;  // residual restricted along k only (n0 x n1 x n2/factor[2]), between the two restriction passes
   };
 
   /// n: cells; h: spacing; periodic: per axis. Coefficients are set afterwards.
@@ -67,8 +72,8 @@ class PoissonSolver {
 
   /// y = A x on the finest level (for tests and residual checks).
   void apply(const Field& x, const Field& y) const;
-  /// One symmetric multigrid V-cycle as a preconditioner: z = M r.
-  void precondition(const Field& r, const Field& z);
+  /// One symmetric multigrid V-cycle as a preconditioner: z = M r; returns r . z.
+  double precondition(const Field& r, const Field& z);
   /// One red-black Gauss-Seidel sweep on level 0 (the work unit of perf/poisson).
   void smooth_once(const Field& x, const Field& b);
 
@@ -79,15 +84,21 @@ class PoissonSolver {
   PoissonSettings& settings() { return settings_; }
 
  private:
-  void vcycle(int l);
-  void smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first, bool zero_guess);
+  /// V-cycle from level l down; returns dot_with . x of level l when dot_with is set.
+  double vcycle(int l, const Field& dot_with = Field());
+  /// Red-black sweeps; with dot_with set, returns dot_with . x after the last pass.
+  double smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first, bool zero_guess,
+                const Field& dot_with = Field());
+  double dot_of(const Field& a, const Field& b) const;
   /// r = b - A x; only_color >= 0 computes that colour and writes 0 on the other.
   void residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const;
-  void restrict_to(int l);   // r of level l -> b of level l+1
-  void prolong_add(int l);   // x of level l+1 added into x of level l
+  /// b of level l+1 = restriction of the residual of level l (one colour or all: -1).
+  void residual_restrict(int l, int only_color);
+  void prolong_add(int l, int only_color);  // x of level l+1 added into x of level l (one colour or all: -1)
   void remove_mean(const Field& f) const;
-  double apply_dot(const Field& x, const Field& y) const;                  // y = A x; returns x.y
-  double update_residual(double alpha, const Field& q, const Field& r) const;  // r -= alpha q; returns r.r
+  double apply_dot(const Field& x, const Field& y) const;  // y = A x; returns x.y
+  /// x += alpha p, r -= alpha q; returns r.r
+  double update_solution(double alpha, const Field& p, const Field& q, const Field& x, const Field& r) const;
 
   ExecSpace space_;
   std::array<double, 3> h_;

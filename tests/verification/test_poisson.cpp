@@ -6,6 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <memory>
+#include <random>
+#include <vector>
 
 #include "cfd/poisson.hpp"
 #include "harness/exec_space.hpp"
@@ -32,13 +35,15 @@ struct Problem {
 
 struct Outcome {
   double max_error = 0;
+  std::vector<double> solution;
   shoal::cfd::PoissonResult solve;
 };
 
-Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
+std::unique_ptr<Solver> make_solver(const Problem& pb, shoal::cfd::PoissonSettings settings) {
   std::array<double, 3> h;
   for (int d = 0; d < 3; ++d) h[d] = pb.length[d] / pb.n[d];
-  Solver solver(ExecSpace(), pb.n, h, pb.periodic, settings);
+  auto owned = std::make_unique<Solver>(ExecSpace(), pb.n, h, pb.periodic, settings);
+  Solver& solver = *owned;
   for (int axis = 0; axis < 3; ++axis) {
     auto b = Kokkos::create_mirror_view(solver.coefficient(axis));
     for (int i = 0; i < int(b.extent(0)); ++i)
@@ -56,6 +61,14 @@ Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
     Kokkos::deep_copy(solver.coefficient(axis), b);
   }
   solver.update_coefficients();
+  return owned;
+}
+
+Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
+  std::array<double, 3> h;
+  for (int d = 0; d < 3; ++d) h[d] = pb.length[d] / pb.n[d];
+  auto owned = make_solver(pb, settings);
+  Solver& solver = *owned;
   Field x("x", pb.n[0], pb.n[1], pb.n[2]), rhs("rhs", pb.n[0], pb.n[1], pb.n[2]);
   auto hr = Kokkos::create_mirror_view(rhs);
   for (int i = 0; i < pb.n[0]; ++i)
@@ -66,6 +79,7 @@ Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
   Outcome out;
   out.solve = solver.solve(x, rhs);
   auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), x);
+  out.solution.assign(hx.data(), hx.data() + hx.size());
   // Compare up to the constant of a singular problem.
   double mean_num = 0, mean_exact = 0;
   const double cells = double(pb.n[0]) * pb.n[1] * pb.n[2];
@@ -225,6 +239,84 @@ TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
                       shoal::test::row("32,%d,%d", mg.solve.iterations, plain.solve.iterations));
   EXPECT_GT(plain.solve.iterations, 4 * mg.solve.iterations);
   EXPECT_NEAR(plain.max_error, mg.max_error, 1e-3 * mg.max_error + 1e-9);
+}
+
+// The 3:2:1 periodic/wall box of the study's cells (semi-coarsened) and a
+// variable-coefficient walled cube: the two MG code paths and an SOR factor.
+std::vector<Problem> path_problems() {
+  Problem aniso;
+  aniso.n = {8, 12, 24};
+  aniso.periodic = {true, false, true};
+  aniso.coefficient = [](double, double y, double) { return 0.5 + 0.4 * y; };
+  aniso.exact = [](double x, double y, double z) {
+    return std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+  };
+  aniso.source = [](double x, double y, double z) {
+    const double p = std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+    const double dpdy = -kPi * std::sin(2 * kPi * x) * std::sin(kPi * y) * std::cos(2 * kPi * z);
+    return (0.5 + 0.4 * y) * 9 * kPi * kPi * p - 0.4 * dpdy;
+  };
+  return {variable_walls(16), aniso};
+}
+
+TEST(Poisson, HostFusedTransfersMatchTheGenericPath) {
+  // On host backends residual+restriction and prolongation run row-fused; the
+  // generic path (what a GPU runs) must give the same operator: same iterations,
+  // same solution to round-off, for exact (omega = 1) and SOR sweeps.
+  for (const Problem& pb : path_problems())
+    for (double omega : {1.0, 1.2}) {
+      shoal::cfd::PoissonSettings fused, generic;
+      fused.relaxation = generic.relaxation = omega;
+      generic.fused_transfers = false;
+      const Outcome a = run(pb, fused), b = run(pb, generic);
+      ASSERT_TRUE(a.solve.converged && b.solve.converged);
+      EXPECT_NEAR(a.solve.iterations, b.solve.iterations, 1) << omega;
+      double diff = 0, scale = 0;
+      for (std::size_t c = 0; c < a.solution.size(); ++c) {
+        diff = std::max(diff, std::fabs(a.solution[c] - b.solution[c]));
+        scale = std::max(scale, std::fabs(a.solution[c]));
+      }
+      std::printf("  %dx%dx%d, omega %.1f: %d / %d iterations, max difference %.2e of %.2e\n", pb.n[0], pb.n[1],
+                  pb.n[2], omega, a.solve.iterations, b.solve.iterations, diff, scale);
+      EXPECT_LT(diff, 1e-8 * scale);
+    }
+}
+
+TEST(Poisson, MultigridPreconditionerIsSymmetric) {
+  // CG needs M = M^T: (M r1) . r2 = r1 . (M r2) for random r1, r2, on both paths,
+  // with the coarse-level sweeps and the fused r.z.
+  for (const Problem& pb : path_problems())
+    for (bool fused_path : {true, false}) {
+      shoal::cfd::PoissonSettings settings;
+      settings.fused_transfers = fused_path;
+      auto solver = make_solver(pb, settings);
+      Field r1("r1", pb.n[0], pb.n[1], pb.n[2]), r2("r2", pb.n[0], pb.n[1], pb.n[2]);
+      Field z1("z1", pb.n[0], pb.n[1], pb.n[2]), z2("z2", pb.n[0], pb.n[1], pb.n[2]);
+      auto h1 = Kokkos::create_mirror_view(r1), h2 = Kokkos::create_mirror_view(r2);
+      std::mt19937 rng(7);
+      std::uniform_real_distribution<double> u(-1, 1);
+      for (std::size_t c = 0; c < h1.size(); ++c) {
+        h1.data()[c] = u(rng);
+        h2.data()[c] = u(rng);
+      }
+      Kokkos::deep_copy(r1, h1);
+      Kokkos::deep_copy(r2, h2);
+      const double r1z1 = solver->precondition(r1, z1);
+      solver->precondition(r2, z2);
+      auto g1 = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), z1);
+      auto g2 = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), z2);
+      double z1r2 = 0, r1z2 = 0, r1z1_host = 0;
+      for (std::size_t c = 0; c < h1.size(); ++c) {
+        z1r2 += g1.data()[c] * h2.data()[c];
+        r1z2 += h1.data()[c] * g2.data()[c];
+        r1z1_host += h1.data()[c] * g1.data()[c];
+      }
+      std::printf("  %dx%dx%d %s: (M r1).r2 = %.12e, r1.(M r2) = %.12e\n", pb.n[0], pb.n[1], pb.n[2],
+                  fused_path ? "fused" : "generic", z1r2, r1z2);
+      EXPECT_NEAR(z1r2, r1z2, 1e-10 * std::fabs(z1r2));
+      EXPECT_GT(r1z1, 0);  // positive definite on a random vector
+      EXPECT_NEAR(r1z1, r1z1_host, 1e-10 * r1z1);  // the dot returned by the V-cycle's last sweep
+    }
 }
 
 }  // namespace
