@@ -267,6 +267,48 @@ double PoissonSolver<ExecSpace>::update_solution(double alpha, const Field& p, c
 }
 
 template <class ExecSpace>
+double PoissonSolver<ExecSpace>::update_residual_and_sweep(double alpha, const Field& q, const Field& r,
+                                                           const Field& z) {
+  // r -= alpha q fused with the zero-guess first red-black sweep of the fine level on
+  // M z = r: each pass updates r on its own colour first (the black pass reads only
+  // z of red neighbours, never r of them). Returns |r|^2 of the updated r.
+  const Level& L = levels_[0];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  const int n2 = L.n[2];
+  const int half2 = (n2 + 1) / 2;
+  const double omega = settings_.relaxation;
+  double rr = 0;
+  for (int color = 0; color < 2; ++color) {
+    const bool first = color == 0;
+    rr += reduce_cells(
+        "shoal::cfd::poisson::update_residual_sweep", space_, L.n[0], L.n[1], half2,
+        KOKKOS_LAMBDA(const int i, const int j, const int kk, double& acc) {
+          const int k = 2 * kk + ((i + j + color) & 1);
+          if (k >= n2) return;
+          const double v = r(i, j, k) - alpha * q(i, j, k);
+          r(i, j, k) = v;
+          acc += v * v;
+          st.gauss_seidel(z, r, i, j, k, omega, first, !first);
+        });
+  }
+  return rr;
+}
+
+template <class ExecSpace>
+void PoissonSolver<ExecSpace>::update_direction(double alpha, double beta, const Field& x, const Field& z,
+                                                const Field& p) const {
+  // x += alpha p with the old p, then p = z + beta p, in one pass.
+  const Flat fp(p.data(), p.size()), fz(z.data(), z.size()), fx(x.data(), x.size());
+  Kokkos::parallel_for(
+      "shoal::cfd::poisson::update_direction", Kokkos::RangePolicy<ExecSpace>(space_, 0, fp.extent(0)),
+      KOKKOS_LAMBDA(const int i) {
+        const double pi = fp(i);
+        fx(i) += alpha * pi;
+        fp(i) = fz(i) + beta * pi;
+      });
+}
+
+template <class ExecSpace>
 void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
@@ -508,7 +550,7 @@ double PoissonSolver<ExecSpace>::dot_of(const Field& a, const Field& b) const {
 }
 
 template <class ExecSpace>
-double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with) {
+double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with, bool first_sweep_done) {
   Level& L = levels_[l];
   if (l + 1 == int(levels_.size())) {
     // Coarsest level: symmetric sweeps until nearly exact.
@@ -545,7 +587,8 @@ double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with) {
   const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? settings_.coarse_smooth : 0);
   const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? settings_.coarse_smooth : 0);
   if (pre > 0) {
-    smooth(l, L.x, L.b, pre, true, true);
+    if (first_sweep_done) smooth(l, L.x, L.b, pre - 1, true, false);
+    else smooth(l, L.x, L.b, pre, true, true);
   } else {
     Kokkos::deep_copy(space_, L.x, 0.0);
   }
@@ -563,7 +606,7 @@ double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with) {
 }
 
 template <class ExecSpace>
-double PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z) {
+double PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z, bool first_sweep_done) {
   if (!settings_.multigrid) {
     const Field diag = levels_[0].diag;
     const auto& n = levels_[0].n;
@@ -577,7 +620,7 @@ double PoissonSolver<ExecSpace>::precondition(const Field& r, const Field& z) {
   }
   levels_[0].x = z;
   levels_[0].b = r;
-  const double rz = vcycle(0, r);
+  const double rz = vcycle(0, r, first_sweep_done);
   levels_[0].x = Field();
   levels_[0].b = Field();
   return rz;
@@ -623,17 +666,23 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
     const double pq = apply_dot(p_, q_);
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;
-    rnorm = std::sqrt(update_solution(alpha, p_, q_, x, r_));
+    // With a multigrid preconditioner that pre-smooths, r -= alpha q rides on its first
+    // sweep (computed before the convergence test; wasted only on the last iteration)
+    // and x += alpha p on the next direction update.
+    const bool fuse = settings_.multigrid && settings_.pre_smooth > 0;
+    rnorm = std::sqrt(fuse ? update_residual_and_sweep(alpha, q_, r_, z_) : update_solution(alpha, p_, q_, x, r_));
     result.iterations = it;
     result.relative_residual = rnorm / bnorm;
     if (result.relative_residual <= settings_.tolerance) {
+      if (fuse) blas::axpby(alpha, fp, 1.0, Flat(x.data(), size));
       result.converged = true;
       break;
     }
-    const double rz_new = precondition(r_, z_);
+    const double rz_new = precondition(r_, z_, fuse);
     const double beta = rz_new / rz;
     rz = rz_new;
-    blas::axpby(1.0, fz, beta, fp);
+    if (fuse) update_direction(alpha, beta, x, z_, p_);
+    else blas::axpby(1.0, fz, beta, fp);
   }
   if (singular_) remove_mean(x);
   return result;

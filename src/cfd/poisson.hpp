@@ -73,7 +73,8 @@ class PoissonSolver {
   /// y = A x on the finest level (for tests and residual checks).
   void apply(const Field& x, const Field& y) const;
   /// One symmetric multigrid V-cycle as a preconditioner: z = M r; returns r . z.
-  double precondition(const Field& r, const Field& z);
+  /// first_sweep_done: z already holds the fine level's first (zero-guess) sweep.
+  double precondition(const Field& r, const Field& z, bool first_sweep_done = false);
   /// One red-black Gauss-Seidel sweep on level 0 (the work unit of perf/poisson).
   void smooth_once(const Field& x, const Field& b);
 
@@ -85,7 +86,7 @@ class PoissonSolver {
 
  private:
   /// V-cycle from level l down; returns dot_with . x of level l when dot_with is set.
-  double vcycle(int l, const Field& dot_with = Field());
+  double vcycle(int l, const Field& dot_with = Field(), bool first_sweep_done = false);
   /// Red-black sweeps; with dot_with set, returns dot_with . x after the last pass.
   double smooth(int l, const Field& x, const Field& b, int sweeps, bool red_first, bool zero_guess,
                 const Field& dot_with = Field());
@@ -99,6 +100,10 @@ class PoissonSolver {
   double apply_dot(const Field& x, const Field& y) const;  // y = A x; returns x.y
   /// x += alpha p, r -= alpha q; returns r.r
   double update_solution(double alpha, const Field& p, const Field& q, const Field& x, const Field& r) const;
+  /// r -= alpha q fused with the fine level's zero-guess first sweep into z; returns r.r
+  double update_residual_and_sweep(double alpha, const Field& q, const Field& r, const Field& z);
+  /// x += alpha p, then p = z + beta p
+  void update_direction(double alpha, double beta, const Field& x, const Field& z, const Field& p) const;
 
   ExecSpace space_;
   std::array<double, 3> h_;
