@@ -414,7 +414,46 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
 
   const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
                                          grain_law_, box_, dt, advance_springs};
-  if (list_.half) {
+  // Host half list: rows in chunks at least reach_back + reach_forward long write only
+  // within their chunk and its two neighbours, so every second chunk can run at once:
+  // two phases, no atomics and no per-thread force copies. Needs the grains in cell
+  // order (a short reach) and enough chunks for the threads; otherwise a ScatterView.
+  int chunk = 0, chunks = 0;
+  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible) {
+    if (list_.half && allow_phased_ && n > 0) {
+      const long threads = std::max(1, static_cast<int>(space_.concurrency()));
+      const long reach = long(list_.reach_back) + long(list_.reach_forward) + 1;
+      chunk = static_cast<int>(std::max(reach, (n + 16 * threads - 1) / (16 * threads)));
+      chunks = static_cast<int>((n + long(chunk) - 1) / chunk);
+      if (threads > 1 && chunks < 2 * threads) chunks = 0;  // each phase: a chunk per thread at least
+    }
+  }
+  phased_contacts_ = chunks > 0;
+  if (phased_contacts_) {
+    if (scatter_generation_ != 0) {  // free the per-thread copies of an earlier fallback
+      scatter_f_ = vector_scatter();
+      scatter_t_ = vector_scatter();
+      scatter_generation_ = 0;
+    }
+    for (int colour = 0; colour < 2; ++colour) {
+      const int count = (chunks - colour + 1) / 2;
+      Kokkos::parallel_for(
+          "shoal::dem::contacts_half_phased", Kokkos::RangePolicy<ExecSpace>(space_, 0, count),
+          KOKKOS_LAMBDA(int c) {
+            const int first = (2 * c + colour) * chunk;
+            const int last = first + chunk < n ? first + chunk : n;
+            for (int i = first; i < last; ++i) {
+              Vec3 fi{}, ti{};
+              sweep(i, fi, ti, [&](int j, const PairResult& r) {
+                p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;
+                p.t(j, 0) += r.torque_j.x; p.t(j, 1) += r.torque_j.y; p.t(j, 2) += r.torque_j.z;
+              });
+              p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
+              p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+            }
+          });
+    }
+  } else if (list_.half) {
     // Half list: Newton's third law through a ScatterView (duplicated per thread on CPUs).
     // Re-made only when reordering replaced f and t (an atomic ScatterView wraps them).
     if (scatter_generation_ != layout_generation_) {
@@ -1015,7 +1054,7 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
   bytes += static_cast<double>(wall_history_.span() * sizeof(float) + wall_mask_.span() * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
   if (hydro_enabled_) bytes += 7.0 * sizeof(double) * n;
-  if (list_.half) {
+  if (list_.half && !phased_contacts_) {
     // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).
     const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
     if (host_memory) bytes += 2.0 * 3 * sizeof(double) * n * ExecSpace().concurrency();

@@ -83,6 +83,10 @@ class NeighborList {
   int_view neighbors;  // offsets(n) entries
   history_view history;
   int entries = 0;
+  /// Largest row-to-neighbour index distance behind (i - j) and ahead (j - i) of a row:
+  /// rows more than reach_back + reach_forward apart never write the same grain
+  /// (the host half-list force pass colours chunks of rows by it).
+  int reach_back = 0, reach_forward = 0;
 
   // Cell grid (rebuilt with the list).
   int cells[3] = {1, 1, 1};
@@ -204,6 +208,22 @@ class NeighborList {
           for_each_candidate(i, [&](int j) { new_neighbors(k++) = j; });
         });
 
+    int back = 0, forward = 0;
+    Kokkos::parallel_reduce(
+        "shoal::dem::neighbor_reach_back", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+        KOKKOS_LAMBDA(int i, int& m) {
+          for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) m = i - new_neighbors(k) > m ? i - new_neighbors(k) : m;
+        },
+        Kokkos::Max<int>(back));
+    Kokkos::parallel_reduce(
+        "shoal::dem::neighbor_reach_forward", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+        KOKKOS_LAMBDA(int i, int& m) {
+          for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) m = new_neighbors(k) - i > m ? new_neighbors(k) - i : m;
+        },
+        Kokkos::Max<int>(forward));
+    reach_back = back > 0 ? back : 0;
+    reach_forward = forward > 0 ? forward : 0;
+
     // Carry the springs of pairs that were already listed.
     history_view new_history("shoal::dem::contact_history", total);
     if (entries > 0 && static_cast<int>(offsets.extent(0)) > 0) {
@@ -236,6 +256,9 @@ class NeighborList {
     neighbors = new_neighbors;
     history = new_history;
     entries = total;
+    // The per-grain bins are needed only while building: released, they cost no memory between builds.
+    cell_of = int_view();
+    cell_particles = int_view();
   }
 
   std::size_t bytes() const {

@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <set>
+#include <string>
 #include <utility>
 
 #include "dem/dem_system.hpp"
@@ -113,49 +115,67 @@ TEST(NeighborList, MatchesBruteForceAcrossPeriodicBoundaries) {
   check_against_brute_force(2000, true, "full");
 }
 
-TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
-  // A dense random cloud with overlaps, gravity, friction and walls, stepped a little.
+namespace {
+/// Steps a dense random cloud (overlaps, gravity, friction, walls) with a full list and
+/// with a half list in chunk phases and through a ScatterView; all three forces agree.
+void check_half_and_full_forces(std::size_t n, double side) {
   shoal::test::SceneText t;
-  t.domain_hi = "[0.05, 0.05, 0.05]";
+  t.domain_hi = "[" + std::to_string(side) + ", " + std::to_string(side) + ", " + std::to_string(side) + "]";
   t.periodic = "[true, false, false]";
   t.gravity = "[0.0, -9.81, 0.0]";
   t.diameter = 0.004;
   t.youngs_modulus = 1e6;
   t.restitution = 0.3;
   t.friction = 0.5;
-  const auto h = random_grains(1500, 0.05, 0.002, 3);
+  const auto h = random_grains(n, side, 0.002, 3);
   t.force_list = "half";
-  System half(t.scene(), h);
+  System phased(t.scene(), h);
+  System scatter(t.scene(), h);
+  scatter.allow_phased(false);
   t.force_list = "full";
   System full(t.scene(), h);
-  ASSERT_TRUE(half.half_list());
+  ASSERT_TRUE(phased.half_list());
   ASSERT_FALSE(full.half_list());
   for (int s = 0; s < 20; ++s) {
-    half.step();
+    phased.step();
+    scatter.step();
     full.step();
   }
-  auto fh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().f);
+  EXPECT_FALSE(scatter.phased_contacts());
+  const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, System::memory_space>::accessible;
+  std::printf("  %zu grains: half list %s\n", n, phased.phased_contacts() ? "in chunk phases" : "through a ScatterView");
+  // One thread always runs in phases; at 2e4 grains there are chunks enough for the threads.
+  if (host && (n >= 20000 || ExecSpace().concurrency() == 1)) EXPECT_TRUE(phased.phased_contacts());
   auto ff = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().f);
-  auto th = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().t);
   auto tf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().t);
-  auto idh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half.particles().id);
   auto idf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().id);
   std::vector<std::size_t> row_of_id(h.size());
   for (std::size_t i = 0; i < h.size(); ++i) row_of_id[static_cast<std::size_t>(idf(i))] = i;
-  double fmax = 0, fdiff = 0, tmax = 0, tdiff = 0;
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    const std::size_t j = row_of_id[static_cast<std::size_t>(idh(i))];
-    for (int c = 0; c < 3; ++c) {
-      fmax = std::max(fmax, std::fabs(fh(i, c)));
-      fdiff = std::max(fdiff, std::fabs(fh(i, c) - ff(j, c)));
-      tmax = std::max(tmax, std::fabs(th(i, c)));
-      tdiff = std::max(tdiff, std::fabs(th(i, c) - tf(j, c)));
+  for (System* half : {&phased, &scatter}) {
+    auto fh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half->particles().f);
+    auto th = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half->particles().t);
+    auto idh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), half->particles().id);
+    double fmax = 0, fdiff = 0, tmax = 0, tdiff = 0;
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      const std::size_t j = row_of_id[static_cast<std::size_t>(idh(i))];
+      for (int c = 0; c < 3; ++c) {
+        fmax = std::max(fmax, std::fabs(fh(i, c)));
+        fdiff = std::max(fdiff, std::fabs(fh(i, c) - ff(j, c)));
+        tmax = std::max(tmax, std::fabs(th(i, c)));
+        tdiff = std::max(tdiff, std::fabs(th(i, c) - tf(j, c)));
+      }
     }
+    ASSERT_GT(fmax, 0.0);
+    // 20 steps of a chaotic system amplify summation-order round-off a little.
+    EXPECT_LT(fdiff / fmax, 1e-9);
+    EXPECT_LT(tdiff / tmax, 1e-9);
   }
-  ASSERT_GT(fmax, 0.0);
-  // 20 steps of a chaotic system amplify summation-order round-off a little.
-  EXPECT_LT(fdiff / fmax, 1e-9);
-  EXPECT_LT(tdiff / tmax, 1e-9);
+}
+}  // namespace
+
+TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
+  check_half_and_full_forces(1500, 0.05);
+  check_half_and_full_forces(20000, 0.12);
 }
 
 TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
