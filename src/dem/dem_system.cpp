@@ -326,7 +326,9 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
         for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
       });
   Kokkos::View<int*, memory_space> old_of_new;
-  if (reorder) reorder_by_cell(old_of_new);
+  // The host half-list force pass needs the grains in cell order at every build.
+  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+  if (reorder || (host && list_.half && allow_phased_)) reorder_by_cell(old_of_new);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
   ++rebuilds_;
@@ -414,35 +416,31 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
 
   const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
                                          grain_law_, box_, dt, advance_springs};
-  // Host half list: rows in chunks at least reach_back + reach_forward long write only
-  // within their chunk and its two neighbours, so every second chunk can run at once:
-  // two phases, no atomics and no per-thread force copies. Needs the grains in cell
-  // order (a short reach) and enough chunks for the threads; otherwise a ScatterView.
-  int chunk = 0, chunks = 0;
+  // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
+  // their own grains and their neighbour slabs' edges, so slabs of one parity run at
+  // once: two phases, no atomics and no per-thread force copies. Needs the grains in
+  // cell order at this build and a slab per thread in each phase; otherwise a ScatterView.
+  int slabs = 0;
   if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible) {
-    if (list_.half && allow_phased_ && n > 0) {
-      const long threads = std::max(1, static_cast<int>(space_.concurrency()));
-      const long reach = long(list_.reach_back) + long(list_.reach_forward) + 1;
-      chunk = static_cast<int>(std::max(reach, (n + 16 * threads - 1) / (16 * threads)));
-      chunks = static_cast<int>((n + long(chunk) - 1) / chunk);
-      if (threads > 1 && chunks < 2 * threads) chunks = 0;  // each phase: a chunk per thread at least
-    }
+    const int threads = std::max(1, static_cast<int>(space_.concurrency()));
+    if (list_.half && allow_phased_ && n > 0 && (threads == 1 || list_.slabs >= 2 * threads)) slabs = list_.slabs;
   }
-  phased_contacts_ = chunks > 0;
+  phased_contacts_ = slabs > 0;
   if (phased_contacts_) {
     if (scatter_generation_ != 0) {  // free the per-thread copies of an earlier fallback
       scatter_f_ = vector_scatter();
       scatter_t_ = vector_scatter();
       scatter_generation_ = 0;
     }
+    const auto slab_start = list_.slab_start;
     for (int colour = 0; colour < 2; ++colour) {
-      const int count = (chunks - colour + 1) / 2;
+      const int count = (slabs - colour + 1) / 2;
       Kokkos::parallel_for(
-          "shoal::dem::contacts_half_phased", Kokkos::RangePolicy<ExecSpace>(space_, 0, count),
-          KOKKOS_LAMBDA(int c) {
-            const int first = (2 * c + colour) * chunk;
-            const int last = first + chunk < n ? first + chunk : n;
-            for (int i = first; i < last; ++i) {
+          "shoal::dem::contacts_half_phased",
+          Kokkos::RangePolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>(space_, 0, count),
+          KOKKOS_LAMBDA(int m) {
+            const int s = 2 * m + colour;
+            for (int i = slab_start(s); i < slab_start(s + 1); ++i) {
               Vec3 fi{}, ti{};
               sweep(i, fi, ti, [&](int j, const PairResult& r) {
                 p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;

@@ -138,7 +138,7 @@ class DemSystem {
   int rebuilds() const { return rebuilds_; }
   int reorders() const { return reorders_; }
   bool half_list() const { return list_.half; }
-  /// Host half lists: whether the last force pass ran in chunk phases (no per-thread
+  /// Host half lists: whether the last force pass ran in slab phases (no per-thread
   /// force copies) rather than through a ScatterView; allow_phased(false) forces the latter.
   bool phased_contacts() const { return phased_contacts_; }
   void allow_phased(bool allow) { allow_phased_ = allow; }
@@ -220,7 +220,7 @@ class DemSystem {
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
   vector_scatter scatter_f_, scatter_t_;
-  bool phased_contacts_ = false;  // last force pass: host half list in two chunk phases (no copies)
+  bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
   bool allow_phased_ = true;
   int layout_generation_ = 1;   // bumped when reordering or removal replaces the arrays
   int scatter_generation_ = 0;  // layout_generation_ the ScatterViews were made for  // kept between steps: their per-thread copies are large

@@ -33,6 +33,7 @@ struct CandidateSearch {
   Kokkos::View<std::int64_t*, MemorySpace> id;
   Kokkos::View<int*, MemorySpace> cell_of, start, cell_particles;
   int cells[3];
+  int stride[3];  // linear cell index = sum over axes of cell coordinate x stride
   Box box;
   bool half_list;
   double skin;
@@ -41,7 +42,7 @@ struct CandidateSearch {
   KOKKOS_INLINE_FUNCTION void operator()(int i, Visit&& visit) const {
     const int c0 = cells[0], c1 = cells[1], c2 = cells[2];
     const int c = cell_of(i);
-    const int ix = c % c0, iy = (c / c0) % c1, iz = c / (c0 * c1);
+    const int ix = (c / stride[0]) % c0, iy = (c / stride[1]) % c1, iz = (c / stride[2]) % c2;
     const int cc[3] = {ix, iy, iz};
     int lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
@@ -58,7 +59,7 @@ struct CandidateSearch {
       for (int dy = lo[1]; dy <= hi[1]; ++dy)
         for (int dx = lo[0]; dx <= hi[0]; ++dx) {
           const int jx = (ix + dx + c0) % c0, jy = (iy + dy + c1) % c1, jz = (iz + dz + c2) % c2;
-          const int cj = (jz * c1 + jy) * c0 + jx;
+          const int cj = jx * stride[0] + jy * stride[1] + jz * stride[2];
           for (int s = start(cj); s < start(cj + 1); ++s) {
             const int j = cell_particles(s);
             if (j == i || (half_list && !(id(i) < id(j)))) continue;
@@ -83,14 +84,21 @@ class NeighborList {
   int_view neighbors;  // offsets(n) entries
   history_view history;
   int entries = 0;
-  /// Largest row-to-neighbour index distance behind (i - j) and ahead (j - i) of a row:
-  /// rows more than reach_back + reach_forward apart never write the same grain
-  /// (the host half-list force pass colours chunks of rows by it).
-  int reach_back = 0, reach_forward = 0;
+  /// Slabs of the host half-list force pass: the cells along the slowest-numbered axis
+  /// cut into `slabs` slabs of at least two cells (an even count on a periodic axis), so
+  /// a slab's rows write only grains of its own slab and the edges of its two neighbours:
+  /// slabs of one parity never write the same grain. slab_start (slabs + 1) gives each
+  /// slab's rows; slabs = 0 when the rows are not ordered by slab (not reordered at this
+  /// build) or the axis is too short.
+  int slabs = 0;
+  int_view slab_start;
 
   // Cell grid (rebuilt with the list).
   int cells[3] = {1, 1, 1};
   double cell_width[3] = {1, 1, 1};
+  // Cells are numbered with the axis of most cells varying slowest (the slab axis).
+  int stride[3] = {1, 1, 1};
+  int slow_axis = 2;
   int_view cell_of, cell_start, cell_fill, cell_particles;
 
   /// Sorts grains into cells of width >= cutoff (particles must lie in or near the box).
@@ -107,6 +115,15 @@ class NeighborList {
                                  " is shorter than twice the neighbour cutoff; enlarge the domain");
     }
     const int ncell = cells[0] * cells[1] * cells[2];
+    int slow = 0;  // most cells; ties to a walled axis (no even-count rule for its slabs)
+    for (int a = 1; a < 3; ++a)
+      if (cells[a] > cells[slow] || (cells[a] == cells[slow] && box.periodic[slow] && !box.periodic[a])) slow = a;
+    const int fast = slow == 0 ? 1 : 0;
+    const int mid = 3 - slow - fast;
+    slow_axis = slow;
+    stride[fast] = 1;
+    stride[mid] = cells[fast];
+    stride[slow] = cells[fast] * cells[mid];
     if (static_cast<int>(cell_start.extent(0)) != ncell + 1) {
       cell_start = int_view("shoal::dem::cell_start", ncell + 1);
       cell_fill = int_view("shoal::dem::cell_fill", ncell);
@@ -120,6 +137,7 @@ class NeighborList {
     auto cell_of_ = cell_of;
     auto fill = cell_fill;
     const int c0 = cells[0], c1 = cells[1], c2 = cells[2];
+    const int s0 = stride[0], s1 = stride[1], s2 = stride[2];
     const double w0 = cell_width[0], w1 = cell_width[1], w2 = cell_width[2];
     const Box b = box;
     Kokkos::parallel_for(
@@ -127,7 +145,7 @@ class NeighborList {
           const int ix = shoal::clamp(static_cast<int>(shoal::floor((x(i, 0) - b.lo[0]) / w0)), 0, c0 - 1);
           const int iy = shoal::clamp(static_cast<int>(shoal::floor((x(i, 1) - b.lo[1]) / w1)), 0, c1 - 1);
           const int iz = shoal::clamp(static_cast<int>(shoal::floor((x(i, 2) - b.lo[2]) / w2)), 0, c2 - 1);
-          const int c = (iz * c1 + iy) * c0 + ix;
+          const int c = ix * s0 + iy * s1 + iz * s2;
           cell_of_(i) = c;
           Kokkos::atomic_fetch_add(&fill(c), 1);
         });
@@ -183,7 +201,8 @@ class NeighborList {
     const bool half_list = half;
     const double skin_ = skin;
 
-    const CandidateSearch<memory_space> for_each_candidate{x, r, id, cell_of_, start, cp, {c0, c1, c2}, b, half_list, skin_};
+    const CandidateSearch<memory_space> for_each_candidate{x,     r, id, cell_of_, start, cp, {c0, c1, c2}, {stride[0], stride[1], stride[2]},
+                                                                b, half_list, skin_};
 
     Kokkos::parallel_for(
         "shoal::dem::neighbor_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
@@ -208,21 +227,7 @@ class NeighborList {
           for_each_candidate(i, [&](int j) { new_neighbors(k++) = j; });
         });
 
-    int back = 0, forward = 0;
-    Kokkos::parallel_reduce(
-        "shoal::dem::neighbor_reach_back", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-        KOKKOS_LAMBDA(int i, int& m) {
-          for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) m = i - new_neighbors(k) > m ? i - new_neighbors(k) : m;
-        },
-        Kokkos::Max<int>(back));
-    Kokkos::parallel_reduce(
-        "shoal::dem::neighbor_reach_forward", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-        KOKKOS_LAMBDA(int i, int& m) {
-          for (int k = new_offsets(i); k < new_offsets(i + 1); ++k) m = new_neighbors(k) - i > m ? new_neighbors(k) - i : m;
-        },
-        Kokkos::Max<int>(forward));
-    reach_back = back > 0 ? back : 0;
-    reach_forward = forward > 0 ? forward : 0;
+    find_slabs(space, n, box);
 
     // Carry the springs of pairs that were already listed.
     history_view new_history("shoal::dem::contact_history", total);
@@ -256,14 +261,47 @@ class NeighborList {
     neighbors = new_neighbors;
     history = new_history;
     entries = total;
-    // The per-grain bins are needed only while building: released, they cost no memory between builds.
+    // The bins are needed only while building: released, they cost no memory between builds.
     cell_of = int_view();
     cell_particles = int_view();
+    cell_start = int_view();
+    cell_fill = int_view();
+  }
+
+  /// Sets slabs and slab_start from the bins of this build (see `slabs`).
+  void find_slabs(const ExecSpace& space, int n, const Box& box) {
+    const int along = cells[slow_axis];
+    int count = along / 2;
+    if (box.periodic[slow_axis]) count -= count % 2;
+    slabs = 0;
+    if (count < 2 || n == 0) return;
+    const int per = stride[slow_axis];
+    auto cell_of_ = cell_of;
+    int disorder = 0;
+    Kokkos::parallel_reduce(
+        "shoal::dem::slab_order", Kokkos::RangePolicy<ExecSpace>(space, 1, n),
+        KOKKOS_LAMBDA(int i, int& bad) {
+          const int a = (cell_of_(i - 1) / per) * count / along, b = (cell_of_(i) / per) * count / along;
+          if (b < a) ++bad;
+        },
+        disorder);
+    if (disorder > 0) return;
+    if (static_cast<int>(slab_start.extent(0)) != count + 1) slab_start = int_view("shoal::dem::slab_start", count + 1);
+    auto start = cell_start;
+    auto ss = slab_start;
+    Kokkos::parallel_for(
+        "shoal::dem::slab_start", Kokkos::RangePolicy<ExecSpace>(space, 0, count + 1), KOKKOS_LAMBDA(int s) {
+          // first cell coordinate q with q * count / along >= s
+          const int q = (s * along + count - 1) / count;
+          ss(s) = start(q * per);
+        });
+    slabs = count;
   }
 
   std::size_t bytes() const {
     return offsets.extent(0) * sizeof(int) + neighbors.extent(0) * (sizeof(int) + 3 * sizeof(float)) +
-           cell_of.extent(0) * 2 * sizeof(int) + cell_start.extent(0) * 2 * sizeof(int);
+           cell_of.extent(0) * 2 * sizeof(int) + cell_start.extent(0) * 2 * sizeof(int) +
+           slab_start.extent(0) * sizeof(int);
   }
 };
 

@@ -117,7 +117,7 @@ TEST(NeighborList, MatchesBruteForceAcrossPeriodicBoundaries) {
 
 namespace {
 /// Steps a dense random cloud (overlaps, gravity, friction, walls) with a full list and
-/// with a half list in chunk phases and through a ScatterView; all three forces agree.
+/// with a half list in slab phases and through a ScatterView; all three forces agree.
 void check_half_and_full_forces(std::size_t n, double side) {
   shoal::test::SceneText t;
   t.domain_hi = "[" + std::to_string(side) + ", " + std::to_string(side) + ", " + std::to_string(side) + "]";
@@ -143,8 +143,8 @@ void check_half_and_full_forces(std::size_t n, double side) {
   }
   EXPECT_FALSE(scatter.phased_contacts());
   const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, System::memory_space>::accessible;
-  std::printf("  %zu grains: half list %s\n", n, phased.phased_contacts() ? "in chunk phases" : "through a ScatterView");
-  // One thread always runs in phases; at 2e4 grains there are chunks enough for the threads.
+  std::printf("  %zu grains: half list %s\n", n, phased.phased_contacts() ? "in slab phases" : "through a ScatterView");
+  // One thread always runs in phases; at 2e4 grains there are slabs enough for the threads.
   if (host && (n >= 20000 || ExecSpace().concurrency() == 1)) EXPECT_TRUE(phased.phased_contacts());
   auto ff = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().f);
   auto tf = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), full.particles().t);
