@@ -10,7 +10,7 @@ writes OUT/mu_I_fit.json and (with matplotlib) docs/figures/shear_cell_mu_I.png.
 
   python3 tools/shear_sweep.py --out results/shear_sweep [--inertial 0.003,0.01,0.03,0.1,0.3]
 
---wet: cases/rheology/shear_cell_wet.toml (mu_f = 1 Pa s) at imposed viscous numbers (--viscous),
+--wet: cases/rheology/shear_cell_wet.toml (affine liquid of mu_f = 1 Pa s) at imposed viscous numbers (--viscous),
 OUT = results/shear_sweep_wet, viscous_number in the table, mu(I_v) fitted with the contact part of
 Boyer et al. (2011), mu_1 + (mu_2 - mu_1)/(1 + I_0/I_v) (the contact stress leaves out the fluid's
 own I_v + 5/2 phi_m I_v^1/2), figure docs/figures/shear_cell_mu_Iv.png.
@@ -27,7 +27,7 @@ def main():
     ap.add_argument("--shoal", default=os.path.join(ROOT, "build", "shoal"))
     ap.add_argument("--scene", default=None)
     ap.add_argument("--inertial", default="0.003,0.01,0.03,0.1,0.3")
-    ap.add_argument("--viscous", default="0.003,0.01,0.03,0.1", help="--wet: imposed viscous numbers")
+    ap.add_argument("--viscous", default="0.001,0.003,0.01,0.03,0.1", help="--wet: imposed viscous numbers")
     ap.add_argument("--viscosity", type=float, default=1.0, help="--wet: the scene's fluid viscosity [Pa s]")
     ap.add_argument("--strain", type=float, default=3.0, help="shear strain per run (averages from strain 1)")
     ap.add_argument("--threads", default="2")
@@ -135,8 +135,13 @@ def main():
                    label="Boyer et al. 2011, total")
     else:
         ax[0].plot(grid, 0.383 + (0.643 - 0.383) / (1 + 0.279 / grid), "k--", lw=0.8, label="Jop et al. 2006 (glass beads)")
+    if wet:
+        ax[0].set_ylim(0.3, 1.0)
     ax[0].set_xscale("log"); ax[0].set_xlabel(name); ax[0].set_ylabel("mu"); ax[0].legend(fontsize=7)
-    ax[1].plot(I, [r["packing_fraction"] for r in rows], "o")
+    ax[1].plot(I, [r["packing_fraction"] for r in rows], "o", label="shoal (core)")
+    if wet:
+        ax[1].plot(grid, 0.585 / (1 + np.sqrt(grid)), "k--", lw=0.8, label="Boyer et al. 2011, phi_m/(1 + I_v^1/2)")
+        ax[1].legend(fontsize=7)
     ax[1].set_xscale("log"); ax[1].set_xlabel(name); ax[1].set_ylabel("packing fraction (core)")
     fig.suptitle("Wet shear cell (cases/rheology/shear_cell_wet.toml), mu_f = %g Pa s, mu_p = 0.5, P = 1 kPa" % args.viscosity
                  if wet else "Dry shear cell (cases/rheology/shear_cell_dry.toml), mu_p = 0.5, P = 1 kPa", fontsize=9)

@@ -379,7 +379,11 @@ Scene build(SceneReader& reader, const std::string& file) {
     c.viscous_number = sh.real("viscous_number", 0.0, Range::non_negative());
     if ((c.inertial_number > 0) == (c.viscous_number > 0))
       sh.fail("", "impose one of inertial_number or viscous_number");
-    if (c.viscous_number > 0 && !sc.fluid.enabled) sh.fail("viscous_number", "a viscous number needs a [fluid]");
+    c.affine_fluid_viscosity = sh.real("affine_fluid_viscosity", 0.0, Range::non_negative());
+    if (c.affine_fluid_viscosity > 0 && sc.fluid.enabled)
+      sh.fail("affine_fluid_viscosity", "an affine liquid replaces the [fluid]: give one or the other");
+    if (c.viscous_number > 0 && !sc.fluid.enabled && !(c.affine_fluid_viscosity > 0))
+      sh.fail("viscous_number", "a viscous number needs a [fluid] or shear_cell.affine_fluid_viscosity");
     c.compress_time = sh.real("compress_time", 0.0, Range::non_negative());
     c.steady_strain = sh.real("steady_strain", 1.0, Range::non_negative());
     c.core_margin = sh.length("core_margin", 0.0, Range::non_negative());

@@ -177,6 +177,10 @@ struct ShearCellSpec {
   double steady_strain = 1.0;  // averages start at this shear strain U t / H
   double core_margin = 0;      // [m] the sheared core keeps this far from either wall's grains
   double plate_mass_factor = 1.0;  // servo mass / mass of the top wall's grains
+  // > 0: the grains move through a liquid of this viscosity [Pa s] whose velocity is the affine
+  // shear profile between the walls (Trulsson et al. 2012): Stokes drag 3 pi mu_f d (U(y) - v)
+  // on each free grain, no fluid solve, no pore pressure. Instead of a [fluid].
+  double affine_fluid_viscosity = 0;
 };
 
 /// [permeability]: Darcy permeability of a fixed bed from the excess-pressure difference between

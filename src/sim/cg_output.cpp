@@ -17,7 +17,8 @@ analysis::CgSettings cg_settings(const core::Scene& scene) {
   s.hi = scene.hi;
   s.periodic = scene.periodic;
   s.grain_density = scene.particles.material.density;
-  s.fluid_viscosity = scene.fluid.enabled ? scene.fluid.viscosity : 0.0;
+  s.fluid_viscosity = scene.fluid.enabled ? scene.fluid.viscosity
+                                          : (scene.shear_cell.enabled ? scene.shear_cell.affine_fluid_viscosity : 0.0);
   s.alpha = scene.coarse_grain.alpha;
   s.min_grains = scene.coarse_grain.min_grains;
   s.kinetic = scene.coarse_grain.kinetic;

@@ -25,7 +25,7 @@ template <class ExecSpace>
 ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, bool restart)
     : spec_(scene.shear_cell),
       density_(scene.particles.material.density),
-      viscosity_(scene.fluid.enabled ? scene.fluid.viscosity : 0.0),
+      viscosity_(scene.fluid.enabled ? scene.fluid.viscosity : scene.shear_cell.affine_fluid_viscosity),
       grainer_(slab_settings(scene)) {
   const int g = spec_.gradient_axis;
   const int f = spec_.flow_axis, v = 3 - f - g;
@@ -59,6 +59,39 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
       "shoal::sim::plate_mass", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
       KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
   plate.mass = mass * spec_.plate_mass_factor;
+  affine_ = spec_.affine_fluid_viscosity > 0;
+  if (affine_) {
+    // The liquid acts from the drive's start (set_affine_fluid): the compression stage packs the
+    // layer dry, as a drained rheometer's layer is packed before it shears.
+    if (!dem.hydrodynamics_enabled()) dem.enable_hydrodynamics(false, 0.0);
+    auto& hy = dem.hydrodynamics();
+    Kokkos::deep_copy(hy.drag, 0.0);
+    Kokkos::deep_copy(hy.fluid_velocity, 0.0);
+    Kokkos::deep_copy(hy.force, 0.0);
+  }
+}
+
+template <class ExecSpace>
+void ShearCell<ExecSpace>::set_affine_fluid(dem::DemSystem<ExecSpace>& dem, double bottom, double top) {
+  // Stokes drag 3 pi mu_f d on the free grains (semi-implicit in the DEM kick; the walls' grains move
+  // kinematically), towards the affine profile.
+  auto& p = dem.particles();
+  const auto x = p.x;
+  const auto r = p.radius;
+  const auto group = dem.groups();
+  const auto u = dem.hydrodynamics().fluid_velocity;
+  const auto drag = dem.hydrodynamics().drag;
+  const int f = spec_.flow_axis, g = spec_.gradient_axis;
+  const double speed = driving_ ? speed_ : 0.0, span = std::max(top - bottom, 1e-300);
+  const double mu = spec_.affine_fluid_viscosity;
+  Kokkos::parallel_for(
+      "shoal::sim::affine_fluid", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)), KOKKOS_LAMBDA(int i) {
+        double s = (x(i, g) - bottom) / span;
+        s = s < 0 ? 0.0 : (s > 1 ? 1.0 : s);
+        u(i, f) = speed * s;
+        drag(i) = group(i) == 0 ? 6.0 * shoal::pi * mu * r(i) : 0.0;
+      });
+  affine_set_ = true;
 }
 
 template <class ExecSpace>
@@ -90,6 +123,11 @@ double ShearCell<ExecSpace>::gap(dem::DemSystem<ExecSpace>& dem, double& bottom_
 
 template <class ExecSpace>
 void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
+  if (affine_ && driving_ && !affine_set_) {  // a restart: the profile was not in the checkpoint
+    double a, b;
+    gap(dem, a, b);
+    set_affine_fluid(dem, a, b);
+  }
   if (driving_ || dem.time() < spec_.compress_time) return;
   double a, b;
   gap_at_start_ = gap(dem, a, b);
@@ -100,6 +138,7 @@ void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
   drive_start_ = dem.time();
   last_time_ = dem.time();
   driving_ = true;
+  if (affine_) set_affine_fluid(dem, a, b);
 }
 
 template <class ExecSpace>
@@ -109,6 +148,7 @@ void ShearCell<ExecSpace>::sample(dem::DemSystem<ExecSpace>& dem) {
   const double h = gap(dem, bottom_top, plate_bottom);
   strain_ += speed_ * (dem.time() - last_time_) / std::max(h, 1e-300);
   last_time_ = dem.time();
+  if (affine_) set_affine_fluid(dem, bottom_top, plate_bottom);
   if (strain_ < spec_.steady_strain) return;
   const auto stress = dem.grain_stress();
   auto& p = dem.particles();
@@ -158,6 +198,7 @@ nlohmann::json ShearCell<ExecSpace>::summary() const {
   j["imposed_pressure_Pa"] = spec_.pressure;
   j["imposed_inertial_number"] = spec_.inertial_number;
   j["imposed_viscous_number"] = spec_.viscous_number;
+  if (affine_) j["affine_fluid_viscosity_Pa_s"] = spec_.affine_fluid_viscosity;
   j["wall_speed_m_per_s"] = speed_;
   j["gap_at_start_m"] = gap_at_start_;
   j["mean_diameter_m"] = mean_diameter_;

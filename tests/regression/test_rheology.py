@@ -11,7 +11,12 @@
 * `shoal analyze` on that folder recomputes the run's own cg_*.h5 fields from the saved
   particle frames (same bins) to round-off, and writes rheology_samples.csv and fits.
 * `shoal fit` recovers mu(I) parameters from exact synthetic data.
-* Scene errors: [coarse_grain] with both bins and bin; a shear cell without periodic axes.
+* A short wet shear cell (cases/rheology/shear_cell_wet.toml: affine liquid, mu_f = 1 Pa s,
+  I_v = 0.03): the core's viscous number is the imposed one within 40%, the Stokes number
+  I^2/I_v is below 0.2 (viscous regime), mu and phi in the range of the dry cell at the same I,
+  and the liquid's drag takes part of the shear stress (plate friction below the core's).
+* Scene errors: [coarse_grain] with both bins and bin; a shear cell without periodic axes; an
+  affine liquid beside a [fluid]; a viscous number with neither.
 """
 import csv
 import json
@@ -96,6 +101,28 @@ j = json.loads(p.stdout)
 check(abs(j["mu_s"] - 0.383) < 1e-6 and abs(j["mu_2"] - 0.643) < 1e-6 and abs(j["I_0"] - 0.279) < 1e-6,
       "shoal fit recovers exact mu(I) parameters (%.6f %.6f %.6f)" % (j["mu_s"], j["mu_2"], j["I_0"]))
 
+# The wet cell (affine liquid): I_v = 0.03 is gamma_dot = 30 1/s; compression 0.1 s, then a strain of about 1.8.
+wet_scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_wet.toml")
+wet = os.path.join(tmp, "shear_wet")
+p = run("run", wet_scene, "-o", wet, "-q", "--set", "shear_cell.viscous_number=0.03", "--set", "time.t_end=0.16",
+        "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=0.04", "--set", "coarse_grain.interval=0.04",
+        "--set", "output.log_interval=0.0005")
+check(p.returncode == 0, "wet shear cell runs (exit %d) %s" % (p.returncode, p.stderr[-400:]))
+w = json.load(open(os.path.join(wet, "summary.json"))).get("shear_cell", {})
+iv, i_wet = w.get("viscous_number", 0), w.get("inertial_number", 0)
+print("[measured] wet shear cell I_v = %.4f (imposed 0.03), I = %.4f, St = I^2/I_v = %.3f, mu = tau/P %.3f, "
+      "sigma_xy/sigma_yy %.3f, plate %.3f, phi %.3f, core P %.0f Pa, %d samples" % (
+          iv, i_wet, i_wet ** 2 / max(iv, 1e-12), w.get("friction_mu", 0), w.get("friction_shear_plane", 0),
+          w.get("friction_mu_wall", 0), w.get("packing_fraction", 0), w.get("core_pressure_Pa", 0),
+          w.get("steady_samples", 0)))
+check(w.get("steady_samples", 0) >= 20, "wet: enough steady samples")
+check(abs(iv / 0.03 - 1) < 0.4, "wet: the core's viscous number is the imposed 0.03 within 40%")
+check(i_wet ** 2 / max(iv, 1e-12) < 0.2, "wet: Stokes number I^2/I_v below 0.2 (viscous regime)")
+check(0.35 < w.get("friction_mu", 0) < 0.65, "wet: mu = tau/P in 0.35-0.65")
+check(0.53 < w.get("packing_fraction", 0) < 0.6, "wet: packing fraction of a sheared dense core")
+check(w.get("friction_mu_wall", 1) < w.get("friction_shear_plane", 0),
+      "wet: the liquid's drag carries part of the shear stress (plate F_x/F_y below the core's sigma_xy/sigma_yy)")
+
 # Scene errors.
 text = open(scene).read()
 bad = os.path.join(tmp, "bad.toml")
@@ -105,5 +132,12 @@ check(p.returncode == 2 and "bins" in p.stderr, "[coarse_grain] with both bins a
 open(bad, "w").write(text.replace("periodic = [true, false, true]", "periodic = [false, false, true]"))
 p = run("check", bad)
 check(p.returncode == 2 and "periodic" in p.stderr, "a shear cell without a periodic flow axis is refused")
+wet_text = open(wet_scene).read()
+open(bad, "w").write(wet_text + '\n[fluid]\ncells = [4, 20, 4]\nviscosity = 1.0\n')
+p = run("check", bad)
+check(p.returncode == 2 and "affine_fluid_viscosity" in p.stderr, "an affine liquid beside a [fluid] is refused")
+open(bad, "w").write(wet_text.replace("affine_fluid_viscosity = 1.0", "affine_fluid_viscosity = 0.0"))
+p = run("check", bad)
+check(p.returncode == 2 and "viscous_number" in p.stderr, "a viscous number without a liquid is refused")
 
 checks.finish("rheology")
