@@ -201,8 +201,8 @@ class NeighborList {
     const bool half_list = half;
     const double skin_ = skin;
 
-    const CandidateSearch<memory_space> for_each_candidate{x,     r, id, cell_of_, start, cp, {c0, c1, c2}, {stride[0], stride[1], stride[2]},
-                                                                b, half_list, skin_};
+    const CandidateSearch<memory_space> for_each_candidate{
+        x, r, id, cell_of_, start, cp, {c0, c1, c2}, {stride[0], stride[1], stride[2]}, b, half_list, skin_};
 
     Kokkos::parallel_for(
         "shoal::dem::neighbor_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
