@@ -23,12 +23,6 @@ struct Stencil {
   /// interior of a row then vectorises).
   template <bool KInterior = false>
   KOKKOS_FORCEINLINE_FUNCTION double neighbours(const Field& x, int i, int j, int k) const {
-    return neighbour_sum<KInterior>(i, j, k, [&](int a, int b, int c) { return x(a, b, c); });
-  }
-
-  /// sum over faces of beta_f v(nb(f)) for any neighbour value v(i, j, k).
-  template <bool KInterior = false, class Value>
-  KOKKOS_FORCEINLINE_FUNCTION double neighbour_sum(int i, int j, int k, const Value& x) const {
     double s = 0;
     if (i > 0) s += bx(i, j, k) * x(i - 1, j, k);
     else if (p0) s += bx(i, j, k) * x(n0 - 1, j, k);
@@ -661,8 +655,8 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   double rz = precondition(r_, z_);
   Kokkos::deep_copy(space_, p_, z_);
   for (int it = 1; it <= settings_.max_iterations; ++it) {
-    // Vector updates fused with the passes they follow: q = A p with p.q; x, r and
-    // r.r together; r.z in the V-cycle's last sweep. Only p = z + beta p stands alone.
+    // Vector updates fused with the passes they follow: q = A p with p.q; r.z in the
+    // V-cycle's last sweep; x, r and r.r together unless fused as below. Only p = z + beta p stands alone.
     const double pq = apply_dot(p_, q_);
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;

@@ -233,9 +233,8 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     throw std::runtime_error("shoal::dem: at most 31 walls are supported, the scene has " +
                              std::to_string(host_walls_.size()));
 
-  const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   const std::string& choice = scene.neighbors.force_list;
-  list_.half = choice == "half" || (choice == "auto" && host_memory);
+  list_.half = choice == "half" || (choice == "auto" && host_memory_);
   list_.skin = scene.neighbors.skin;
 
   rebuild(scene.neighbors.sort_interval > 0);
@@ -326,9 +325,7 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
         for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
       });
   Kokkos::View<int*, memory_space> old_of_new;
-  // The host half-list force pass needs the grains in cell order at every build.
-  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
-  if (reorder || (host && list_.half && allow_phased_)) reorder_by_cell(old_of_new);
+  if (reorder || wants_slab_phases()) reorder_by_cell(old_of_new);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
   ++rebuilds_;
@@ -421,9 +418,9 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in
   // cell order at this build and a slab per thread in each phase; otherwise a ScatterView.
   int slabs = 0;
-  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible) {
+  if (wants_slab_phases() && n > 0) {
     const int threads = std::max(1, static_cast<int>(space_.concurrency()));
-    if (list_.half && allow_phased_ && n > 0 && (threads == 1 || list_.slabs >= 2 * threads)) slabs = list_.slabs;
+    if (threads == 1 || list_.slabs >= 2 * threads) slabs = list_.slabs;
   }
   phased_contacts_ = slabs > 0;
   if (phased_contacts_) {
@@ -1054,8 +1051,7 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
   if (hydro_enabled_) bytes += 7.0 * sizeof(double) * n;
   if (list_.half && !phased_contacts_) {
     // ScatterView copies of f and t, one per thread on CPUs (none with atomics on GPUs).
-    const bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
-    if (host_memory) bytes += 2.0 * 3 * sizeof(double) * n * ExecSpace().concurrency();
+    if (host_memory_) bytes += 2.0 * 3 * sizeof(double) * n * ExecSpace().concurrency();
   }
   return bytes / n;
 }

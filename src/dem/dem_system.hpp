@@ -222,6 +222,9 @@ class DemSystem {
   vector_scatter scatter_f_, scatter_t_;
   bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
   bool allow_phased_ = true;
+  static constexpr bool host_memory_ = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
+  /// The host half list sums partner forces in slab phases, which need cell order at every build.
+  bool wants_slab_phases() const { return host_memory_ && list_.half && allow_phased_; }
   int layout_generation_ = 1;   // bumped when reordering or removal replaces the arrays
   int scatter_generation_ = 0;  // layout_generation_ the ScatterViews were made for  // kept between steps: their per-thread copies are large
   contact::PairLaw grain_law_;

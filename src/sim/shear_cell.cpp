@@ -25,8 +25,8 @@ template <class ExecSpace>
 ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, bool restart)
     : spec_(scene.shear_cell),
       density_(scene.particles.material.density),
-      viscosity_(scene.fluid.enabled ? scene.fluid.viscosity : scene.shear_cell.affine_fluid_viscosity),
       grainer_(slab_settings(scene)) {
+  viscosity_ = grainer_.settings().fluid_viscosity;  // the [fluid]'s or the affine liquid's
   const int g = spec_.gradient_axis;
   const int f = spec_.flow_axis, v = 3 - f - g;
   area_ = (scene.hi[std::size_t(f)] - scene.lo[std::size_t(f)]) * (scene.hi[std::size_t(v)] - scene.lo[std::size_t(v)]);
@@ -61,13 +61,9 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
   plate.mass = mass * spec_.plate_mass_factor;
   affine_ = spec_.affine_fluid_viscosity > 0;
   if (affine_) {
-    // The liquid acts from the drive's start (set_affine_fluid): the compression stage packs the
-    // layer dry, as a drained rheometer's layer is packed before it shears.
-    if (!dem.hydrodynamics_enabled()) dem.enable_hydrodynamics(false, 0.0);
-    auto& hy = dem.hydrodynamics();
-    Kokkos::deep_copy(hy.drag, 0.0);
-    Kokkos::deep_copy(hy.fluid_velocity, 0.0);
-    Kokkos::deep_copy(hy.force, 0.0);
+    // Zero drag and fluid velocity until the drive starts (set_affine_fluid): the compression
+    // stage packs the layer dry, as a drained rheometer's layer is packed before it shears.
+    dem.enable_hydrodynamics(false, 0.0);
   }
 }
 

@@ -35,14 +35,21 @@ checks = Checks(SHOAL)
 check, run = checks.check, checks.run
 
 tmp = tempfile.mkdtemp(prefix="shoal_rheology_")
+
+
+def shear_run(scene, out, imposed, t_end, interval, log_interval, label):
+    """A short shear cell at the imposed `shear_cell.<key>=<value>` (averages from strain 0.8); its summary."""
+    p = run("run", scene, "-o", out, "-q", "--set", "shear_cell.%s=%g" % imposed, "--set", "time.t_end=%g" % t_end,
+            "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=%g" % interval,
+            "--set", "coarse_grain.interval=%g" % interval, "--set", "output.log_interval=%g" % log_interval)
+    check(p.returncode == 0, "%s runs (exit %d) %s" % (label, p.returncode, p.stderr[-400:]))
+    return json.load(open(os.path.join(out, "summary.json")))
+
+
 scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_dry.toml")
 out = os.path.join(tmp, "shear")
 # I = 0.03: gamma_dot = 19 1/s; compression 0.1 s, then a strain of about 1.7.
-p = run("run", scene, "-o", out, "-q", "--set", "shear_cell.inertial_number=0.03", "--set", "time.t_end=0.19",
-        "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=0.045", "--set", "coarse_grain.interval=0.045",
-        "--set", "output.log_interval=0.001")
-check(p.returncode == 0, "shear cell runs (exit %d) %s" % (p.returncode, p.stderr[-400:]))
-s = json.load(open(os.path.join(out, "summary.json")))
+s = shear_run(scene, out, ("inertial_number", 0.03), 0.19, 0.045, 0.001, "shear cell")
 sc = s.get("shear_cell", {})
 for key in ("inertial_number", "friction_mu", "packing_fraction"):
     check(key in s, "summary.json has top-level %s" % key)
@@ -103,12 +110,8 @@ check(abs(j["mu_s"] - 0.383) < 1e-6 and abs(j["mu_2"] - 0.643) < 1e-6 and abs(j[
 
 # The wet cell (affine liquid): I_v = 0.03 is gamma_dot = 30 1/s; compression 0.1 s, then a strain of about 1.8.
 wet_scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_wet.toml")
-wet = os.path.join(tmp, "shear_wet")
-p = run("run", wet_scene, "-o", wet, "-q", "--set", "shear_cell.viscous_number=0.03", "--set", "time.t_end=0.16",
-        "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=0.04", "--set", "coarse_grain.interval=0.04",
-        "--set", "output.log_interval=0.0005")
-check(p.returncode == 0, "wet shear cell runs (exit %d) %s" % (p.returncode, p.stderr[-400:]))
-w = json.load(open(os.path.join(wet, "summary.json"))).get("shear_cell", {})
+w = shear_run(wet_scene, os.path.join(tmp, "shear_wet"), ("viscous_number", 0.03), 0.16, 0.04, 0.0005,
+              "wet shear cell").get("shear_cell", {})
 iv, i_wet = w.get("viscous_number", 0), w.get("inertial_number", 0)
 print("[measured] wet shear cell I_v = %.4f (imposed 0.03), I = %.4f, St = I^2/I_v = %.3f, mu = tau/P %.3f, "
       "sigma_xy/sigma_yy %.3f, plate %.3f, phi %.3f, core P %.0f Pa, %d samples" % (

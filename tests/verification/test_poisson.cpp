@@ -130,22 +130,28 @@ TEST(Poisson, ManufacturedVariableCoefficientIsSecondOrder) {
   }
 }
 
+// Spacing ratio 3 : 2 : 1 like the study's 9d x 6d x 3d cells (2m x 3m x 6m cells of a unit
+// cube); x, z periodic, y walls; eps varies in y.
+Problem anisotropic_periodic(int m) {
+  Problem pb;
+  pb.n = {2 * m, 3 * m, 6 * m};
+  pb.periodic = {true, false, true};
+  pb.coefficient = [](double, double y, double) { return 0.5 + 0.4 * y; };
+  pb.exact = [](double x, double y, double z) {
+    return std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+  };
+  pb.source = [](double x, double y, double z) {
+    const double p = std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
+    const double dpdy = -kPi * std::sin(2 * kPi * x) * std::sin(kPi * y) * std::cos(2 * kPi * z);
+    return (0.5 + 0.4 * y) * 9 * kPi * kPi * p - 0.4 * dpdy;
+  };
+  return pb;
+}
+
 TEST(Poisson, PeriodicAnisotropicIsSecondOrder) {
-  // Spacing ratio 3 : 2 : 1 like the study's 9d x 6d x 3d cells; x, z periodic, y walls.
   double previous = 0;
   for (int m : {4, 8, 16}) {
-    Problem pb;
-    pb.n = {2 * m, 3 * m, 6 * m};
-    pb.periodic = {true, false, true};
-    pb.coefficient = [](double, double y, double) { return 0.5 + 0.4 * y; };
-    pb.exact = [](double x, double y, double z) {
-      return std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
-    };
-    pb.source = [](double x, double y, double z) {
-      const double p = std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
-      const double dpdy = -kPi * std::sin(2 * kPi * x) * std::sin(kPi * y) * std::cos(2 * kPi * z);
-      return (0.5 + 0.4 * y) * 9 * kPi * kPi * p - 0.4 * dpdy;
-    };
+    const Problem pb = anisotropic_periodic(m);
     const Outcome o = run(pb);
     ASSERT_TRUE(o.solve.converged);
     EXPECT_LE(o.solve.iterations, 20) << "semi-coarsening of anisotropic cells should keep MG-CG fast";
@@ -243,21 +249,7 @@ TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
 
 // The 3:2:1 periodic/wall box of the study's cells (semi-coarsened) and a
 // variable-coefficient walled cube: the two MG code paths and an SOR factor.
-std::vector<Problem> path_problems() {
-  Problem aniso;
-  aniso.n = {8, 12, 24};
-  aniso.periodic = {true, false, true};
-  aniso.coefficient = [](double, double y, double) { return 0.5 + 0.4 * y; };
-  aniso.exact = [](double x, double y, double z) {
-    return std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
-  };
-  aniso.source = [](double x, double y, double z) {
-    const double p = std::sin(2 * kPi * x) * std::cos(kPi * y) * std::cos(2 * kPi * z);
-    const double dpdy = -kPi * std::sin(2 * kPi * x) * std::sin(kPi * y) * std::cos(2 * kPi * z);
-    return (0.5 + 0.4 * y) * 9 * kPi * kPi * p - 0.4 * dpdy;
-  };
-  return {variable_walls(16), aniso};
-}
+std::vector<Problem> path_problems() { return {variable_walls(16), anisotropic_periodic(4)}; }
 
 TEST(Poisson, HostFusedTransfersMatchTheGenericPath) {
   // On host backends residual+restriction and prolongation run row-fused; the
