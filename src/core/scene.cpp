@@ -423,6 +423,10 @@ Scene build(SceneReader& reader, const std::string& file) {
     t.shear_rate = tx.real("shear_rate", 0.0, Range::non_negative());
     t.shear_strain = tx.real("shear_strain", 0.05, Range::left_open(0, 0.5));
     t.shear_confinement = tx.real("shear_confinement", t.stresses.back(), Range::positive());
+    t.preparation = tx.has("preparation_friction") || tx.has("preparation_rolling_friction");
+    t.preparation_friction = tx.real("preparation_friction", sc.contact.friction, Range::non_negative());
+    t.preparation_rolling_friction =
+        tx.real("preparation_rolling_friction", sc.contact.rolling_friction, Range::non_negative());
   }
   // [permeability] (optional): names two probes of a fixed-bed CFD-DEM scene
   if (root.has("permeability")) {

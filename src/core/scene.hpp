@@ -204,6 +204,11 @@ struct TriaxialSpec {
   double shear_rate = 0;              // [1/s] axial strain rate of the shear stage (0: none)
   double shear_strain = 0.05;         // axial strain of the shear stage
   double shear_confinement = 0;       // [Pa] lateral stress while shearing (default: the last stage's)
+  // Specimen preparation: grain-grain friction and rolling resistance while the first stage
+  // compacts the specimen (from a lattice gas); the [contact] values replace them once it holds
+  // its stress, and the stage is held again before the strains' reference is taken.
+  bool preparation = false;
+  double preparation_friction = 0, preparation_rolling_friction = 0;
 };
 
 struct OutputSpec {

@@ -1102,6 +1102,28 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> DemSystem<ExecSpace>
 }
 
 template <class ExecSpace>
+void DemSystem<ExecSpace>::set_grain_friction(double friction, double rolling_friction) {
+  core::ContactSpec spec = scene_.contact;
+  spec.rolling_friction = rolling_friction;
+  const auto& mat = scene_.particles.material;
+  grain_law_ = make_pair_law(spec, mat, mat.youngs_modulus, mat.poisson_ratio, spec.restitution, friction);
+}
+
+template <class ExecSpace>
+double DemSystem<ExecSpace>::solid_volume() {
+  const auto radius = particles_.radius;
+  double v = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::solid_volume", Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)),
+      KOKKOS_LAMBDA(const int i, double& acc) {
+        const double r = radius(i);
+        acc += 4.0 / 3.0 * M_PI * r * r * r;
+      },
+      v);
+  return v;
+}
+
+template <class ExecSpace>
 void DemSystem<ExecSpace>::move_wall(int k, double position, double velocity) {
   auto& w = host_walls_.at(std::size_t(k));
   w.position = position;

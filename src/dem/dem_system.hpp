@@ -144,6 +144,11 @@ class DemSystem {
   void allow_phased(bool allow) { allow_phased_ = allow; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
+  /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
+  /// the stored springs stay, capped by the new friction at the next force evaluation.
+  void set_grain_friction(double friction, double rolling_friction);
+  /// Total volume of the grains [m^3] (one reduction).
+  double solid_volume();
   /// Servo-controlled walls: wall k's position and velocity along its axis (the contact law
   /// sees the velocity; the position is the caller's to integrate). A few bytes to the device.
   void move_wall(int k, double position, double velocity);

@@ -33,7 +33,10 @@ std::pair<double, double> slope(const std::vector<double>& x, const std::vector<
 template <class ExecSpace>
 Triaxial<ExecSpace>::Triaxial(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, const std::string& csv_path,
                               bool append)
-    : spec_(scene.triaxial), dt_(scene.time.dt) {
+    : spec_(scene.triaxial),
+      dt_(scene.time.dt),
+      scene_contact_friction_(scene.contact.friction),
+      scene_contact_rolling_(scene.contact.rolling_friction) {
   const auto& names = dem.wall_names();
   const char* axes = "xyz";
   for (int a = 0; a < 3; ++a)
@@ -43,6 +46,11 @@ Triaxial<ExecSpace>::Triaxial(const core::Scene& scene, dem::DemSystem<ExecSpace
     }
   for (int a = 0; a < 3; ++a)
     if (lo_[a] < 0 || hi_[a] < 0) throw std::runtime_error("shoal: [triaxial] needs the six domain walls");
+  solid_volume_ = dem.solid_volume();
+  if (spec_.preparation) {
+    dem.set_grain_friction(spec_.preparation_friction, spec_.preparation_rolling_friction);
+    aids_on_ = true;
+  }
   csv_.open(csv_path, append ? std::ios::app : std::ios::trunc);
   if (!csv_) throw std::runtime_error("shoal::io: cannot write " + csv_path);
   if (!append) csv_ << "time_s,stage,sigma_axial_Pa,sigma_lateral_Pa,p_Pa,q_Pa,eps_v,eps_a\n";
@@ -112,6 +120,16 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       sum_ = Point{};
       sum_n_ = 0;
       stage_start_ = t - 0.8 * spec_.stage_time;
+    } else if (into >= spec_.stage_time && aids_on_) {
+      // The specimen holds its first stress with the preparation aids: take them off and hold again.
+      double volume = 1;
+      for (int a = 0; a < 3; ++a) volume *= dem.wall_position(hi_[a]) - dem.wall_position(lo_[a]);
+      packing_aided_ = solid_volume_ / volume;
+      dem.set_grain_friction(scene_contact_friction_, scene_contact_rolling_);
+      aids_on_ = false;
+      sum_ = Point{};
+      sum_n_ = 0;
+      stage_start_ = t;
     } else if (into >= spec_.stage_time) {
       Point avg{sum_.p / sum_n_, sum_.q / sum_n_, sum_.eps_v / sum_n_, sum_.eps_a / sum_n_, sum_.sigma1 / sum_n_,
                 sum_.sigma3 / sum_n_};
@@ -120,6 +138,7 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
         volume0_ = 1;
         for (int a = 0; a < 3; ++a) volume0_ *= dem.wall_position(hi_[a]) - dem.wall_position(lo_[a]);
         length0_ = dem.wall_position(hi_[spec_.axis]) - dem.wall_position(lo_[spec_.axis]);
+        packing_loaded_ = solid_volume_ / volume0_;
         reference_set_ = true;
         avg.eps_v = 0;
         avg.eps_a = 0;
@@ -162,6 +181,12 @@ nlohmann::json Triaxial<ExecSpace>::summary() const {
   for (const auto& s : stage_points_)
     stages.push_back({{"mean_stress_Pa", s.p}, {"eps_v", s.eps_v}, {"q_Pa", s.q}});
   j["isotropic_stages"] = stages;
+  if (packing_loaded_ > 0) j["packing_fraction_loaded"] = packing_loaded_;
+  if (packing_aided_ > 0) {
+    j["packing_fraction_with_aids"] = packing_aided_;
+    j["preparation_friction"] = spec_.preparation_friction;
+    j["preparation_rolling_friction"] = spec_.preparation_rolling_friction;
+  }
   // Unloading: every stage after the first.
   std::vector<double> p, ev;
   for (std::size_t k = 1; k < stage_points_.size(); ++k) {
@@ -208,7 +233,8 @@ nlohmann::json Triaxial<ExecSpace>::summary() const {
 template <class ExecSpace>
 void Triaxial<ExecSpace>::save(io::Checkpoint& c) const {
   std::vector<double> s = {double(stage_), stage_start_, shear_start_, finished_ ? 1.0 : 0.0, reference_set_ ? 1.0 : 0.0,
-                           volume0_, length0_, sum_n_, sum_.p, sum_.q, sum_.eps_v, sum_.eps_a, sum_.sigma1, sum_.sigma3};
+                           volume0_, length0_, sum_n_, sum_.p, sum_.q, sum_.eps_v, sum_.eps_a, sum_.sigma1, sum_.sigma3,
+                           aids_on_ ? 1.0 : 0.0, packing_aided_, packing_loaded_};
   c.reals["triaxial.state"] = s;
   std::vector<double> pts;
   for (const auto& pt : stage_points_) pts.insert(pts.end(), {pt.p, pt.q, pt.eps_v, pt.eps_a, pt.sigma1, pt.sigma3});
@@ -219,7 +245,7 @@ void Triaxial<ExecSpace>::save(io::Checkpoint& c) const {
 }
 
 template <class ExecSpace>
-void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSpace>&) {
+void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSpace>& dem) {
   const auto& s = c.array("triaxial.state");
   stage_ = int(s.at(0));
   stage_start_ = s[1];
@@ -230,6 +256,12 @@ void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSp
   length0_ = s[6];
   sum_n_ = s[7];
   sum_ = Point{s[8], s[9], s[10], s[11], s[12], s[13]};
+  if (s.size() >= 17) {
+    aids_on_ = s[14] > 0.5;
+    packing_aided_ = s[15];
+    packing_loaded_ = s[16];
+  }
+  if (!aids_on_) dem.set_grain_friction(scene_contact_friction_, scene_contact_rolling_);
   auto unpack = [](const std::vector<double>& v, std::vector<Point>& out) {
     out.clear();
     for (std::size_t k = 0; k + 5 < v.size(); k += 6) out.push_back(Point{v[k], v[k + 1], v[k + 2], v[k + 3], v[k + 4], v[k + 5]});

@@ -7,7 +7,9 @@
 // eps_v and eps_a. Results: triaxial.csv (every log row) and summary.json: the unloading
 // compressibility E = d eps_v / d p' (least squares over the unloading points) and the dilation
 // strength beta = 1 + (1/2E) d eps_v / d q (least squares over the shear stage up to half the
-// largest q), with their ranges.
+// largest q), with their ranges. With preparation aids ([triaxial] preparation_friction), the
+// first stage compacts the specimen with them, then holds the stress again with the scene's
+// [contact] friction before the reference is taken; the packing fractions of both are reported.
 #pragma once
 
 #include <fstream>
@@ -42,11 +44,16 @@ class Triaxial {
   Point measure(dem::DemSystem<ExecSpace>& dem) const;
   core::TriaxialSpec spec_;
   double dt_ = 0;
+  double scene_contact_friction_ = 0, scene_contact_rolling_ = 0;  // [contact]: after the aids
   int lo_[3] = {-1, -1, -1}, hi_[3] = {-1, -1, -1};  // wall index of each face
   double volume0_ = 0, length0_ = 0;                  // reference: end of the first stage
   int stage_ = 0;                                     // isotropic stages, then shear (== stresses.size())
   double stage_start_ = 0, shear_start_ = 0;
   bool finished_ = false, reference_set_ = false;
+  bool aids_on_ = false;        // the preparation's friction is in force (first stage, first hold)
+  double solid_volume_ = 0;     // of the grains [m^3]
+  double packing_aided_ = 0;    // packing fraction when the preparation aids came off (0: none)
+  double packing_loaded_ = 0;   // at the end of the loading stage (the strains' reference)
   std::vector<Point> stage_points_;                   // one per isotropic stage
   std::vector<Point> shear_points_;
   Point sum_;

@@ -11,6 +11,10 @@
 * Triaxial (cases/poromechanics/triaxial_unloading.toml, shortened): the servo holds every
   isotropic stage within 2% of its target, the specimen swells when the mean stress is taken
   off (E > 0), and the drained shear reports beta.
+* Triaxial specimen from a gas (cases/poromechanics/triaxial_specimen_dense.toml, tiny and
+  soft): the servo walls compact a lattice gas to the first stage; with preparation aids
+  (friction 2, rolling resistance 1) the specimen holds a looser packing than without, and
+  compacts when the aids come off (the loose columns' behaviour, issue 4).
 """
 import json
 import os
@@ -124,5 +128,30 @@ print("[measured] triaxial (shortened): E = %.3e 1/Pa, beta = %.3f, d eps_v/d q 
 check(s.get("compressibility_E_per_Pa", 0) > 0, "E > 0")
 check("dilation_strength_beta" in s and t.get("peak_q_Pa", 0) > 0, "beta reported, q rises in the shear")
 check(os.path.exists(os.path.join(out, "triaxial.csv")), "triaxial.csv written")
+
+# Specimen compacted from a gas, tiny (~850 grains) and soft (E = 10 MPa at 2 kPa: p/E as the
+# study's grains at 200 kPa), with and without preparation aids.
+scene = os.path.join(SOURCE, "cases", "poromechanics", "triaxial_specimen_dense.toml")
+tiny = ["--set", "particles.count=850", "--set", 'domain.hi=["14 d", "11 d", "14 d"]',
+        "--set", "particles.material.youngs_modulus=1e7", "--set", "triaxial.stresses=[2e3]",
+        "--set", "triaxial.shear_rate=0", "--set", "output.interval=0", "--set", "output.log_interval=0.001"]
+phi = {}
+for name, extra in (("plain", []), ("aided", ["--set", "triaxial.preparation_friction=2.0",
+                                              "--set", "triaxial.preparation_rolling_friction=1.0"])):
+    out = os.path.join(tmp, "specimen_" + name)
+    p = run("run", scene, "-o", out, "-q", *tiny, *extra)
+    check(p.returncode == 0, "specimen (%s) compacts from a gas (exit %d) %s" % (name, p.returncode, p.stderr[-300:]))
+    t = json.load(open(os.path.join(out, "summary.json"))).get("triaxial", {})
+    phi[name] = t
+    check(abs(t["isotropic_stages"][0]["mean_stress_Pa"] / 2e3 - 1) < 0.02, "specimen (%s) holds 2 kPa" % name)
+print("[measured] specimen from a gas: phi %.4f plain; %.4f with aids, %.4f after they come off" % (
+    phi["plain"].get("packing_fraction_loaded", 0), phi["aided"].get("packing_fraction_with_aids", 0),
+    phi["aided"].get("packing_fraction_loaded", 0)))
+check(0.50 < phi["plain"].get("packing_fraction_loaded", 0) < 0.64, "a random packing (0.50 < phi < 0.64)")
+check("packing_fraction_with_aids" not in phi["plain"], "no aids, no aided packing reported")
+check(phi["aided"].get("packing_fraction_with_aids", 1) < phi["plain"]["packing_fraction_loaded"] - 0.01,
+      "the aids hold a looser packing than mu = 0.5 alone")
+check(phi["aided"]["packing_fraction_loaded"] > phi["aided"]["packing_fraction_with_aids"] + 0.005,
+      "the specimen compacts when the aids come off")
 
 checks.finish("poromechanics")
