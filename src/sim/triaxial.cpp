@@ -115,7 +115,10 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       sum_n_ += 1;
     }
     const double target = spec_.stresses[std::size_t(stage_)];
-    if (into >= spec_.stage_time && sum_n_ > 0 && std::fabs(sum_.p / sum_n_ - target) > 0.02 * target) {
+    // Held: the axial and the lateral stress (not only their mean) within 2% of the target.
+    const bool off = sum_n_ > 0 && (std::fabs(sum_.sigma1 / sum_n_ - target) > 0.02 * target ||
+                                    std::fabs(sum_.sigma3 / sum_n_ - target) > 0.02 * target);
+    if (into >= spec_.stage_time && off) {
       // Not settled at the target yet (the loading stage from a loose packing takes longer): average anew.
       sum_ = Point{};
       sum_n_ = 0;
@@ -225,7 +228,7 @@ nlohmann::json Triaxial<ExecSpace>::summary() const {
   }
   j["definition"] =
       "eps_v = -dV/V0 (compression positive) from the wall positions; E = d eps_v/d p' over the unloading stages "
-      "(stage means of the last fifth of each stage, once within 2% of the target; the loaded state included); beta = 1 + (1/2E) d eps_v/d q "
+      "(stage means of the last fifth of each stage, once the axial and the lateral stress are within 2% of the target; the loaded state included); beta = 1 + (1/2E) d eps_v/d q "
       "over the drained shear up to half the peak q (strains from the shear's start)";
   return j;
 }
