@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "kernels/kokkos_compat.hpp"
 
@@ -299,7 +300,8 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
   if (np == 0) return out;
   using memory_space = typename ExecSpace::memory_space;
   Kokkos::View<double* [3], memory_space> where("shoal::coupling::probe_points", np);
-  Kokkos::View<double* [6], memory_space> values("shoal::coupling::probe_values", np);
+  constexpr int nv = 16;  // p', eps, u (3), beta, beta v (3), -, grad p' (3), eps u (3)
+  Kokkos::View<double* [nv], memory_space> values("shoal::coupling::probe_values", np);
   auto hw = Kokkos::create_mirror_view(where);
   for (int i = 0; i < np; ++i)
     for (int a = 0; a < 3; ++a) hw(i, a) = points[std::size_t(i)][std::size_t(a)];
@@ -316,6 +318,8 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
   const Axis a0 = ax[0], a1 = ax[1], a2 = ax[2];
   const auto pr = fluid_->dynamic_pressure(), eps = fluid_->volume_fraction();
   const auto u = fluid_->velocity(0), v = fluid_->velocity(1), w = fluid_->velocity(2);
+  const auto beta = coupler_->drag_per_volume(), bv0 = coupler_->drag_velocity(0), bv1 = coupler_->drag_velocity(1),
+             bv2 = coupler_->drag_velocity(2);
   Kokkos::parallel_for(
       "shoal::coupling::sample", Kokkos::RangePolicy<ExecSpace>(space_, 0, np), KOKKOS_LAMBDA(int p) {
         // Two cell centres and a weight per axis (clamped at walls, wrapped on periodic axes).
@@ -339,26 +343,48 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
           hi[d] = i1;
           t[d] = f;
         }
-        double acc[6] = {0, 0, 0, 0, 0, 0};
+        double acc[nv] = {};
+        const double inv_h[3] = {1 / a0.h, 1 / a1.h, 1 / a2.h};
         for (int c = 0; c < 8; ++c) {
           const int I = (c & 1) ? hi[0] : lo[0], J = (c & 2) ? hi[1] : lo[1], K = (c & 4) ? hi[2] : lo[2];
-          const double wt = ((c & 1) ? t[0] : 1 - t[0]) * ((c & 2) ? t[1] : 1 - t[1]) * ((c & 4) ? t[2] : 1 - t[2]);
+          double wd[3], dwd[3];  // weight and its derivative along each axis
+          for (int d = 0; d < 3; ++d) {
+            const bool up = (c >> d) & 1;
+            wd[d] = up ? t[d] : 1 - t[d];
+            dwd[d] = (lo[d] == hi[d] ? 0.0 : (up ? 1.0 : -1.0)) * inv_h[d];  // clamped: no gradient
+          }
+          const double wt = wd[0] * wd[1] * wd[2];
+          const double pc = pr(I, J, K);
+          acc[10] += dwd[0] * wd[1] * wd[2] * pc;
+          acc[11] += wd[0] * dwd[1] * wd[2] * pc;
+          acc[12] += wd[0] * wd[1] * dwd[2] * pc;
           if (wt == 0) continue;
           const int gi = I + G, gj = J + G, gk = K + G;
-          acc[0] += wt * pr(I, J, K);
+          acc[0] += wt * pc;
           acc[1] += wt * eps(gi, gj, gk);
           acc[2] += wt * 0.5 * (u(gi, gj, gk) + u(gi + 1, gj, gk));
           acc[3] += wt * 0.5 * (v(gi, gj, gk) + v(gi, gj + 1, gk));
           acc[4] += wt * 0.5 * (w(gi, gj, gk) + w(gi, gj, gk + 1));
+          // Superficial velocity eps u from the faces' fluxes (eps on a face: the mean of its
+          // cells), the quantity continuity holds exactly.
+          const double ec = eps(gi, gj, gk);
+          acc[13] += wt * 0.25 * ((ec + eps(gi - 1, gj, gk)) * u(gi, gj, gk) + (ec + eps(gi + 1, gj, gk)) * u(gi + 1, gj, gk));
+          acc[14] += wt * 0.25 * ((ec + eps(gi, gj - 1, gk)) * v(gi, gj, gk) + (ec + eps(gi, gj + 1, gk)) * v(gi, gj + 1, gk));
+          acc[15] += wt * 0.25 * ((ec + eps(gi, gj, gk - 1)) * w(gi, gj, gk) + (ec + eps(gi, gj, gk + 1)) * w(gi, gj, gk + 1));
+          acc[5] += wt * beta(I, J, K);
+          acc[6] += wt * bv0(I, J, K);
+          acc[7] += wt * bv1(I, J, K);
+          acc[8] += wt * bv2(I, J, K);
         }
-        for (int k = 0; k < 6; ++k) values(p, k) = acc[k];
+        for (int k = 0; k < nv; ++k) values(p, k) = acc[k];
       });
   auto hv = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), values);
   // Total pressure with the fluid-only path's reference: p = 0 at the domain's top along -g.
   const auto& gr = fluid_->settings().gravity;
   double top = 0;
   for (int a = 0; a < 3; ++a) top += gr[a] * (gr[a] < 0 ? g.lo[a] + g.n[a] * g.h[a] : g.lo[a]);
-  const double rho = fluid_->settings().density;
+  const double rho = fluid_->settings().density, mu = fluid_->settings().viscosity;
+  const double g_norm = std::sqrt(gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2]);
   for (int i = 0; i < np; ++i) {
     auto& s = out[std::size_t(i)];
     const auto& x = points[std::size_t(i)];
@@ -366,6 +392,22 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
     s.pressure = hv(i, 0) + rho * (gr[0] * x[0] + gr[1] * x[1] + gr[2] * x[2] - top);
     s.fluid_fraction = hv(i, 1);
     s.velocity = {hv(i, 2), hv(i, 3), hv(i, 4)};
+    s.drag_per_volume = hv(i, 5);
+    s.excess_pressure_gradient = {hv(i, 10), hv(i, 11), hv(i, 12)};
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    s.permeability_darcy = s.permeability_drag = nan;
+    if (s.drag_per_volume > 0) {
+      double flux_dot_grad = 0, grad2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        s.solid_velocity[std::size_t(a)] = hv(i, 6 + a) / s.drag_per_volume;
+        const double q = hv(i, 13 + a) - s.fluid_fraction * s.solid_velocity[std::size_t(a)];
+        flux_dot_grad += q * s.excess_pressure_gradient[std::size_t(a)];
+        grad2 += s.excess_pressure_gradient[std::size_t(a)] * s.excess_pressure_gradient[std::size_t(a)];
+      }
+      const double floor = 1e-4 * rho * g_norm;  // ~1 Pa/m in water: slower seepage is noise
+      if (grad2 > floor * floor) s.permeability_darcy = -mu * flux_dot_grad / grad2;
+      s.permeability_drag = mu * s.fluid_fraction * s.fluid_fraction / s.drag_per_volume;
+    }
   }
   return out;
 }

@@ -31,6 +31,12 @@ struct ProbeSample {
   double excess_pressure = 0;  // p - p_hydrostatic [Pa] (the dynamic pressure p')
   double fluid_fraction = 0;   // eps
   std::array<double, 3> velocity{};
+  std::array<double, 3> excess_pressure_gradient{};  // grad p' of the interpolant [Pa/m]
+  std::array<double, 3> solid_velocity{};            // drag-weighted grain velocity [m/s] (0: no grains)
+  double drag_per_volume = 0;                        // beta [kg/(m^3 s)]
+  /// Local permeability [m^2] from the Darcy flux q = eps (u_f - u_s): k = -mu (q . grad p') / |grad p'|^2
+  /// (NaN where |grad p'| < 1e-4 rho_f g or no grains drag); and the drag law's own, k = mu eps^2 / beta.
+  double permeability_darcy = 0, permeability_drag = 0;
 };
 
 /// The lubrication significance test of Carrara et al. (2019) as the study uses it, over every

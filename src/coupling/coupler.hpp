@@ -54,6 +54,10 @@ class Coupler {
   std::array<double, 3> conserve_momentum(const Particles& p, const VectorView& impulse, Fluid& fluid);
 
   long clamped_cells() const { return clamped_; }
+  /// Cell-centred deposits of the last deposit_drag(): beta = sum DgA V_p w / V_cell [kg/(m^3 s)]
+  /// and beta v_p (so beta_v / beta is the drag-weighted grain velocity of a cell).
+  const Field& drag_per_volume() const { return beta_; }
+  const Field& drag_velocity(int d) const { return beta_v_[d]; }
   const CouplingSettings& settings() const { return settings_; }
 
  private:

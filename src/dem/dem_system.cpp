@@ -153,6 +153,86 @@ double elapsed_and_reset(Kokkos::Timer& t) {
   return s;
 }
 
+/// Body forces (gravity, the coupling's explicit forces) and the walls of one grain: it
+/// writes only its own force and torque, so this initialises f and t for the contact pass.
+/// Run by compute_forces() or fused into the step's kick-drift pass (one pass over the grains
+/// less), after the drift, with the same state either way.
+template <class Particles, class Hydro, class Walls, class WallHistory, class Mask, class Forces,
+          class Groups, class Backing>
+struct GrainWalls {
+  Particles p;
+  Hydro hy;
+  Walls walls;
+  WallHistory wall_hist;
+  Mask wall_mask;
+  Forces wall_force;
+  Groups group;
+  Backing backing_force;
+  contact::PairLaw backing_law;
+  Box box;  // walls see the periodic image inside the box (as after a rebuild's wrap)
+  int nw = 0;
+  double g0 = 0, g1 = 0, g2 = 0, dt = 0, time = 0;
+  bool update = true, hydro = false, explicit_drag = false;
+  // A servo plate's backing plane (see Plate::backing): free grains only.
+  bool backing = false;
+  int backing_axis = 1;
+  double backing_at = 0;
+  Vec3 plate_v{};
+
+  KOKKOS_INLINE_FUNCTION void operator()(int i) const {
+    const auto& hydro_force = hy.force;
+    const auto& hydro_drag = hy.drag;
+    const auto& hydro_uf = hy.fluid_velocity;
+        const double m = p.mass(i), r = p.radius(i);
+        Vec3 f{m * g0, m * g1, m * g2};
+        if (hydro) f = f + Vec3{hydro_force(i, 0), hydro_force(i, 1), hydro_force(i, 2)};
+        if (explicit_drag) {
+          const double b = hydro_drag(i);
+          f = f + Vec3{b * (hydro_uf(i, 0) - p.v(i, 0)), b * (hydro_uf(i, 1) - p.v(i, 1)), b * (hydro_uf(i, 2) - p.v(i, 2))};
+        }
+        Vec3 tq{};
+        const Vec3 xi{box.wrap(0, p.x(i, 0)), box.wrap(1, p.x(i, 1)), box.wrap(2, p.x(i, 2))};
+        const Vec3 vi = load(p.v, i), wi = load(p.w, i);
+        // Springs of walls not touched last step are stale and never read.
+        const int touched = wall_mask(i);
+        int touching = 0;
+        for (int k = 0; k < nw; ++k) {
+          Vec3 nrm;
+          double delta;
+          contact::ContactForce c;
+          Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
+          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta)) continue;
+          f += c.force;
+          tq += cross(r * nrm, c.tangential) + c.rolling_torque;
+          Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
+          Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
+          Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
+          if (update) {
+            wall_hist(i, k, 0) = static_cast<float>(spring.x);
+            wall_hist(i, k, 1) = static_cast<float>(spring.y);
+            wall_hist(i, k, 2) = static_cast<float>(spring.z);
+          }
+          touching |= 1 << k;
+        }
+        if (update && touching != touched) wall_mask(i) = touching;
+        if (backing && group(i) == 0 && xi[backing_axis] + r > backing_at) {
+          // Frictionless in effect: the tangential spring starts from zero every step.
+          Vec3 nrm{}, spring{};
+          (backing_axis == 0 ? nrm.x : (backing_axis == 1 ? nrm.y : nrm.z)) = 1.0;
+          const double delta = xi[backing_axis] + r - backing_at;
+          const contact::ContactForce c =
+              contact::evaluate_contact(backing_law, delta, r, m, nrm, vi + cross(r * wi, nrm) - plate_v, wi, spring, dt);
+          f += c.force;
+          tq += cross(r * nrm, c.tangential);
+          Kokkos::atomic_add(&backing_force(0), -c.force.x);
+          Kokkos::atomic_add(&backing_force(1), -c.force.y);
+          Kokkos::atomic_add(&backing_force(2), -c.force.z);
+        }
+        p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
+        p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
+  }
+};
+
 }  // namespace
 
 template <class ExecSpace>
@@ -332,84 +412,40 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
+auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
+  GrainWalls<ParticleSet<memory_space>, Hydrodynamics, decltype(walls_), decltype(wall_history_), decltype(wall_mask_),
+             decltype(wall_force_), decltype(group_), decltype(backing_force_)>
+      w{particles_, hydro_, walls_, wall_history_, wall_mask_, wall_force_, group_, backing_force_, grain_law_, box_};
+  w.nw = static_cast<int>(walls_.extent(0));
+  w.g0 = gravity_[0];
+  w.g1 = gravity_[1];
+  w.g2 = gravity_[2];
+  w.dt = dt_;
+  w.time = time;
+  w.update = advance_springs;  // false: re-evaluate, leave every spring as it is
+  w.hydro = hydro_enabled_;
+  w.explicit_drag = hydro_enabled_ && hydro_explicit_;
+  w.backing = grouped_ && plate_.servo;
+  w.backing_axis = plate_.axis;
+  w.backing_at = plate_.backing + plate_.position;
+  w.plate_v = Vec3{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
+  // The pass sums the walls' and the backing plane's forces afresh.
+  Kokkos::deep_copy(space_, wall_force_, 0.0);
+  if (w.backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
+  return w;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
-  auto walls = walls_;
-  auto wall_hist = wall_history_;
-  auto wall_mask = wall_mask_;
-  auto wall_force = wall_force_;
-  const int nw = static_cast<int>(walls_.extent(0));
-  const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+  if (!walls_done) {
+    const auto grain_walls = make_walls(time_, advance_springs);
+    Kokkos::parallel_for(
+        "shoal::dem::walls_and_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+        KOKKOS_LAMBDA(int i) { grain_walls(i); });
+  }
   const double dt = dt_;
-  const bool update = advance_springs;  // false: re-evaluate, leave every spring as it is
-  const double time = time_;
-  const bool hydro = hydro_enabled_, explicit_drag = hydro_enabled_ && hydro_explicit_;
-  const auto hydro_force = hydro_.force;
-  const auto hydro_drag = hydro_.drag;
-  const auto hydro_uf = hydro_.fluid_velocity;
-  Kokkos::deep_copy(space_, wall_force_, 0.0);
-  // A servo plate's backing plane (see Plate::backing): free grains only.
-  const bool backing = grouped_ && plate_.servo;
-  const int backing_axis = plate_.axis;
-  const double backing_at = plate_.backing + plate_.position;
-  const Vec3 plate_v{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
-  const auto group = group_;
-  const auto backing_force = backing_force_;
-  const contact::PairLaw backing_law = grain_law_;
-  if (backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
-
-  // Body forces and walls: each grain writes only its own force, so this pass
-  // also initialises f and t for the contact pass.
-  Kokkos::parallel_for(
-      "shoal::dem::walls_and_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-        const double m = p.mass(i), r = p.radius(i);
-        Vec3 f{m * g0, m * g1, m * g2};
-        if (hydro) f = f + Vec3{hydro_force(i, 0), hydro_force(i, 1), hydro_force(i, 2)};
-        if (explicit_drag) {
-          const double b = hydro_drag(i);
-          f = f + Vec3{b * (hydro_uf(i, 0) - p.v(i, 0)), b * (hydro_uf(i, 1) - p.v(i, 1)), b * (hydro_uf(i, 2) - p.v(i, 2))};
-        }
-        Vec3 tq{};
-        const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
-        // Springs of walls not touched last step are stale and never read.
-        const int touched = wall_mask(i);
-        int touching = 0;
-        for (int k = 0; k < nw; ++k) {
-          Vec3 nrm;
-          double delta;
-          contact::ContactForce c;
-          Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
-          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta)) continue;
-          f += c.force;
-          tq += cross(r * nrm, c.tangential) + c.rolling_torque;
-          Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
-          Kokkos::atomic_add(&wall_force(k, 1), -c.force.y);
-          Kokkos::atomic_add(&wall_force(k, 2), -c.force.z);
-          if (update) {
-            wall_hist(i, k, 0) = static_cast<float>(spring.x);
-            wall_hist(i, k, 1) = static_cast<float>(spring.y);
-            wall_hist(i, k, 2) = static_cast<float>(spring.z);
-          }
-          touching |= 1 << k;
-        }
-        if (update && touching != touched) wall_mask(i) = touching;
-        if (backing && group(i) == 0 && xi[backing_axis] + r > backing_at) {
-          // Frictionless in effect: the tangential spring starts from zero every step.
-          Vec3 nrm{}, spring{};
-          (backing_axis == 0 ? nrm.x : (backing_axis == 1 ? nrm.y : nrm.z)) = 1.0;
-          const double delta = xi[backing_axis] + r - backing_at;
-          const contact::ContactForce c =
-              contact::evaluate_contact(backing_law, delta, r, m, nrm, vi + cross(r * wi, nrm) - plate_v, wi, spring, dt);
-          f += c.force;
-          tq += cross(r * nrm, c.tangential);
-          Kokkos::atomic_add(&backing_force(0), -c.force.x);
-          Kokkos::atomic_add(&backing_force(1), -c.force.y);
-          Kokkos::atomic_add(&backing_force(2), -c.force.z);
-        }
-        p.f(i, 0) = f.x; p.f(i, 1) = f.y; p.f(i, 2) = f.z;
-        p.t(i, 0) = tq.x; p.t(i, 1) = tq.y; p.t(i, 2) = tq.z;
-      });
 
   const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
                                          grain_law_, box_, dt, advance_springs};
@@ -551,7 +587,7 @@ void DemSystem<ExecSpace>::kick(double fraction) {
 }
 
 template <class ExecSpace>
-double DemSystem<ExecSpace>::kick_drift() {
+double DemSystem<ExecSpace>::kick_drift(bool with_walls) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   auto x0 = x_at_build_;
@@ -561,6 +597,9 @@ double DemSystem<ExecSpace>::kick_drift() {
   velocities_lag_ = false;
   const double dt = dt_;
   const auto grain_kick = make_kick();
+  const auto grain_walls = make_walls(time_ + dt_, true);  // walls and body forces at the new positions
+  // (make_walls also zeroes the wall-force sums: harmless when with_walls is false, as
+  // compute_forces then sums them afresh.)
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
@@ -573,6 +612,7 @@ double DemSystem<ExecSpace>::kick_drift() {
           d2 += d * d;
         }
         if (d2 > m) m = d2;
+        if (with_walls) grain_walls(i);
       },
       Kokkos::Max<double>(max_disp2));
   return max_disp2;
@@ -586,7 +626,7 @@ void DemSystem<ExecSpace>::step() {
     return;
   }
   Kokkos::Timer timer;
-  const double max_disp2 = kick_drift();
+  const double max_disp2 = kick_drift(fuse_walls_);
   times_.integrate += elapsed_and_reset(timer);
   time_ += dt_;
   const double half_skin = 0.5 * list_.skin;
@@ -596,7 +636,7 @@ void DemSystem<ExecSpace>::step() {
     shoal::fence(space_, "shoal::dem::rebuild");
     times_.neighbor += elapsed_and_reset(timer);
   }
-  compute_forces();
+  compute_forces(true, fuse_walls_);  // fused: walls and body forces done in the kick-drift pass
   shoal::fence(space_, "shoal::dem::forces");
   times_.contact += elapsed_and_reset(timer);
   if (grouped_) update_plate();

@@ -84,8 +84,10 @@ class DemSystem {
   /// Advances one DEM step of scene.time.dt.
   void step();
   /// Evaluates forces at the current state (done once by the constructor);
-  /// advance_springs = false re-evaluates the forces and leaves every spring as it is.
-  void compute_forces(bool advance_springs = true);
+  /// advance_springs = false re-evaluates the forces and leaves every spring as it is;
+  /// walls_done: the walls and body forces are already in f and t (kick_drift(true) put them
+  /// there), only the grain contacts are added.
+  void compute_forces(bool advance_springs = true, bool walls_done = false);
   /// Removes every grain whose centre lies above `height` along `axis` (the
   /// preparation's trim); the springs of surviving pairs are kept. Returns the count removed.
   std::size_t remove_above(int axis, double height);
@@ -142,6 +144,9 @@ class DemSystem {
   /// force copies) rather than through a ScatterView; allow_phased(false) forces the latter.
   bool phased_contacts() const { return phased_contacts_; }
   void allow_phased(bool allow) { allow_phased_ = allow; }
+  /// Walls and body forces in the kick-drift pass (default) or in a pass of their own
+  /// before the contacts (the same numbers; the second is kept for the test that says so).
+  void fuse_walls(bool fuse) { fuse_walls_ = fuse; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -193,7 +198,10 @@ class DemSystem {
   // Step phases; public only because CUDA device lambdas may not live in private members.
   void kick(double fraction);
   auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
-  double kick_drift();  // returns the largest squared displacement since the last build
+  /// Kick and drift; with_walls: then the walls and body forces at the new positions (f and t
+  /// start from them). Returns the largest squared displacement since the last build.
+  double kick_drift(bool with_walls);
+  auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
   void remember_build_positions();
 
@@ -227,6 +235,7 @@ class DemSystem {
   vector_scatter scatter_f_, scatter_t_;
   bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
   bool allow_phased_ = true;
+  bool fuse_walls_ = true;
   static constexpr bool host_memory_ = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   /// The host half list sums partner forces in slab phases, which need cell order at every build.
   bool wants_slab_phases() const { return host_memory_ && list_.half && allow_phased_; }

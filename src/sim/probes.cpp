@@ -18,7 +18,8 @@ ProbeLog::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string
   csv_ << "time_s";
   for (const auto& p : probes_)
     csv_ << ',' << p.name << "_excess_pressure_Pa," << p.name << "_pressure_Pa," << p.name << "_fluid_fraction,"
-         << p.name << "_ux_m_per_s," << p.name << "_uy_m_per_s," << p.name << "_uz_m_per_s";
+         << p.name << "_ux_m_per_s," << p.name << "_uy_m_per_s," << p.name << "_uz_m_per_s," << p.name
+         << "_permeability_darcy_m2," << p.name << "_permeability_drag_m2";
   csv_ << '\n';
 }
 
@@ -28,7 +29,7 @@ void ProbeLog::record(double time, const std::vector<coupling::ProbeSample>& sam
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     const auto& s = samples[k];
     csv_ << ',' << s.excess_pressure << ',' << s.pressure << ',' << s.fluid_fraction << ',' << s.velocity[0] << ','
-         << s.velocity[1] << ',' << s.velocity[2];
+         << s.velocity[1] << ',' << s.velocity[2] << ',' << s.permeability_darcy << ',' << s.permeability_drag;
     Stats& st = stats_[k];
     const double p = s.excess_pressure;
     st.min = st.n == 0 ? p : std::min(st.min, p);

@@ -1,5 +1,7 @@
 // Fluid probes of a CFD-DEM run ([[probe]] in the scene): one row per log time in
-// probes.csv and per-probe statistics of the excess pore pressure for summary.json.
+// probes.csv (excess and total pressure, eps, fluid velocity, the local permeability from the
+// Darcy flux and from the drag law) and per-probe statistics of the excess pore pressure for
+// summary.json.
 #pragma once
 
 #include <fstream>

@@ -6,7 +6,9 @@
 * Permeability of a fixed bed through the [permeability] path: a uniform simple-cubic bed
   (12 layers, periodic sides, no wall layer) held fixed: Darcy's k between the probes equals
   the drag law's own prediction mu U / ((1-n) DgA U / n^2) within 5%, Kozeny-Carman within a
-  factor 2, and k does not depend on U in the Darcy regime (Re_p 0.01 vs 0.1, within 2%).
+  factor 2, and k does not depend on U in the Darcy regime (Re_p 0.01 vs 0.1, within 2%); the
+  probes' local k (probes.csv, from the Darcy flux and from the drag law) agree with each other
+  (1%) and with the bed's (10%).
   (cases/poromechanics/permeability_{dense,loose}.toml measure the column packings.)
 * Triaxial (cases/poromechanics/triaxial_unloading.toml, shortened): the servo holds every
   isotropic stage within 2% of its target, the specimen swells when the mean stress is taken
@@ -95,6 +97,19 @@ for U in (1e-5, 1e-4):
     check(0.5 < k["permeability_m2"] / k["permeability_kozeny_carman_m2"] < 2, "Kozeny-Carman within a factor 2")
     check(s["permeability_m2"] == k["permeability_m2"] and "porosity" in s, "summary.json has permeability_m2, porosity")
 check(abs(ks[1e-5] / ks[1e-4] - 1) < 0.02, "k independent of U in the Darcy regime")
+# The probes' local permeability (probes.csv): from the Darcy flux eps (u_f - u_s) against the
+# local grad p', and the drag law's mu eps^2 / beta, at the last row. In steady seepage the two
+# are one balance (within 1%); against the bed's two-probe k they differ by the interpolation of
+# the local gradient and beta on this 2 d grid (measured +5.6%; bound 10%).
+import csv  # noqa: E402
+last = list(csv.DictReader(open(os.path.join(tmp, "bed_1e-05", "probes.csv"))))[-1]
+k_bed = json.load(open(os.path.join(tmp, "bed_1e-05", "summary.json")))["permeability"]
+for name in ("lower", "upper"):
+    kd, kl = float(last[name + "_permeability_darcy_m2"]), float(last[name + "_permeability_drag_m2"])
+    print("[measured] probe %s: k from the Darcy flux %.4e m2, from the drag law %.4e m2 (bed %.4e)" % (
+        name, kd, kl, k_bed["permeability_m2"]))
+    check(abs(kd / kl - 1) < 0.01, "probe %s: local Darcy k and drag-law k within 1%%" % name)
+    check(abs(kd / k_bed["permeability_m2"] - 1) < 0.10, "probe %s: local Darcy k within 10%% of the bed's" % name)
 
 # Triaxial, shortened: 1 ms stages and 0.5% axial strain.
 scene = os.path.join(SOURCE, "cases", "poromechanics", "triaxial_unloading.toml")

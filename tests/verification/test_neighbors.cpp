@@ -178,6 +178,44 @@ TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
   check_half_and_full_forces(20000, 0.12);
 }
 
+TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
+  // A dense random cloud falling onto the floor between walls (periodic in x), with friction:
+  // walls and gravity in the kick-drift pass (the default) or in their own pass before the
+  // contacts: the same state to the last bit, through rebuilds and reorders.
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.05, 0.05, 0.05]";
+  t.periodic = "[true, false, false]";
+  t.gravity = "[0.0, -9.81, 0.0]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  t.restitution = 0.3;
+  t.friction = 0.5;
+  const auto h = random_grains(1500, 0.05, 0.002, 5);
+  System fused(t.scene(), h), separate(t.scene(), h);
+  separate.fuse_walls(false);
+  for (int s = 0; s < 400; ++s) {
+    fused.step();
+    separate.step();
+  }
+  ASSERT_GT(fused.rebuilds(), 0);
+  const auto a = fused.to_host(), b = separate.to_host();
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t c = 0; c < 3; ++c)
+      if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
+  EXPECT_EQ(differ, 0u);
+  const auto fa = fused.wall_forces(), fb = separate.wall_forces();
+  double floor_force = 0;
+  for (std::size_t k = 0; k < fa.size(); ++k)
+    for (std::size_t c = 0; c < 3; ++c) {
+      // Sums of atomic adds: their order, and so the last bits, may differ between threads.
+      EXPECT_NEAR(fa[k][c], fb[k][c], 1e-12 * (1 + std::fabs(fa[k][c]))) << "wall " << k;
+      floor_force = std::max(floor_force, std::fabs(fa[k][c]));
+    }
+  EXPECT_GT(floor_force, 0.0);  // the walls were touched
+}
+
 TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
   // Grains resting on a frictional floor and on each other after being pushed
   // sideways: springs are loaded. A forced rebuild with reorder must not change

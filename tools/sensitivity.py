@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""Numerical sensitivity of a quick submerged collapse (issue 7): runout and early excess pore
+pressure with the CFD cell halved and doubled, the DEM step factor halved and doubled, and the
+fluid step's CFL limits halved and doubled, each with its cost.
+
+    /usr/bin/python3 tools/sensitivity.py build/shoal cases/column_collapse/quick_wet_loose.toml \
+        results/sensitivity docs/data/sensitivity_quick_wet_loose.csv
+
+Every run is `shoal run SCENE --set ...` with one knob changed (OMP_NUM_THREADS from the
+environment, default 1). "fluid CFL" scales all three limits of the fluid step together
+(fluid.cfl, coupling.particle_cfl, coupling.relaxation_cfl): which one binds depends on the
+scene, and summary.json counts the steps each limited. The scene's own fluid.cells are read
+from the scene file (halving the cell doubles every count; doubling it halves them, at least 1).
+Writes a CSV and prints a Markdown table. Wall times are only comparable between runs made
+under the same load; the step counts are not load-dependent.
+"""
+import csv
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+shoal, scene, outdir, csv_path = sys.argv[1:5]
+text = open(scene).read()
+cells = [int(c) for c in re.search(r"^cells\s*=\s*\[([^\]]*)\]", text, re.M).group(1).split(",")]
+cfl = {"fluid.cfl": 0.5, "coupling.particle_cfl": 0.1, "coupling.relaxation_cfl": 0.1}  # the defaults
+dt_factor = 50.0
+
+
+def fmt_cells(cs):
+    return "fluid.cells=[%s]" % ", ".join(str(max(1, c)) for c in cs)
+
+
+variants = [
+    ("baseline", []),
+    ("CFD cell x0.5", [fmt_cells([2 * c for c in cells])]),
+    ("CFD cell x2", [fmt_cells([(c + 1) // 2 for c in cells])]),
+    ("DEM step x0.5 (dt_factor x2)", ["time.dt_factor=%g" % (2 * dt_factor)]),
+    ("DEM step x2 (dt_factor x0.5)", ["time.dt_factor=%g" % (0.5 * dt_factor)]),
+    ("fluid CFL x0.5", ["%s=%g" % (k, 0.5 * v) for k, v in cfl.items()]),
+    ("fluid CFL x2", ["%s=%g" % (k, min(1.0, 2 * v)) for k, v in cfl.items()]),
+]
+only = os.environ.get("SENSITIVITY_ONLY")
+rows = []
+for name, sets in variants:
+    if only and name not in only.split(";"):
+        continue
+    out = os.path.join(outdir, re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_"))
+    args = [shoal, "run", scene, "--out", out, "-q"]
+    for s in sets:
+        args += ["--set", s]
+    t0 = time.time()
+    p = subprocess.run(args, capture_output=True, text=True,
+                       env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
+    wall = time.time() - t0
+    if p.returncode != 0:
+        print("%s: failed (%d) %s" % (name, p.returncode, p.stderr[-400:]), file=sys.stderr)
+        rows.append({"variant": name, "sets": " ".join(sets), "status": "failed"})
+        continue
+    s = json.load(open(os.path.join(out, "summary.json")))
+    base = s["probes"]["base"]
+    rows.append({
+        "variant": name, "sets": " ".join(sets), "status": "ok",
+        "Lf_over_Li": s["runout_Lf_over_Li"], "Hf_over_Hi": s["height_Hf_over_Hi"],
+        "base_early_mean_Pa": base["excess_pressure_early_mean_Pa"],
+        "base_min_Pa": base["excess_pressure_min_Pa"], "base_max_Pa": base["excess_pressure_max_Pa"],
+        "t_stop_s": s.get("t_stop_s"), "dem_steps": s["steps"], "fluid_steps": s["fluid_steps"],
+        "fluid_cells": s["fluid_cells"], "dt_s": s["dt_s"], "wall_s": round(wall, 1),
+        "stepping_s": round(s["stepping_time_s"], 1), "threads": s["threads"],
+    })
+    print("%-30s L_f/L_i %.2f  H_f/H_i %.2f  base %+.2f Pa  %d DEM / %d fluid steps  %.0f s" % (
+        name, rows[-1]["Lf_over_Li"], rows[-1]["Hf_over_Hi"], rows[-1]["base_early_mean_Pa"],
+        rows[-1]["dem_steps"], rows[-1]["fluid_steps"], wall), flush=True)
+
+keys = ["variant", "sets", "status", "Lf_over_Li", "Hf_over_Hi", "base_early_mean_Pa", "base_min_Pa", "base_max_Pa",
+        "t_stop_s", "dem_steps", "fluid_steps", "fluid_cells", "dt_s", "wall_s", "stepping_s", "threads"]
+os.makedirs(os.path.dirname(os.path.abspath(csv_path)), exist_ok=True)
+with open(csv_path, "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=keys)
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, "") for k in keys})
+print("\n| variant | L_f/L_i | H_f/H_i | base early mean [Pa] | DEM steps | fluid steps | wall [s] |")
+print("|---|---|---|---|---|---|---|")
+for r in rows:
+    if r["status"] == "ok":
+        print("| %s | %.2f | %.2f | %+.2f | %d | %d | %.0f |" % (r["variant"], r["Lf_over_Li"], r["Hf_over_Hi"],
+              r["base_early_mean_Pa"], r["dem_steps"], r["fluid_steps"], r["wall_s"]))
+    else:
+        print("| %s | failed | | | | | |" % r["variant"])
