@@ -95,9 +95,16 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       const double target = shearing ? spec_.shear_confinement : spec_.stresses[std::size_t(stage_)];
       const double area = (dem.wall_position(hi_[(a + 1) % 3]) - dem.wall_position(lo_[(a + 1) % 3])) *
                           (dem.wall_position(hi_[(a + 2) % 3]) - dem.wall_position(lo_[(a + 2) % 3]));
-      const double sigma = std::fabs(f[std::size_t(k)][std::size_t(a)]) / area;
-      const double error = std::clamp((sigma - target) / target, -1.0, 1.0);
+      double force = std::fabs(f[std::size_t(k)][std::size_t(a)]);
+      // Both walls: the pair's mean (a specimen compacted from a gas jams at one wall first).
+      if (spec_.servo_both) force = 0.5 * (force + std::fabs(f[std::size_t(lo_[a])][std::size_t(a)]));
+      const double error = std::clamp((force / area - target) / target, -1.0, 1.0);
       v = spec_.servo_rate * len * error;  // too much stress: the wall backs off
+    }
+    if (spec_.servo_both) {  // each wall takes half the length change
+      const int kl = lo_[a];
+      dem.move_wall(kl, dem.wall_position(kl) - 0.5 * v * dt, -0.5 * v);
+      v *= 0.5;
     }
     dem.move_wall(k, dem.wall_position(k) + v * dt, v);
   }
