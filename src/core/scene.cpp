@@ -420,6 +420,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     t.stresses = tx.reals("stresses", Range::positive());
     t.stage_time = tx.real("stage_time", std::nullopt, Range::positive());
     t.servo_rate = tx.real("servo_rate", 5.0, Range::positive());
+    t.compaction_rate = tx.real("compaction_rate", 0.0, Range::non_negative());
     t.servo_both = tx.string("servo_walls", std::string("high"), {"high", "both"}) == "both";
     t.shear_rate = tx.real("shear_rate", 0.0, Range::non_negative());
     t.shear_strain = tx.real("shear_strain", 0.05, Range::left_open(0, 0.5));

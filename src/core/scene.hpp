@@ -201,6 +201,7 @@ struct TriaxialSpec {
   std::vector<double> stresses;       // [Pa] isotropic stages; the first loads, the others unload
   double stage_time = 0;              // [s] per isotropic stage
   double servo_rate = 5;              // [1/s] wall speed = rate x length x relative stress error (capped at 1)
+  double compaction_rate = 0;         // [1/s] inward strain rate while a wall feels < 10% of its target (0: servo_rate)
   bool servo_both = false;            // "both": both walls of an axis move, symmetrically, on their mean stress
   double shear_rate = 0;              // [1/s] axial strain rate of the shear stage (0: none)
   double shear_strain = 0.05;         // axial strain of the shear stage

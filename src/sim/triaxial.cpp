@@ -100,6 +100,10 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       if (spec_.servo_both) force = 0.5 * (force + std::fabs(f[std::size_t(lo_[a])][std::size_t(a)]));
       const double error = std::clamp((force / area - target) / target, -1.0, 1.0);
       v = spec_.servo_rate * len * error;  // too much stress: the wall backs off
+      // A gas (under a tenth of the target): close at the compaction rate; near the target the
+      // gain stays servo_rate (a high gain oscillates once the stress wave's crossing time
+      // L/c approaches the servo's time target/(servo_rate M), M the specimen's modulus).
+      if (spec_.compaction_rate > 0 && error < -0.9) v = -spec_.compaction_rate * len;
     }
     if (spec_.servo_both) {  // each wall takes half the length change
       const int kl = lo_[a];
