@@ -9,3 +9,7 @@ add_executable(perf_poisson poisson.cpp)
 target_link_libraries(perf_poisson PRIVATE shoal_core)
 add_executable(perf_fluid_step fluid_step.cpp)
 target_link_libraries(perf_fluid_step PRIVATE shoal_core)
+
+# DEM step on the 10^5 bed, walls fused into the kick-drift or not (Google Benchmark).
+add_executable(bench_dem_step bench_dem_step.cpp)
+target_link_libraries(bench_dem_step PRIVATE shoal_core benchmark::benchmark)
