@@ -144,8 +144,9 @@ class DemSystem {
   /// force copies) rather than through a ScatterView; allow_phased(false) forces the latter.
   bool phased_contacts() const { return phased_contacts_; }
   void allow_phased(bool allow) { allow_phased_ = allow; }
-  /// Walls and body forces in the kick-drift pass (default) or in a pass of their own
-  /// before the contacts (the same numbers; the second is kept for the test that says so).
+  /// Walls and body forces in the kick-drift pass, or in a pass of their own before the
+  /// contacts (default): the same numbers (a test says so); the fused pass measured 3.5%
+  /// slower on the 10^5 bed (perf/bench_dem_step, docs/performance.md), so it is opt-in.
   void fuse_walls(bool fuse) { fuse_walls_ = fuse; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
@@ -235,7 +236,7 @@ class DemSystem {
   vector_scatter scatter_f_, scatter_t_;
   bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
   bool allow_phased_ = true;
-  bool fuse_walls_ = true;
+  bool fuse_walls_ = false;
   static constexpr bool host_memory_ = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   /// The host half list sums partner forces in slab phases, which need cell order at every build.
   bool wants_slab_phases() const { return host_memory_ && list_.half && allow_phased_; }

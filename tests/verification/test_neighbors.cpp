@@ -180,7 +180,7 @@ TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
 
 TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
   // A dense random cloud falling onto the floor between walls (periodic in x), with friction:
-  // walls and gravity in the kick-drift pass (the default) or in their own pass before the
+  // walls and gravity in the kick-drift pass or in their own pass (the default) before the
   // contacts: the same state to the last bit, through rebuilds and reorders.
   shoal::test::SceneText t;
   t.domain_hi = "[0.05, 0.05, 0.05]";
@@ -192,6 +192,7 @@ TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
   t.friction = 0.5;
   const auto h = random_grains(1500, 0.05, 0.002, 5);
   System fused(t.scene(), h), separate(t.scene(), h);
+  fused.fuse_walls(true);
   separate.fuse_walls(false);
   for (int s = 0; s < 400; ++s) {
     fused.step();
