@@ -597,9 +597,9 @@ double DemSystem<ExecSpace>::kick_drift(bool with_walls) {
   velocities_lag_ = false;
   const double dt = dt_;
   const auto grain_kick = make_kick();
-  const auto grain_walls = make_walls(time_ + dt_, true);  // walls and body forces at the new positions
-  // (make_walls also zeroes the wall-force sums: harmless when with_walls is false, as
-  // compute_forces then sums them afresh.)
+  // Walls and body forces at the new positions; without them an empty functor (make_walls
+  // zeroes the wall-force sums, which compute_forces then does itself).
+  const auto grain_walls = with_walls ? make_walls(time_ + dt_, true) : decltype(make_walls(0.0, true)){};
   double max_disp2 = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),

@@ -116,9 +116,8 @@ TEST(NeighborList, MatchesBruteForceAcrossPeriodicBoundaries) {
 }
 
 namespace {
-/// Steps a dense random cloud (overlaps, gravity, friction, walls) with a full list and
-/// with a half list in slab phases and through a ScatterView; all three forces agree.
-void check_half_and_full_forces(std::size_t n, double side) {
+/// A cube of side `side` [m], periodic in x, walls elsewhere, gravity, soft frictional grains.
+shoal::test::SceneText dense_cloud_scene(double side) {
   shoal::test::SceneText t;
   t.domain_hi = "[" + std::to_string(side) + ", " + std::to_string(side) + ", " + std::to_string(side) + "]";
   t.periodic = "[true, false, false]";
@@ -127,6 +126,13 @@ void check_half_and_full_forces(std::size_t n, double side) {
   t.youngs_modulus = 1e6;
   t.restitution = 0.3;
   t.friction = 0.5;
+  return t;
+}
+
+/// Steps a dense random cloud (overlaps, gravity, friction, walls) with a full list and
+/// with a half list in slab phases and through a ScatterView; all three forces agree.
+void check_half_and_full_forces(std::size_t n, double side) {
+  shoal::test::SceneText t = dense_cloud_scene(side);
   const auto h = random_grains(n, side, 0.002, 3);
   t.force_list = "half";
   System phased(t.scene(), h);
@@ -182,14 +188,7 @@ TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
   // A dense random cloud falling onto the floor between walls (periodic in x), with friction:
   // walls and gravity in the kick-drift pass or in their own pass (the default) before the
   // contacts: the same state to the last bit, through rebuilds and reorders.
-  shoal::test::SceneText t;
-  t.domain_hi = "[0.05, 0.05, 0.05]";
-  t.periodic = "[true, false, false]";
-  t.gravity = "[0.0, -9.81, 0.0]";
-  t.diameter = 0.004;
-  t.youngs_modulus = 1e6;
-  t.restitution = 0.3;
-  t.friction = 0.5;
+  const shoal::test::SceneText t = dense_cloud_scene(0.05);
   const auto h = random_grains(1500, 0.05, 0.002, 5);
   System fused(t.scene(), h), separate(t.scene(), h);
   fused.fuse_walls(true);
