@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Numerical sensitivity of a quick submerged collapse (issue 7): runout and early excess pore
-pressure with the CFD cell halved and doubled, the DEM step factor halved and doubled, and the
-fluid step's CFL limits halved and doubled, each with its cost.
+pressure with the CFD cell halved and doubled (and halved in x and y only, which keeps the
+thin z axis's cells over 3 d), the DEM step factor halved and doubled, and the fluid step's
+CFL limits halved and doubled, each with its cost.
 
     /usr/bin/python3 tools/sensitivity.py build/shoal cases/column_collapse/quick_wet_loose.toml \
         results/sensitivity docs/data/sensitivity_quick_wet_loose.csv
@@ -13,6 +14,11 @@ scene, and summary.json counts the steps each limited. The scene's own fluid.cel
 from the scene file (halving the cell doubles every count; doubling it halves them, at least 1).
 Writes a CSV and prints a Markdown table. Wall times are only comparable between runs made
 under the same load; the step counts are not load-dependent.
+
+Environment: SENSITIVITY_ONLY="name;name" runs only those variants; SENSITIVITY_JOBS=N runs N
+variants at once (each with OMP_NUM_THREADS threads: on 2 cores, 2 jobs of 1 thread). A variant
+whose folder already holds a finished run (summary.json not stopped by "interrupted" or
+"non_finite") is read, not rerun, so an interrupted sweep resumes where it stopped.
 """
 import csv
 import json
@@ -21,6 +27,7 @@ import re
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 shoal, scene, outdir, csv_path = sys.argv[1:5]
 text = open(scene).read()
@@ -37,42 +44,61 @@ variants = [
     ("baseline", []),
     ("CFD cell x0.5", [fmt_cells([2 * c for c in cells])]),
     ("CFD cell x2", [fmt_cells([(c + 1) // 2 for c in cells])]),
+    ("CFD cell x0.5 in x, y", [fmt_cells([2 * cells[0], 2 * cells[1], cells[2]])]),
     ("DEM step x0.5 (dt_factor x2)", ["time.dt_factor=%g" % (2 * dt_factor)]),
     ("DEM step x2 (dt_factor x0.5)", ["time.dt_factor=%g" % (0.5 * dt_factor)]),
     ("fluid CFL x0.5", ["%s=%g" % (k, 0.5 * v) for k, v in cfl.items()]),
     ("fluid CFL x2", ["%s=%g" % (k, min(1.0, 2 * v)) for k, v in cfl.items()]),
 ]
 only = os.environ.get("SENSITIVITY_ONLY")
-rows = []
-for name, sets in variants:
-    if only and name not in only.split(";"):
-        continue
+jobs = int(os.environ.get("SENSITIVITY_JOBS", "1"))
+
+
+def finished(out):
+    try:
+        s = json.load(open(os.path.join(out, "summary.json")))
+    except (OSError, ValueError):
+        return None
+    return None if s.get("stopped_by") in ("interrupted", "non_finite") else s
+
+
+def run_variant(name, sets):
     out = os.path.join(outdir, re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_"))
-    args = [shoal, "run", scene, "--out", out, "-q"]
-    for s in sets:
-        args += ["--set", s]
-    t0 = time.time()
-    p = subprocess.run(args, capture_output=True, text=True,
-                       env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
-    wall = time.time() - t0
-    if p.returncode != 0:
-        print("%s: failed (%d) %s" % (name, p.returncode, p.stderr[-400:]), file=sys.stderr)
-        rows.append({"variant": name, "sets": " ".join(sets), "status": "failed"})
-        continue
-    s = json.load(open(os.path.join(out, "summary.json")))
+    s = finished(out)
+    wall = None
+    if s is None:
+        args = [shoal, "run", scene, "--out", out, "-q"]
+        for a in sets:
+            args += ["--set", a]
+        t0 = time.time()
+        p = subprocess.run(args, capture_output=True, text=True,
+                           env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
+        wall = time.time() - t0
+        if p.returncode != 0:
+            print("%s: failed (%d) %s" % (name, p.returncode, p.stderr[-400:]), file=sys.stderr, flush=True)
+            return {"variant": name, "sets": " ".join(sets), "status": "failed"}
+        s = json.load(open(os.path.join(out, "summary.json")))
     base = s["probes"]["base"]
-    rows.append({
+    row = {
         "variant": name, "sets": " ".join(sets), "status": "ok",
         "Lf_over_Li": s["runout_Lf_over_Li"], "Hf_over_Hi": s["height_Hf_over_Hi"],
         "base_early_mean_Pa": base["excess_pressure_early_mean_Pa"],
         "base_min_Pa": base["excess_pressure_min_Pa"], "base_max_Pa": base["excess_pressure_max_Pa"],
         "t_stop_s": s.get("t_stop_s"), "dem_steps": s["steps"], "fluid_steps": s["fluid_steps"],
-        "fluid_cells": s["fluid_cells"], "dt_s": s["dt_s"], "wall_s": round(wall, 1),
+        "fluid_cells": s["fluid_cells"], "dt_s": s["dt_s"],
+        "wall_s": round(wall if wall is not None else s["wall_time_s"], 1),
         "stepping_s": round(s["stepping_time_s"], 1), "threads": s["threads"],
-    })
-    print("%-30s L_f/L_i %.2f  H_f/H_i %.2f  base %+.2f Pa  %d DEM / %d fluid steps  %.0f s" % (
-        name, rows[-1]["Lf_over_Li"], rows[-1]["Hf_over_Hi"], rows[-1]["base_early_mean_Pa"],
-        rows[-1]["dem_steps"], rows[-1]["fluid_steps"], wall), flush=True)
+    }
+    print("%-30s L_f/L_i %.2f  H_f/H_i %.2f  base %+.2f Pa  %d DEM / %d fluid steps  %.0f s%s" % (
+        name, row["Lf_over_Li"], row["Hf_over_Hi"], row["base_early_mean_Pa"],
+        row["dem_steps"], row["fluid_steps"], row["wall_s"], "" if wall is not None else " (earlier run)"),
+        flush=True)
+    return row
+
+
+todo = [(n, a) for n, a in variants if not only or n in only.split(";")]
+with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+    rows = list(pool.map(lambda v: run_variant(*v), todo))
 
 keys = ["variant", "sets", "status", "Lf_over_Li", "Hf_over_Hi", "base_early_mean_Pa", "base_min_Pa", "base_max_Pa",
         "t_stop_s", "dem_steps", "fluid_steps", "fluid_cells", "dt_s", "wall_s", "stepping_s", "threads"]

@@ -26,6 +26,9 @@ struct PairLaw {
   double damping_gamma = 0;       ///< c = gamma*sqrt(m* S) for normal and tangential
   double friction = 0;            ///< Coulomb coefficient mu
   double rolling_friction = 0;    ///< mu_r: rolling torque mu_r R* F_n (0: off)
+  /// alpha in (0, 1]: the rolling torque is at most alpha I* |w_rel| / dt, the torque that
+  /// would stop the pair's relative spin in 1/alpha steps (0: no limit, the constant torque).
+  double rolling_spin_limit = 0;
   double linear_normal_stiffness = 0;      ///< k_n (linear)
   double linear_tangential_stiffness = 0;  ///< k_t (linear)
   int allow_attraction = 0;  ///< 1: the dashpot may pull at the end of a contact (MFiX)
@@ -73,10 +76,12 @@ struct ContactForce {
 /// v_rel  velocity of i's contact point relative to the partner's
 /// w_rel  angular velocity of i relative to the partner (rolling resistance)
 /// xi     tangential spring, updated in place (the contact history)
+/// i_eff  reduced moment of inertia I_i I_j / (I_i + I_j) (I_i against a wall); read only
+///        with rolling resistance and a rolling_spin_limit
 KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double delta,
                                                      double r_eff, double m_eff, const Vec3& n,
                                                      const Vec3& v_rel, const Vec3& w_rel,
-                                                     Vec3& xi, double dt) {
+                                                     Vec3& xi, double dt, double i_eff = 0) {
   ContactForce out;
   double f_elastic = 0, s_n = 0;
   law.normal_elastic(delta, r_eff, f_elastic, s_n);
@@ -125,7 +130,15 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
 
   if (law.rolling_friction > 0) {
     const double w_len = norm(w_rel);
-    if (w_len > 0) out.rolling_torque = (-law.rolling_friction * r_eff * fn / w_len) * w_rel;
+    if (w_len > 0) {
+      double torque = law.rolling_friction * r_eff * fn;
+      // A constant torque reverses a spin below torque dt / I* every step (bang-bang chatter of
+      // that amplitude: ~10^3 rad/s on 1 mm grains of 10 GPa under 100 kPa); the limit makes it
+      // a dashpot there instead.
+      if (law.rolling_spin_limit > 0 && torque > 0)
+        torque = shoal::min(torque, law.rolling_spin_limit * i_eff * w_len / dt);
+      out.rolling_torque = (-torque / w_len) * w_rel;
+    }
   }
   return out;
 }

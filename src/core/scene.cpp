@@ -149,6 +149,7 @@ Scene build(SceneReader& reader, const std::string& file) {
   c.restitution = contact.real("restitution", 0.2, Range::left_open(0, 1));
   c.friction = contact.real("friction", 0.5, Range::non_negative());
   c.rolling_friction = contact.real("rolling_friction", 0.0, Range::non_negative());
+  c.rolling_spin_limit = contact.real("rolling_spin_limit", 0.0, Range::closed(0.0, 1.0));
   if (c.model == "linear") {
     c.linear_normal_stiffness = contact.real("normal_stiffness", std::nullopt, Range::positive());
     c.linear_stiffness_ratio = contact.real("stiffness_ratio", 2.0 / 7.0, Range::positive());

@@ -48,6 +48,7 @@ struct ContactSpec {
   double restitution = 0.2;
   double friction = 0.5;
   double rolling_friction = 0.0;
+  double rolling_spin_limit = 0.0;  // (0, 1]: rolling torque <= this x I* |w_rel| / dt (0: off)
   double linear_normal_stiffness = 0;  // [N/m], linear model
   double linear_stiffness_ratio = 2.0 / 7.0;
 };

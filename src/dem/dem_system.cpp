@@ -37,8 +37,13 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   const double r_eff = ri * rj * m_sum * inv;
   const double m_eff = mi * mj * r_sum * inv;
   const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
+  double i_eff = 0;
+  if (law.rolling_spin_limit > 0) {
+    const double ii = 0.4 * mi * ri * ri, ij = 0.4 * mj * rj * rj;
+    i_eff = ii * ij / (ii + ij);
+  }
   const contact::ContactForce c =
-      contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt);
+      contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt, i_eff);
   PairResult out;
   out.force_i = c.force;
   out.torque_i = cross(ri * n, c.tangential) + c.rolling_torque;
@@ -56,7 +61,7 @@ KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time,
   delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
   if (delta <= 0) return false;
   const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
-  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt);
+  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt, 0.4 * m * r * r);
   return true;
 }
 

@@ -21,6 +21,7 @@ contact::PairLaw make_pair_law(const core::ContactSpec& spec, const core::GrainM
   law.allow_attraction = spec.damping == "mfix" ? 1 : 0;  // as MFiX: the dashpot may pull
   law.friction = friction;
   law.rolling_friction = spec.rolling_friction;
+  law.rolling_spin_limit = spec.rolling_spin_limit;
   law.linear_normal_stiffness = spec.linear_normal_stiffness;
   law.linear_tangential_stiffness = spec.linear_normal_stiffness * spec.linear_stiffness_ratio;
   law.finalize();

@@ -86,3 +86,46 @@ TEST(ContactLaw, RollingResistanceOffByDefaultAndOpposesRolling) {
   c = shoal::contact::evaluate_contact(law, 1e-5, 1e-3, 1e-5, Vec3{0, 0, 1}, Vec3{}, Vec3{0, 5, 0}, xi, 1e-6);
   EXPECT_NEAR(c.rolling_torque.y, -0.1 * 1e-3 * c.normal, 1e-15);
 }
+
+// A loaded pair spinning slowly, integrated in time on the relative spin alone
+// (I* dw/dt = torque): the constant torque mu_r R* F_n reverses the spin every step once
+// |w| < torque dt / I* (bang-bang chatter of that amplitude, which never decays), the
+// rolling_spin_limit alpha makes it decay geometrically by (1 - alpha) without a reversal,
+// and above the chatter band both give the same constant torque.
+TEST(ContactLaw, RollingSpinLimitStopsTheConstantTorqueChatter) {
+  auto law = hertz(0.5);
+  law.rolling_friction = 1.0;
+  const double delta = 1e-5, r_eff = 2.5e-4, m_eff = 6.5e-7, i_eff = 0.4 * m_eff * 4 * r_eff * r_eff, dt = 1e-7;
+  Vec3 xi;
+  const double torque_max = law.rolling_friction * r_eff *
+      shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, Vec3{0, 0, 1}, Vec3{}, Vec3{0, 1, 0}, xi, dt).normal;
+  const double band = torque_max * dt / i_eff;  // spin change of one step at the full torque
+  ASSERT_GT(band, 1.0);                          // rad/s: the regime of the loaded specimen
+  for (double alpha : {0.0, 0.25, 1.0}) {
+    law.rolling_spin_limit = alpha;
+    // Fast spin: the full constant torque either way.
+    xi = Vec3{};
+    auto c = shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, Vec3{0, 0, 1}, Vec3{}, Vec3{0, 100 * band, 0},
+                                              xi, dt, i_eff);
+    EXPECT_NEAR(c.rolling_torque.y, -torque_max, 1e-12 * torque_max) << "alpha " << alpha;
+    // Slow spin, 200 steps.
+    double w = 0.3 * band;
+    int reversals = 0;
+    for (int step = 0; step < 200; ++step) {
+      xi = Vec3{};
+      c = shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, Vec3{0, 0, 1}, Vec3{}, Vec3{0, w, 0}, xi, dt,
+                                           i_eff);
+      EXPECT_LE(std::fabs(c.rolling_torque.y), torque_max * (1 + 1e-12));
+      const double w_new = w + dt * c.rolling_torque.y / i_eff;
+      if (w_new * w < 0) ++reversals;
+      w = w_new;
+    }
+    if (alpha == 0.0) {
+      EXPECT_GT(reversals, 100) << "the constant torque chatters";
+      EXPECT_GT(std::fabs(w), 0.1 * band);
+    } else {
+      EXPECT_EQ(reversals, 0) << "alpha " << alpha;
+      EXPECT_LT(std::fabs(w), 1e-20 + 0.3 * band * std::pow(1 - alpha, 200) * (1 + 1e-9)) << "alpha " << alpha;
+    }
+  }
+}
