@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Chart a numerical-sensitivity table (the CSV of tools/sensitivity.py): for each variant the
-runout L_f/L_i, the early mean excess pressure at the `base` probe, and the cost (DEM steps,
-wall time), with the baseline's value as a line and an optional noise band around it.
+runout L_f/L_i, the early mean excess pressure at the `base` probe, and the cost (DEM and fluid
+steps per simulated second relative to the baseline: unlike wall times they do not depend on
+what else ran, and the runs stop at different times), with
+the baseline's value as a line and an optional noise band around it.
 
     /usr/bin/python3 tools/plot_sensitivity.py docs/data/sensitivity_quick_wet_loose.csv \
-        docs/figures/sensitivity_quick_wet_loose.png [--band-runout 0.13] [--title TEXT]
+        docs/figures/sensitivity_quick_wet_loose.png [--band-runout 2.35 2.60] [--title TEXT]
 
---band-runout: half-width of the band drawn around the baseline's L_f/L_i (e.g. the spread
-that a change of thread count alone gives: docs/validation.md).
+--band-runout LO HI: a band of L_f/L_i drawn behind the bars (e.g. the baseline on 1 and on 2
+threads: the spread that the summation order alone gives, docs/validation.md).
 """
 import argparse
 import csv
@@ -20,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 ap = argparse.ArgumentParser()
 ap.add_argument("csv")
 ap.add_argument("png")
-ap.add_argument("--band-runout", type=float, default=0.0)
+ap.add_argument("--band-runout", type=float, nargs=2, default=None)
 ap.add_argument("--title", default=None)
 a = ap.parse_args()
 
@@ -30,8 +32,10 @@ if not rows:
 names = [r["variant"] for r in rows]
 lf = [float(r["Lf_over_Li"]) for r in rows]
 pb = [float(r["base_early_mean_Pa"]) for r in rows]
-wall = [float(r["wall_s"]) for r in rows]
-steps = [float(r["dem_steps"]) for r in rows]
+# Cost per simulated second (the runs stop at different times, when their deposits come to rest).
+t_end = [float(r["t_stop_s"]) for r in rows]
+fsteps = [float(r["fluid_steps"]) / t for r, t in zip(rows, t_end)]
+steps = [float(r["dem_steps"]) / t for r, t in zip(rows, t_end)]
 base = next((i for i, n in enumerate(names) if n == "baseline"), 0)
 
 fig, ax = plt.subplots(1, 3, figsize=(13, 0.45 * len(rows) + 2.2), sharey=True)
@@ -39,17 +43,16 @@ y = list(range(len(rows)))[::-1]
 for k, (vals, label) in enumerate([(lf, "runout $L_f/L_i$"), (pb, "base excess pressure, first 0.1 s [Pa]")]):
     ax[k].barh(y, vals, color=["0.55" if i == base else "tab:blue" for i in range(len(rows))])
     ax[k].axvline(vals[base], color="k", lw=0.8)
-    if k == 0 and a.band_runout > 0:
-        ax[k].axvspan(vals[base] - a.band_runout, vals[base] + a.band_runout, color="0.85", zorder=0,
-                      label="thread-count spread")
+    if k == 0 and a.band_runout:
+        ax[k].axvspan(a.band_runout[0], a.band_runout[1], color="0.85", zorder=0, label="baseline, 1 vs 2 threads")
         ax[k].legend(loc="lower right", fontsize=8)
     ax[k].set_xlabel(label)
     lo = min(0.0, min(vals))
     ax[k].set_xlim(lo * 1.15 if lo < 0 else 0, max(vals) * 1.15)
-ax[2].barh(y, [w / wall[base] for w in wall], color="tab:orange", label="wall time")
-ax[2].plot([s / steps[base] for s in steps], y, "kx", label="DEM steps")
+ax[2].barh(y, [s / steps[base] for s in steps], color="tab:orange", label="DEM steps")
+ax[2].plot([s / fsteps[base] for s in fsteps], y, "kx", label="fluid steps")
 ax[2].axvline(1.0, color="k", lw=0.8)
-ax[2].set_xlabel("cost relative to the baseline")
+ax[2].set_xlabel("steps per simulated second / baseline's")
 ax[2].legend(loc="lower right", fontsize=8)
 ax[0].set_yticks(y)
 ax[0].set_yticklabels(names)

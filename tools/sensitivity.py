@@ -89,6 +89,10 @@ def run_variant(name, sets):
         "wall_s": round(wall if wall is not None else s["wall_time_s"], 1),
         "stepping_s": round(s["stepping_time_s"], 1), "threads": s["threads"],
     }
+    for probe, v in s["probes"].items():
+        if probe != "base":
+            row["%s_early_mean_Pa" % probe] = v["excess_pressure_early_mean_Pa"]
+            row["%s_min_Pa" % probe] = v["excess_pressure_min_Pa"]
     print("%-30s L_f/L_i %.2f  H_f/H_i %.2f  base %+.2f Pa  %d DEM / %d fluid steps  %.0f s%s" % (
         name, row["Lf_over_Li"], row["Hf_over_Hi"], row["base_early_mean_Pa"],
         row["dem_steps"], row["fluid_steps"], row["wall_s"], "" if wall is not None else " (earlier run)"),
@@ -102,6 +106,7 @@ with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
 
 keys = ["variant", "sets", "status", "Lf_over_Li", "Hf_over_Hi", "base_early_mean_Pa", "base_min_Pa", "base_max_Pa",
         "t_stop_s", "dem_steps", "fluid_steps", "fluid_cells", "dt_s", "wall_s", "stepping_s", "threads"]
+keys += sorted({k for r in rows for k in r if k not in keys})  # the other probes
 os.makedirs(os.path.dirname(os.path.abspath(csv_path)), exist_ok=True)
 with open(csv_path, "w", newline="") as f:
     w = csv.DictWriter(f, fieldnames=keys)
