@@ -469,6 +469,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     io::write_checkpoint(checkpoint_path, c);
     output_s += t.seconds();
   };
+  const std::int64_t first_step = system.steps();  // > 0 after a restart
   Kokkos::Timer run_timer;
   for (std::int64_t s = system.steps() + 1; s <= total_steps; ++s) {
     // The last fluid step is not cut at t_end: the fluid may end up to one step ahead of the
@@ -556,8 +557,9 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["dt_s"] = dt;
   j["contact_time_s"] = ts.contact_time;
   j["simulated_time_s"] = system.time();
+  // Over the steps this process made (a restarted run's earlier steps are not in stepping_s).
   j["particle_steps_per_second"] =
-      static_cast<double>(system.size()) * static_cast<double>(system.steps()) / stepping_s;
+      static_cast<double>(system.size()) * static_cast<double>(system.steps() - first_step) / stepping_s;
   j["time_split_s"] = {{"neighbor", system.phase_times().neighbor},
                        {"contact", system.phase_times().contact},
                        {"integrate", system.phase_times().integrate}};
@@ -567,7 +569,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   j["force_list"] = system.half_list() ? "half" : "full";
   j["stopped_by"] = stopped_by;
   j["checkpoint"] = failure.empty() ? "checkpoint.bin" : "checkpoint.bin (the last good one)";
-  if (restart) j["restarted_from"] = options.restart;
+  if (restart) {
+    j["restarted_from"] = options.restart;
+    j["steps_this_run"] = system.steps() - first_step;
+  }
   if (!failure.empty()) {
     char name[64];
     std::snprintf(name, sizeof name, "particles_%06d.h5", frames - 1);

@@ -750,11 +750,18 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertTrue(os.path.exists(os.path.join(part, "checkpoint.bin")))
         with open(os.path.join(part, "timeseries.csv")) as f:
             rows_before = len(f.readlines())
+        with open(os.path.join(part, "summary.json")) as f:
+            steps_before = json.load(f)["steps"]
         p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "-q", "--threads", "2")
         self.assertEqual(p.returncode, 0, describe(p))
         with open(os.path.join(part, "summary.json")) as f:
             summary = json.load(f)
         self.assertEqual(summary["restarted_from"], os.path.join(part, "checkpoint.bin"))
+        # The throughput counts only the steps this process made.
+        self.assertEqual(summary["steps_this_run"], summary["steps"] - steps_before)
+        self.assertAlmostEqual(summary["particle_steps_per_second"],
+                               summary["n_particles"] * summary["steps_this_run"] / summary["stepping_time_s"],
+                               delta=1e-9 * summary["particle_steps_per_second"])
         self.assertAlmostEqual(summary["simulated_time_s"], 0.1, places=9)
         with open(os.path.join(part, "timeseries.csv")) as f:
             self.assertGreater(len(f.readlines()), rows_before)
