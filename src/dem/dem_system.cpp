@@ -24,6 +24,10 @@ struct PairResult {
   double delta = 0;  // overlap
 };
 
+/// Moment of inertia of a solid sphere, as ParticleSet::inertia; read by the contact law only
+/// under a rolling spin limit.
+KOKKOS_INLINE_FUNCTION double sphere_inertia(double m, double r) { return 0.4 * m * r * r; }
+
 KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const Vec3& d, double dist2,
                                              double ri, double rj, double mi, double mj, const Vec3& vi,
                                              const Vec3& vj, const Vec3& wi, const Vec3& wj, Vec3& spring,
@@ -39,7 +43,7 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
   double i_eff = 0;
   if (law.rolling_spin_limit > 0) {
-    const double ii = 0.4 * mi * ri * ri, ij = 0.4 * mj * rj * rj;
+    const double ii = sphere_inertia(mi, ri), ij = sphere_inertia(mj, rj);
     i_eff = ii * ij / (ii + ij);
   }
   const contact::ContactForce c =
@@ -61,7 +65,8 @@ KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time,
   delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
   if (delta <= 0) return false;
   const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
-  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt, 0.4 * m * r * r);
+  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt,
+                               wall.law.rolling_spin_limit > 0 ? sphere_inertia(m, r) : 0.0);
   return true;
 }
 
