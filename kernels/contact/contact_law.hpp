@@ -29,6 +29,9 @@ struct PairLaw {
   /// alpha in (0, 1]: the rolling torque is at most alpha I* |w_rel| / dt, the torque that
   /// would stop the pair's relative spin in 1/alpha steps (0: no limit, the constant torque).
   double rolling_spin_limit = 0;
+  /// 1: the rolling torque is an elastic-plastic spring on the relative rotation (history in
+  /// the contact, like the tangential spring) capped at mu_r R* F_n; 0: the constant torque.
+  int rolling_spring = 0;
   double linear_normal_stiffness = 0;      ///< k_n (linear)
   double linear_tangential_stiffness = 0;  ///< k_t (linear)
   int allow_attraction = 0;  ///< 1: the dashpot may pull at the end of a contact (MFiX)
@@ -77,11 +80,15 @@ struct ContactForce {
 /// w_rel  angular velocity of i relative to the partner (rolling resistance)
 /// xi     tangential spring, updated in place (the contact history)
 /// i_eff  reduced moment of inertia I_i I_j / (I_i + I_j) (I_i against a wall); read only
-///        with rolling resistance and a rolling_spin_limit
+///        with rolling resistance under a rolling_spin_limit or a rolling spring
+/// theta  the rolling spring (accumulated relative rotation, rad), updated in place; with
+///        law.rolling_spring and theta given the rolling torque is that spring's, otherwise
+///        the constant torque
 KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double delta,
                                                      double r_eff, double m_eff, const Vec3& n,
                                                      const Vec3& v_rel, const Vec3& w_rel,
-                                                     Vec3& xi, double dt, double i_eff = 0) {
+                                                     Vec3& xi, double dt, double i_eff = 0,
+                                                     Vec3* theta = nullptr) {
   ContactForce out;
   double f_elastic = 0, s_n = 0;
   law.normal_elastic(delta, r_eff, f_elastic, s_n);
@@ -128,7 +135,33 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   out.tangential = ft;
   out.force = ft - fn * n;
 
-  if (law.rolling_friction > 0) {
+  if (law.rolling_spring && theta != nullptr) {
+    // Elastic-plastic rolling spring (type C of Ai et al. 2011): torque -k_r theta with
+    // k_r = 2.25 mu_r^2 R*^2 S_n, a dashpot gamma sqrt(I* k_r) while it sticks, and under
+    // rolling (|k_r theta| > mu_r R* F_n) the spring shortened onto that cap. A pair at rest
+    // keeps its torque: no creep and no chatter, unlike the constant torque.
+    if (law.rolling_friction > 0) {
+      const double mr = law.rolling_friction * r_eff;
+      const double k_r = 2.25 * mr * mr * s_n;
+      const double cap_r = mr * shoal::fabs(fn);
+      Vec3 th = *theta + dt * w_rel;
+      Vec3 m = -k_r * th;
+      const double m_len2 = norm2(m);
+      if (m_len2 > cap_r * cap_r) {
+        const double scale = cap_r / shoal::sqrt(m_len2);
+        th *= scale;
+        m *= scale;
+      } else {
+        m -= (law.damping_gamma * shoal::sqrt(i_eff * k_r)) * w_rel;
+        const double len2 = norm2(m);
+        if (len2 > cap_r * cap_r) m *= cap_r / shoal::sqrt(len2);
+      }
+      *theta = th;
+      out.rolling_torque = m;
+    } else {
+      *theta = Vec3{};
+    }
+  } else if (law.rolling_friction > 0) {
     const double w_len = norm(w_rel);
     if (w_len > 0) {
       double torque = law.rolling_friction * r_eff * fn;

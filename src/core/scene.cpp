@@ -150,6 +150,10 @@ Scene build(SceneReader& reader, const std::string& file) {
   c.friction = contact.real("friction", 0.5, Range::non_negative());
   c.rolling_friction = contact.real("rolling_friction", 0.0, Range::non_negative());
   c.rolling_spin_limit = contact.real("rolling_spin_limit", 0.0, Range::closed(0.0, 1.0));
+  c.rolling_model = contact.string("rolling_model", std::string("constant"), {"constant", "spring"});
+  if (c.rolling_model == "spring" && c.rolling_spin_limit > 0)
+    contact.fail("rolling_spin_limit", "applies to the constant rolling torque only; remove it or set "
+                 "contact.rolling_model = \"constant\"");
   if (c.model == "linear") {
     c.linear_normal_stiffness = contact.real("normal_stiffness", std::nullopt, Range::positive());
     c.linear_stiffness_ratio = contact.real("stiffness_ratio", 2.0 / 7.0, Range::positive());
@@ -430,6 +434,13 @@ Scene build(SceneReader& reader, const std::string& file) {
     t.preparation_friction = tx.real("preparation_friction", sc.contact.friction, Range::non_negative());
     t.preparation_rolling_friction =
         tx.real("preparation_rolling_friction", sc.contact.rolling_friction, Range::non_negative());
+    if (tx.has("preparation_stress")) {
+      if (!t.preparation)
+        tx.fail("preparation_stress", "needs preparation aids (preparation_friction or preparation_rolling_friction)");
+      t.preparation_stress = tx.real("preparation_stress", std::nullopt, Range::positive());
+      if (t.preparation_stress > t.stresses.front())
+        tx.fail("preparation_stress", "must not exceed the first stage's stress (the aids come off on the way to it)");
+    }
   }
   // [permeability] (optional): names two probes of a fixed-bed CFD-DEM scene
   if (root.has("permeability")) {

@@ -49,6 +49,7 @@ struct ContactSpec {
   double friction = 0.5;
   double rolling_friction = 0.0;
   double rolling_spin_limit = 0.0;  // (0, 1]: rolling torque <= this x I* |w_rel| / dt (0: off)
+  std::string rolling_model = "constant";  // "constant" torque | elastic-plastic "spring"
   double linear_normal_stiffness = 0;  // [N/m], linear model
   double linear_stiffness_ratio = 2.0 / 7.0;
 };
@@ -212,6 +213,9 @@ struct TriaxialSpec {
   // its stress, and the stage is held again before the strains' reference is taken.
   bool preparation = false;
   double preparation_friction = 0, preparation_rolling_friction = 0;
+  // [Pa] the isotropic stress the aided specimen is held at before the aids come off (0: the
+  // first stage's); the specimen is then compacted to the first stage with the [contact] values.
+  double preparation_stress = 0;
 };
 
 struct OutputSpec {

@@ -25,13 +25,13 @@ struct PairResult {
 };
 
 /// Moment of inertia of a solid sphere, as ParticleSet::inertia; read by the contact law only
-/// under a rolling spin limit.
+/// under a rolling spin limit or a rolling spring.
 KOKKOS_INLINE_FUNCTION double sphere_inertia(double m, double r) { return 0.4 * m * r * r; }
 
 KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const Vec3& d, double dist2,
                                              double ri, double rj, double mi, double mj, const Vec3& vi,
                                              const Vec3& vj, const Vec3& wi, const Vec3& wj, Vec3& spring,
-                                             double dt) {
+                                             double dt, Vec3* rolling = nullptr) {
   const double dist = shoal::sqrt(dist2);
   const Vec3 n = (1.0 / dist) * d;
   const double delta = ri + rj - dist;
@@ -42,12 +42,12 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   const double m_eff = mi * mj * r_sum * inv;
   const Vec3 v_rel = (vi - vj) + cross(ri * wi + rj * wj, n);
   double i_eff = 0;
-  if (law.rolling_spin_limit > 0) {
+  if (law.rolling_spin_limit > 0 || law.rolling_spring) {
     const double ii = sphere_inertia(mi, ri), ij = sphere_inertia(mj, rj);
     i_eff = ii * ij / (ii + ij);
   }
   const contact::ContactForce c =
-      contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt, i_eff);
+      contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, wi - wj, spring, dt, i_eff, rolling);
   PairResult out;
   out.force_i = c.force;
   out.torque_i = cross(ri * n, c.tangential) + c.rolling_torque;
@@ -61,12 +61,14 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
 /// contact force `c` from the spring, the normal `nrm` (grain to wall) and the overlap.
 KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time, double dt, const Vec3& xi,
                                          const Vec3& vi, const Vec3& wi, double r, double m, Vec3& spring,
-                                         contact::ContactForce& c, Vec3& nrm, double& delta) {
+                                         contact::ContactForce& c, Vec3& nrm, double& delta,
+                                         Vec3* rolling = nullptr) {
   delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
   if (delta <= 0) return false;
   const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
+  const bool inertia = wall.law.rolling_spin_limit > 0 || wall.law.rolling_spring;
   c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt,
-                               wall.law.rolling_spin_limit > 0 ? sphere_inertia(m, r) : 0.0);
+                                inertia ? sphere_inertia(m, r) : 0.0, rolling);
   return true;
 }
 
@@ -96,6 +98,8 @@ struct ContactSweep {
   Box box;
   double dt;
   bool update_history;  // false: evaluate forces, leave flags and springs as they are
+  Kokkos::View<float* [3], MemorySpace> roll{};  // rolling springs (rolling = true)
+  bool rolling = false;
 
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
@@ -113,13 +117,17 @@ struct ContactSweep {
         continue;
       }
       Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
+      Vec3 theta = rolling && neighbor_touching(code) ? load(roll, k) : Vec3{};
       if (update_history && !neighbor_touching(code)) nbr(k) = ~j;
-      const PairResult r =
-          pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi, load(p.v, j), wi, load(p.w, j), spring, dt);
+      const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi, load(p.v, j), wi,
+                                      load(p.w, j), spring, dt, rolling ? &theta : nullptr);
       fi += r.force_i;
       ti += r.torque_i;
       partner(j, r);
-      if (update_history) store(hist, k, spring);
+      if (update_history) {
+        store(hist, k, spring);
+        if (rolling) store(roll, k, theta);
+      }
     }
   }
 };
@@ -188,6 +196,8 @@ struct GrainWalls {
   int backing_axis = 1;
   double backing_at = 0;
   Vec3 plate_v{};
+  WallHistory wall_roll{};  // rolling springs (rolling = true)
+  bool rolling = false;
 
   KOKKOS_INLINE_FUNCTION void operator()(int i) const {
     const auto& hydro_force = hy.force;
@@ -210,8 +220,11 @@ struct GrainWalls {
           Vec3 nrm;
           double delta;
           contact::ContactForce c;
-          Vec3 spring = (touched >> k) & 1 ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
-          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta)) continue;
+          const bool was = (touched >> k) & 1;
+          Vec3 spring = was ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
+          Vec3 theta = rolling && was ? Vec3{wall_roll(i, k, 0), wall_roll(i, k, 1), wall_roll(i, k, 2)} : Vec3{};
+          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta, rolling ? &theta : nullptr))
+            continue;
           f += c.force;
           tq += cross(r * nrm, c.tangential) + c.rolling_torque;
           Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);
@@ -221,6 +234,11 @@ struct GrainWalls {
             wall_hist(i, k, 0) = static_cast<float>(spring.x);
             wall_hist(i, k, 1) = static_cast<float>(spring.y);
             wall_hist(i, k, 2) = static_cast<float>(spring.z);
+            if (rolling) {
+              wall_roll(i, k, 0) = static_cast<float>(theta.x);
+              wall_roll(i, k, 1) = static_cast<float>(theta.y);
+              wall_roll(i, k, 2) = static_cast<float>(theta.z);
+            }
           }
           touching |= 1 << k;
         }
@@ -318,6 +336,10 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", n);
   wall_history_ = Kokkos::View<float** [3], memory_space>("shoal::dem::wall_history", n,
                                                            host_walls_.size());
+  rolling_springs_ = scene.contact.rolling_model == "spring";
+  wall_rolling_ = Kokkos::View<float** [3], memory_space>("shoal::dem::wall_rolling_history", n,
+                                                          rolling_springs_ ? host_walls_.size() : 0);
+  list_.rolling = rolling_springs_;
   wall_mask_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_mask", n);
   if (host_walls_.size() > 31)
     throw std::runtime_error("shoal::dem: at most 31 walls are supported, the scene has " +
@@ -351,6 +373,7 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
   permute_rows(space_, p.id, old_of_new);
   permute_rows(space_, wall_mask_, old_of_new);
   permute_rows(space_, wall_history_, old_of_new);
+  permute_rows(space_, wall_rolling_, old_of_new);
   if (grouped_) permute_rows(space_, group_, old_of_new);
   if (hydro_enabled_) {
     permute_rows(space_, hydro_.force, old_of_new);
@@ -439,6 +462,8 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
   w.backing_axis = plate_.axis;
   w.backing_at = plate_.backing + plate_.position;
   w.plate_v = Vec3{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
+  w.wall_roll = wall_rolling_;
+  w.rolling = rolling_springs_;
   // The pass sums the walls' and the backing plane's forces afresh.
   Kokkos::deep_copy(space_, wall_force_, 0.0);
   if (w.backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
@@ -457,8 +482,9 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
   }
   const double dt = dt_;
 
-  const ContactSweep<memory_space> sweep{p,   list_.offsets, list_.neighbors, list_.history,
-                                         grain_law_, box_, dt, advance_springs};
+  const ContactSweep<memory_space> sweep{p,        list_.offsets, list_.neighbors, list_.history,
+                                         grain_law_, box_,          dt,              advance_springs,
+                                         list_.rolling_history, list_.rolling};
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in
@@ -890,6 +916,10 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   c.reals["dem.t"] = io::flat_reals(particles_.t);
   c.reals["dem.wall_force"] = io::flat_reals(wall_force_);
   c.reals["dem.wall_history"] = io::flat_reals(wall_history_);
+  if (rolling_springs_) {
+    c.reals["dem.list.rolling_history"] = io::flat_reals(list_.rolling_history);
+    c.reals["dem.wall_rolling_history"] = io::flat_reals(wall_rolling_);
+  }
   c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
   {
     std::vector<double> walls;
@@ -955,6 +985,12 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   io::fill_from(list_.offsets, offsets, "dem.list.offsets");
   io::fill_from(list_.neighbors, neighbors, "dem.list.neighbors");
   io::fill_from(list_.history, c.array("dem.list.history"), "dem.list.history");
+  // Rolling springs: carried when the checkpoint has them, zero otherwise (a run that
+  // switches the rolling model on at a restart starts its springs unloaded).
+  const bool saved_rolling = rolling_springs_ && c.has("dem.list.rolling_history");
+  list_.rolling_history =
+      typename NeighborList<ExecSpace>::history_view("shoal::dem::rolling_history", saved_rolling ? neighbors.size() : 0);
+  if (saved_rolling) io::fill_from(list_.rolling_history, c.array("dem.list.rolling_history"), "dem.list.rolling_history");
   list_.entries = static_cast<int>(neighbors.size());
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
@@ -973,6 +1009,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     view = tmp;
   };
   restore_rows(wall_history_, "dem.wall_history", false);
+  if (rolling_springs_ && c.has("dem.wall_rolling_history")) restore_rows(wall_rolling_, "dem.wall_rolling_history", false);
   restore_rows(wall_mask_, "dem.wall_mask", true);
   if (c.has("dem.wall_positions")) {
     const auto& wp = c.array("dem.wall_positions");
@@ -1096,7 +1133,8 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
   bytes += static_cast<double>(x_at_build_.span() * sizeof(float));
-  bytes += static_cast<double>(wall_history_.span() * sizeof(float) + wall_mask_.span() * sizeof(int));
+  bytes += static_cast<double>((wall_history_.span() + wall_rolling_.span()) * sizeof(float) +
+                               wall_mask_.span() * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
   if (hydro_enabled_) bytes += 7.0 * sizeof(double) * n;
   if (list_.half && !phased_contacts_) {

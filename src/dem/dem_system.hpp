@@ -221,6 +221,8 @@ class DemSystem {
   std::vector<contact::Wall> host_walls_;
   std::vector<std::string> wall_names_;
   Kokkos::View<float** [3], memory_space> wall_history_;
+  Kokkos::View<float** [3], memory_space> wall_rolling_;  // rolling springs (n x walls, or n x 0)
+  bool rolling_springs_ = false;                           // contact.rolling_model = "spring"
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;

@@ -83,6 +83,10 @@ class NeighborList {
   int_view offsets;    // n + 1
   int_view neighbors;  // offsets(n) entries
   history_view history;
+  /// Rolling springs (contact.rolling_model = "spring"), entry by entry as `history`;
+  /// empty unless `rolling`.
+  bool rolling = false;
+  history_view rolling_history;
   int entries = 0;
   /// Slabs of the host half-list force pass: the cells along the slowest-numbered axis
   /// cut into `slabs` slabs of at least two cells (an even count on a periodic axis), so
@@ -231,10 +235,13 @@ class NeighborList {
 
     // Carry the springs of pairs that were already listed.
     history_view new_history("shoal::dem::contact_history", total);
+    history_view new_rolling("shoal::dem::rolling_history", rolling ? total : 0);
     if (entries > 0 && static_cast<int>(offsets.extent(0)) > 0) {
       auto old_offsets = offsets;
       auto old_neighbors = neighbors;
       auto old_history = history;
+      auto old_rolling = rolling_history;
+      const bool carry_rolling = rolling && static_cast<int>(old_rolling.extent(0)) == entries;
       auto map = old_of_new;
       const bool remap = old_of_new.extent(0) == static_cast<std::size_t>(n);
       const int old_n = static_cast<int>(old_offsets.extent(0)) - 1;
@@ -250,6 +257,8 @@ class NeighborList {
                 if (neighbor_index(old_neighbors(q)) == oj) {
                   if (neighbor_touching(old_neighbors(q))) {
                     for (int c = 0; c < 3; ++c) new_history(k, c) = old_history(q, c);
+                    if (carry_rolling)
+                      for (int c = 0; c < 3; ++c) new_rolling(k, c) = old_rolling(q, c);
                     new_neighbors(k) = ~j;
                   }
                   break;
@@ -260,6 +269,7 @@ class NeighborList {
     offsets = new_offsets;
     neighbors = new_neighbors;
     history = new_history;
+    rolling_history = new_rolling;
     entries = total;
     // The bins are needed only while building: released, they cost no memory between builds.
     cell_of = int_view();
@@ -300,6 +310,7 @@ class NeighborList {
 
   std::size_t bytes() const {
     return offsets.extent(0) * sizeof(int) + neighbors.extent(0) * (sizeof(int) + 3 * sizeof(float)) +
+           rolling_history.extent(0) * 3 * sizeof(float) +
            cell_of.extent(0) * 2 * sizeof(int) + cell_start.extent(0) * 2 * sizeof(int) +
            slab_start.extent(0) * sizeof(int);
   }

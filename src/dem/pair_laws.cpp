@@ -22,6 +22,7 @@ contact::PairLaw make_pair_law(const core::ContactSpec& spec, const core::GrainM
   law.friction = friction;
   law.rolling_friction = spec.rolling_friction;
   law.rolling_spin_limit = spec.rolling_spin_limit;
+  law.rolling_spring = spec.rolling_model == "spring" ? 1 : 0;
   law.linear_normal_stiffness = spec.linear_normal_stiffness;
   law.linear_tangential_stiffness = spec.linear_normal_stiffness * spec.linear_stiffness_ratio;
   law.finalize();

@@ -92,7 +92,7 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
     if (shearing && a == spec_.axis) {
       v = -spec_.shear_rate * len;  // strain-controlled: inward
     } else {
-      const double target = shearing ? spec_.shear_confinement : spec_.stresses[std::size_t(stage_)];
+      const double target = shearing ? spec_.shear_confinement : stage_target();
       const double area = (dem.wall_position(hi_[(a + 1) % 3]) - dem.wall_position(lo_[(a + 1) % 3])) *
                           (dem.wall_position(hi_[(a + 2) % 3]) - dem.wall_position(lo_[(a + 2) % 3]));
       double force = std::fabs(f[std::size_t(k)][std::size_t(a)]);
@@ -125,7 +125,7 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       sum_.sigma3 += pt.sigma3;
       sum_n_ += 1;
     }
-    const double target = spec_.stresses[std::size_t(stage_)];
+    const double target = stage_target();
     // Held: the axial and the lateral stress (not only their mean) within 2% of the target.
     const bool off = sum_n_ > 0 && (std::fabs(sum_.sigma1 / sum_n_ - target) > 0.02 * target ||
                                     std::fabs(sum_.sigma3 / sum_n_ - target) > 0.02 * target);
@@ -200,6 +200,7 @@ nlohmann::json Triaxial<ExecSpace>::summary() const {
     j["packing_fraction_with_aids"] = packing_aided_;
     j["preparation_friction"] = spec_.preparation_friction;
     j["preparation_rolling_friction"] = spec_.preparation_rolling_friction;
+    j["preparation_stress_Pa"] = spec_.preparation_stress > 0 ? spec_.preparation_stress : spec_.stresses.front();
   }
   // Unloading: every stage after the first.
   std::vector<double> p, ev;

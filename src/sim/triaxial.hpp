@@ -44,6 +44,12 @@ class Triaxial {
   Point measure(dem::DemSystem<ExecSpace>& dem) const;
   core::TriaxialSpec spec_;
   double dt_ = 0;
+  /// The isotropic stress the walls hold now: the preparation stress while the aids are on
+  /// (when the scene sets one), otherwise the stage's.
+  double stage_target() const {
+    if (aids_on_ && spec_.preparation_stress > 0) return spec_.preparation_stress;
+    return spec_.stresses[std::size_t(stage_)];
+  }
   double scene_contact_friction_ = 0, scene_contact_rolling_ = 0;  // [contact]: after the aids
   int lo_[3] = {-1, -1, -1}, hi_[3] = {-1, -1, -1};  // wall index of each face
   double volume0_ = 0, length0_ = 0;                  // reference: end of the first stage

@@ -129,3 +129,67 @@ TEST(ContactLaw, RollingSpinLimitStopsTheConstantTorqueChatter) {
     }
   }
 }
+
+// A loaded pair whose relative rotation is driven by an external torque T (I* dw/dt = T +
+// rolling torque), integrated step by step. Below the cap mu_r R* F_n the rolling spring
+// holds: the spin dies out and the rotation settles at T / k_r (a static torque, no creep),
+// where the spin-limited constant torque creeps at the steady spin T dt / (alpha I*). Above
+// the cap the spring rolls at the constant-torque rate (T - cap) / I*.
+TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
+  auto law = hertz(0.5);
+  law.rolling_friction = 1.0;
+  law.damping_gamma = shoal::dem::damping_gamma_exact(Model::hertz_mindlin, 0.2);
+  const double delta = 1e-5, r_eff = 2.5e-4, m_eff = 6.5e-7, i_eff = 0.4 * m_eff * 4 * r_eff * r_eff, dt = 1e-7;
+  const Vec3 n{0, 0, 1};
+  Vec3 xi;
+  const auto probe = shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, n, Vec3{}, Vec3{}, xi, dt);
+  const double cap = law.rolling_friction * r_eff * probe.normal;
+  double s_n = 0, f = 0;
+  law.normal_elastic(delta, r_eff, f, s_n);
+  const double k_r = 2.25 * r_eff * r_eff * s_n;  // mu_r = 1
+  // Returns the relative spin after `steps` and the accumulated rotation.
+  auto drive = [&](shoal::contact::PairLaw l, double torque, int steps, double& angle) {
+    Vec3 theta{}, spring{};
+    double w = 0;
+    angle = 0;
+    for (int s = 0; s < steps; ++s) {
+      spring = Vec3{};
+      const auto c = shoal::contact::evaluate_contact(l, delta, r_eff, m_eff, n, Vec3{}, Vec3{0, w, 0}, spring, dt,
+                                                      i_eff, l.rolling_spring ? &theta : nullptr);
+      EXPECT_LE(shoal::norm(c.rolling_torque), cap * (1 + 1e-12));
+      w += dt * (torque + c.rolling_torque.y) / i_eff;
+      angle += dt * w;
+    }
+    return w;
+  };
+  auto spring_law = law;
+  spring_law.rolling_spring = 1;
+  const double period = 2 * M_PI * std::sqrt(i_eff / k_r) / dt;  // steps
+  ASSERT_GT(period, 50.0);                                        // resolved by the step
+  const int steps = static_cast<int>(20 * period);
+  double angle = 0;
+  const double w_held = drive(spring_law, 0.5 * cap, steps, angle);
+  EXPECT_LT(std::fabs(w_held), 1e-6 * 0.5 * cap / k_r / dt) << "the spring should come to rest";
+  EXPECT_NEAR(angle, 0.5 * cap / k_r, 1e-3 * 0.5 * cap / k_r) << "settles at T / k_r";
+  auto limited = law;
+  limited.rolling_spin_limit = 0.25;
+  double creep = 0;
+  const double w_creep = drive(limited, 0.5 * cap, steps, creep);
+  EXPECT_NEAR(w_creep, 0.5 * cap * dt / (0.25 * i_eff), 1e-6 * std::fabs(w_creep)) << "spin limit: steady creep";
+  // ... and its rotation grows without bound (about w_creep t), the spring's stays at T / k_r.
+  EXPECT_NEAR(creep, w_creep * steps * dt, 0.05 * std::fabs(w_creep * steps * dt));
+  EXPECT_GT(std::fabs(creep), 5 * std::fabs(angle));
+  // Above the cap: rolls, with the constant torque's rate once the spring is on its cap.
+  const double w_roll = drive(spring_law, 1.5 * cap, steps, angle);
+  const double w_const = drive(law, 1.5 * cap, steps, creep);
+  EXPECT_NEAR(w_roll, 0.5 * cap * steps * dt / i_eff, 0.05 * 0.5 * cap * steps * dt / i_eff);
+  EXPECT_NEAR(w_roll, w_const, 0.05 * std::fabs(w_const));
+  // No rolling resistance: no torque, the spring is released.
+  auto off = spring_law;
+  off.rolling_friction = 0;
+  Vec3 theta{1e-3, 0, 0};
+  xi = Vec3{};
+  const auto c = shoal::contact::evaluate_contact(off, delta, r_eff, m_eff, n, Vec3{}, Vec3{0, 5, 0}, xi, dt, i_eff, &theta);
+  EXPECT_EQ(shoal::norm(c.rolling_torque), 0.0);
+  EXPECT_EQ(shoal::norm(theta), 0.0);
+}

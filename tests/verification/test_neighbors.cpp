@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "dem/dem_system.hpp"
+#include "io/checkpoint.hpp"
 #include "harness/exec_space.hpp"
 #include "harness/scenes.hpp"
 
@@ -131,8 +132,9 @@ shoal::test::SceneText dense_cloud_scene(double side) {
 
 /// Steps a dense random cloud (overlaps, gravity, friction, walls) with a full list and
 /// with a half list in slab phases and through a ScatterView; all three forces agree.
-void check_half_and_full_forces(std::size_t n, double side) {
+void check_half_and_full_forces(std::size_t n, double side, const std::string& extra_contact = "") {
   shoal::test::SceneText t = dense_cloud_scene(side);
+  t.extra_contact = extra_contact;
   const auto h = random_grains(n, side, 0.002, 3);
   t.force_list = "half";
   System phased(t.scene(), h);
@@ -182,6 +184,63 @@ void check_half_and_full_forces(std::size_t n, double side) {
 TEST(NeighborList, HalfAndFullListsGiveTheSameForces) {
   check_half_and_full_forces(1500, 0.05);
   check_half_and_full_forces(20000, 0.12);
+  // Rolling springs: a second history per listed pair, in both layouts.
+  check_half_and_full_forces(1500, 0.05, "rolling_friction = 0.3\nrolling_model = \"spring\"\n");
+}
+
+TEST(ContactHistory, RollingSpringsSurviveRebuildsReordersAndRestarts) {
+  // A dense cloud settling under gravity with rolling springs (grain-grain and grain-wall):
+  // 600 steps straight against 300, a checkpoint, a new system restored from it and 300
+  // more. The states agree to round-off; restoring without the rolling springs does not
+  // (so the springs carry the state the test checks).
+  shoal::test::SceneText t = dense_cloud_scene(0.05);
+  t.extra_contact = "rolling_friction = 0.3\nrolling_model = \"spring\"\n";
+  const auto h = random_grains(1500, 0.05, 0.002, 7);
+  const auto scene = t.scene();
+  System straight(scene, h), first(scene, h);
+  for (int s = 0; s < 300; ++s) {
+    straight.step();
+    first.step();
+  }
+  shoal::io::Checkpoint saved;
+  first.save_state(saved);
+  ASSERT_TRUE(saved.has("dem.list.rolling_history"));
+  ASSERT_TRUE(saved.has("dem.wall_rolling_history"));
+  shoal::io::Checkpoint without = saved;
+  without.reals.erase("dem.list.rolling_history");
+  without.reals.erase("dem.wall_rolling_history");
+  System second(scene, System::checkpoint_particles(saved)), unloaded(scene, System::checkpoint_particles(without));
+  second.restore_state(saved);
+  unloaded.restore_state(without);
+  for (int s = 0; s < 300; ++s) {
+    straight.step();
+    second.step();
+    unloaded.step();
+  }
+  ASSERT_GT(straight.rebuilds(), 0);
+  auto spin_difference = [&](System& other, double& dx) {
+    const auto a = straight.to_host(), b = other.to_host();
+    std::vector<std::size_t> row_of(a.size());
+    for (std::size_t i = 0; i < b.size(); ++i) row_of[static_cast<std::size_t>(b.id[i])] = i;
+    double dw = 0, wmax = 0;
+    dx = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const std::size_t j = row_of[static_cast<std::size_t>(a.id[i])];
+      for (std::size_t c = 0; c < 3; ++c) {
+        dx = std::max(dx, std::fabs(a.position[3 * i + c] - b.position[3 * j + c]));
+        dw = std::max(dw, std::fabs(a.angular_velocity[3 * i + c] - b.angular_velocity[3 * j + c]));
+        wmax = std::max(wmax, std::fabs(a.angular_velocity[3 * i + c]));
+      }
+    }
+    return dw / wmax;
+  };
+  double dx = 0, dx_unloaded = 0;
+  const double restored = spin_difference(second, dx);
+  const double dropped = spin_difference(unloaded, dx_unloaded);
+  std::printf("  max spin difference / max spin: restored %.3e, without rolling springs %.3e\n", restored, dropped);
+  EXPECT_LT(dx, 1e-9 * 0.004);
+  EXPECT_LT(restored, 1e-6);
+  EXPECT_GT(dropped, 1e3 * std::max(restored, 1e-12));
 }
 
 TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {

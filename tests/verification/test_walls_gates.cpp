@@ -191,3 +191,59 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
   EXPECT_GT(d.thickness[37], 0.0);
   EXPECT_GE(d.thickness[49], 0.002);  // the far pile is thick, but beyond a gap
 }
+
+namespace {
+/// One grain (R = 2 mm) on a frictional floor (mu = 0.5), rolling resistance mu_r = 0.3 of
+/// the given model, under gravity tilted by atan(slope) (x periodic: an endless incline).
+/// Returns the grain's x velocity at t1 and t2 and its x displacement between them.
+struct InclineRun {
+  double v1 = 0, v2 = 0, dx = 0, t1 = 0, t2 = 0;
+};
+InclineRun incline(double slope, const std::string& model) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.02, 0.02, 0.01]";
+  t.periodic = "[true, false, false]";
+  const double c = 1 / std::sqrt(1 + slope * slope), s = slope * c;
+  t.gravity = "[" + std::to_string(9.81 * s) + ", " + std::to_string(-9.81 * c) + ", 0.0]";
+  t.diameter = 2 * kR;
+  t.youngs_modulus = 1e7;
+  t.restitution = 0.3;
+  t.friction = 0.5;
+  t.extra_contact = "rolling_friction = 0.3\nrolling_model = \"" + model + "\"\n";
+  t.extra = "[walls]\nfriction = 0.5\n";
+  shoal::dem::HostParticles h;
+  shoal::test::add_grain(h, 0.01, kR, 0.005, kR);
+  System sys(t.scene(), h);
+  InclineRun r;
+  auto run_to = [&](double time, double& v, double& x) {
+    while (sys.time() < time) sys.step();
+    const auto g = sys.to_host();
+    v = g.velocity[0];
+    x = g.position[0];
+    return sys.time();
+  };
+  double x1 = 0, x2 = 0;
+  r.t1 = run_to(0.05, r.v1, x1);
+  r.t2 = run_to(0.2, r.v2, x2);
+  r.dx = x2 - x1;  // no wrap: the grain moves less than the period either way
+  return r;
+}
+}  // namespace
+
+TEST(RollingResistance, SpringHoldsAGrainOnAnInclineBelowMuRAndBothModelsRollAbove) {
+  // Rolling without slip against a resisting torque mu_r R F_n: a = g (sin - mu_r cos) / 1.4
+  // (I = 0.4 m R^2) when tan > mu_r; below, the elastic-plastic spring holds the grain still
+  // (the constant torque only on average, chattering).
+  const InclineRun held = incline(0.2, "spring");
+  std::printf("  slope 0.2, spring: v = %.3e m/s, drift %.3e m over %.2f s\n", held.v2, held.dx, held.t2 - held.t1);
+  EXPECT_LT(std::fabs(held.v2), 1e-5);
+  EXPECT_LT(std::fabs(held.dx), 1e-3 * kR);
+  const double slope = 0.4, c = 1 / std::sqrt(1 + slope * slope), s = slope * c;
+  const double a_exact = 9.81 * (s - 0.3 * c) / 1.4;
+  for (const char* model : {"spring", "constant"}) {
+    const InclineRun r = incline(slope, model);
+    const double a = (r.v2 - r.v1) / (r.t2 - r.t1);
+    std::printf("  slope 0.4, %s: a = %.4f m/s^2 (exact %.4f)\n", model, a, a_exact);
+    EXPECT_NEAR(a, a_exact, 0.02 * a_exact) << model;
+  }
+}
