@@ -1009,7 +1009,10 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     view = tmp;
   };
   restore_rows(wall_history_, "dem.wall_history", false);
-  if (rolling_springs_ && c.has("dem.wall_rolling_history")) restore_rows(wall_rolling_, "dem.wall_rolling_history", false);
+  if (rolling_springs_ && c.has("dem.wall_rolling_history"))
+    restore_rows(wall_rolling_, "dem.wall_rolling_history", false);
+  else if (rolling_springs_)
+    Kokkos::deep_copy(space_, wall_rolling_, 0.0f);  // the constructor's force pass loaded them
   restore_rows(wall_mask_, "dem.wall_mask", true);
   if (c.has("dem.wall_positions")) {
     const auto& wp = c.array("dem.wall_positions");

@@ -126,9 +126,15 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
       sum_n_ += 1;
     }
     const double target = stage_target();
-    // Held: the axial and the lateral stress (not only their mean) within 2% of the target.
-    const bool off = sum_n_ > 0 && (std::fabs(sum_.sigma1 / sum_n_ - target) > 0.02 * target ||
-                                    std::fabs(sum_.sigma3 / sum_n_ - target) > 0.02 * target);
+    // Held: the axial and the lateral stress (not only their mean) within 2% of the target. The
+    // aided hold at a preparation stress is no measurement, and an aided loose packing creeps
+    // there (the 50 d specimen's axial stress lagged 4-8% behind its servo at 2 kPa for 40 ms):
+    // the mean within 5% and each axis within 10% take the aids off.
+    const bool preparing = aids_on_ && spec_.preparation_stress > 0;
+    const double tol_axis = preparing ? 0.10 : 0.02;
+    const bool off = sum_n_ > 0 && (std::fabs(sum_.sigma1 / sum_n_ - target) > tol_axis * target ||
+                                    std::fabs(sum_.sigma3 / sum_n_ - target) > tol_axis * target ||
+                                    (preparing && std::fabs(sum_.p / sum_n_ - target) > 0.05 * target));
     if (into >= spec_.stage_time && off) {
       // Not settled at the target yet (the loading stage from a loose packing takes longer): average anew.
       sum_ = Point{};

@@ -349,6 +349,11 @@ def _malformed_cases():
          'name = "y_lo"', ["already exists"]),
         ("typo_replacing_required_key", replace_line(b, "t_end", "t_ned = 0.004"), "time.t_ned",
          "t_ned", []),
+        ("bad_rolling_model", insert_after(b, "friction = 0.4", 'rolling_model = "viscous"'),
+         "contact.rolling_model", "rolling_model", ["viscous", "spring"]),
+        ("spin_limit_with_rolling_spring",
+         insert_after(b, "friction = 0.4", 'rolling_model = "spring"\nrolling_spin_limit = 0.25'),
+         "contact.rolling_spin_limit", "rolling_spin_limit", ["constant"]),
         # TOML syntax errors: the message names the line, there is no key.
         ("toml_syntax_error", replace_line(b, "count", "count = = 20"), None, "count", ["TOML"]),
         ("toml_unterminated_string", replace_line(b, "name", 'name = "cli_tiny'), None, "name",

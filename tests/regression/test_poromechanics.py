@@ -151,8 +151,11 @@ tiny = ["--set", "particles.count=850", "--set", 'domain.hi=["14 d", "11 d", "14
         "--set", "particles.material.youngs_modulus=1e7", "--set", "triaxial.stresses=[2e3]",
         "--set", "triaxial.shear_rate=0", "--set", "output.interval=0", "--set", "output.log_interval=0.001"]
 phi = {}
-for name, extra in (("plain", []), ("aided", ["--set", "triaxial.preparation_friction=2.0",
-                                              "--set", "triaxial.preparation_rolling_friction=1.0"])):
+aids = ["--set", "triaxial.preparation_friction=2.0", "--set", "triaxial.preparation_rolling_friction=1.0"]
+for name, extra in (("plain", []), ("aided", aids),
+                    # aids held to a tenth of the stage with rolling springs, then mu = 0.5 to 2 kPa
+                    ("aided_low", aids + ["--set", 'contact.rolling_model="spring"',
+                                          "--set", "triaxial.preparation_stress=200"])):
     out = os.path.join(tmp, "specimen_" + name)
     p = run("run", scene, "-o", out, "-q", *tiny, *extra)
     check(p.returncode == 0, "specimen (%s) compacts from a gas (exit %d) %s" % (name, p.returncode, p.stderr[-300:]))
@@ -168,5 +171,13 @@ check(phi["aided"].get("packing_fraction_with_aids", 1) < phi["plain"]["packing_
       "the aids hold a looser packing than mu = 0.5 alone")
 check(phi["aided"]["packing_fraction_loaded"] > phi["aided"]["packing_fraction_with_aids"] + 0.005,
       "the specimen compacts when the aids come off")
+low = phi["aided_low"]
+print("[measured] aids held to 200 Pa (rolling springs): phi %.4f with aids, %.4f at 2 kPa" % (
+    low.get("packing_fraction_with_aids", 0), low.get("packing_fraction_loaded", 0)))
+check(low.get("preparation_stress_Pa") == 200, "the preparation stress is reported")
+check(low.get("packing_fraction_with_aids", 1) < phi["plain"]["packing_fraction_loaded"] - 0.01,
+      "aids to 200 Pa hold a looser packing than mu = 0.5 alone")
+check(low["packing_fraction_loaded"] > low["packing_fraction_with_aids"] + 0.005,
+      "compacted on to 2 kPa without the aids, the specimen densifies")
 
 checks.finish("poromechanics")
