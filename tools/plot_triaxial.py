@@ -54,6 +54,9 @@ def main(argv):
         if cols:
             n_iso = len(tri.get("isotropic_stages", []))
             shear = cols["stage"] >= n_iso
+            # without the file's last row: written as the shear stops, its wall forces are
+            # those of walls already halted (q drops by a half there)
+            shear[-1] = False
             if shear.any():
                 q = cols["q_Pa"][shear] / 1e3
                 e0 = cols["eps_v"][shear][0]

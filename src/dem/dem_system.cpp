@@ -103,6 +103,14 @@ struct ContactSweep {
 
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
+    // The rolling springs' test hoisted out of the row: without them the contact law's spring
+    // branch folds away (measured 8% of the step when tested per contact).
+    if (rolling) row<true>(i, fi, ti, partner);
+    else row<false>(i, fi, ti, partner);
+  }
+
+  template <bool Rolling, class Partner>
+  KOKKOS_INLINE_FUNCTION void row(int i, Vec3& fi, Vec3& ti, Partner& partner) const {
     const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
     const double ri = p.radius(i), mi = p.mass(i);
     for (int k = offsets(i); k < offsets(i + 1); ++k) {
@@ -117,16 +125,16 @@ struct ContactSweep {
         continue;
       }
       Vec3 spring = neighbor_touching(code) ? load(hist, k) : Vec3{};
-      Vec3 theta = rolling && neighbor_touching(code) ? load(roll, k) : Vec3{};
+      Vec3 theta = Rolling && neighbor_touching(code) ? load(roll, k) : Vec3{};
       if (update_history && !neighbor_touching(code)) nbr(k) = ~j;
       const PairResult r = pair_force(law, d, dist2, ri, p.radius(j), mi, p.mass(j), vi, load(p.v, j), wi,
-                                      load(p.w, j), spring, dt, rolling ? &theta : nullptr);
+                                      load(p.w, j), spring, dt, Rolling ? &theta : nullptr);
       fi += r.force_i;
       ti += r.torque_i;
       partner(j, r);
       if (update_history) {
         store(hist, k, spring);
-        if (rolling) store(roll, k, theta);
+        if (Rolling) store(roll, k, theta);
       }
     }
   }
@@ -200,6 +208,12 @@ struct GrainWalls {
   bool rolling = false;
 
   KOKKOS_INLINE_FUNCTION void operator()(int i) const {
+    if (rolling) grain<true>(i);
+    else grain<false>(i);
+  }
+
+  template <bool Rolling>
+  KOKKOS_INLINE_FUNCTION void grain(int i) const {
     const auto& hydro_force = hy.force;
     const auto& hydro_drag = hy.drag;
     const auto& hydro_uf = hy.fluid_velocity;
@@ -222,8 +236,8 @@ struct GrainWalls {
           contact::ContactForce c;
           const bool was = (touched >> k) & 1;
           Vec3 spring = was ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
-          Vec3 theta = rolling && was ? Vec3{wall_roll(i, k, 0), wall_roll(i, k, 1), wall_roll(i, k, 2)} : Vec3{};
-          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta, rolling ? &theta : nullptr))
+          Vec3 theta = Rolling && was ? Vec3{wall_roll(i, k, 0), wall_roll(i, k, 1), wall_roll(i, k, 2)} : Vec3{};
+          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta, Rolling ? &theta : nullptr))
             continue;
           f += c.force;
           tq += cross(r * nrm, c.tangential) + c.rolling_torque;
@@ -234,7 +248,7 @@ struct GrainWalls {
             wall_hist(i, k, 0) = static_cast<float>(spring.x);
             wall_hist(i, k, 1) = static_cast<float>(spring.y);
             wall_hist(i, k, 2) = static_cast<float>(spring.z);
-            if (rolling) {
+            if (Rolling) {
               wall_roll(i, k, 0) = static_cast<float>(theta.x);
               wall_roll(i, k, 1) = static_cast<float>(theta.y);
               wall_roll(i, k, 2) = static_cast<float>(theta.z);
