@@ -255,13 +255,22 @@ nlohmann::json describe_scene(const core::Scene& scene) {
   j["stability_limit_dt_s"] = scene.time.stability_limit;
   j["steps_estimate"] = static_cast<long long>(std::ceil(scene.time.t_end / scene.time.dt));
   // ~5 listed neighbours per grain in a dense bed (half list), 16 B each with its spring.
+  // Rolling springs: 12 B more per listed pair and per grain-wall pair.
+  const double rolling_springs = scene.contact.rolling_model == "spring" ? 1.0 : 0.0;
   const double per_particle = dem::ParticleSet<Kokkos::HostSpace>::bytes_per_particle() + 12 +
-                              12.0 * static_cast<double>(scene.walls.size()) + 4 + 5 * 16 + 12;
+                              12.0 * (1 + rolling_springs) * static_cast<double>(scene.walls.size()) + 4 +
+                              5 * (16 + 12 * rolling_springs) + 12;
   j["memory_estimate_bytes"] = per_particle * static_cast<double>(n);
   nlohmann::json physics = nlohmann::json::object();
   physics["contact"] = scene.contact.model + " (damping " + scene.contact.damping + ")";
   physics["gravity"] = scene.gravity;
-  physics["rolling_resistance"] = scene.contact.rolling_friction > 0;
+  // On when [contact] sets it or a specimen's preparation aids use it (while they are on).
+  const bool aided_rolling = scene.triaxial.enabled && scene.triaxial.preparation &&
+                             scene.triaxial.preparation_rolling_friction > 0;
+  if (scene.contact.rolling_friction > 0 || aided_rolling)
+    physics["rolling_resistance"] = scene.contact.rolling_model + (scene.contact.rolling_friction > 0 ? "" : " (preparation aids only)");
+  else
+    physics["rolling_resistance"] = false;
   physics["fluid"] = scene.fluid.enabled;
   physics["periodic"] = scene.periodic;
   nlohmann::json walls = nlohmann::json::array();
