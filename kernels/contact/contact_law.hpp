@@ -65,6 +65,26 @@ struct PairLaw {
   }
 };
 
+/// An elastic-plastic spring with a dashpot, the tangential and the rolling spring's common
+/// rule: force -k stretch; past the cap the stretch is shortened so that the elastic force
+/// equals the cap and only the cap dissipates (a dashpot there could push the grain forward
+/// once k grows with the overlap); below it the dashpot -c rate is added and the total capped.
+/// Updates `stretch` and returns the force.
+KOKKOS_FORCEINLINE_FUNCTION Vec3 capped_spring(Vec3& stretch, double k, double c, const Vec3& rate, double cap) {
+  Vec3 f = -k * stretch;
+  const double spring_len2 = norm2(f);
+  if (spring_len2 > cap * cap) {
+    const double scale = cap / shoal::sqrt(spring_len2);
+    stretch *= scale;
+    f *= scale;
+  } else {
+    f -= c * rate;
+    const double f_len2 = norm2(f);
+    if (f_len2 > cap * cap) f *= cap / shoal::sqrt(f_len2);
+  }
+  return f;
+}
+
 /// Output of one contact evaluation.
 struct ContactForce {
   Vec3 force;          ///< force on grain i (normal + tangential)
@@ -116,21 +136,8 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
 
   const double k_t = law.tangential_stiffness(delta, r_eff);
   const double c_t = c_n * law.tangential_damping_ratio;  // = gamma sqrt(m* k_t)
-  const double cap = law.friction * shoal::fabs(fn);
-  Vec3 ft = -k_t * xi_t;
-  const double spring_len2 = norm2(ft);
-  if (spring_len2 > cap * cap) {
-    // Gross sliding: the spring is shortened onto the Coulomb cone and Coulomb
-    // friction alone dissipates (a dashpot term here could push the grain
-    // forward once k_t grows with the overlap).
-    const double scale = cap / shoal::sqrt(spring_len2);
-    xi_t *= scale;
-    ft *= scale;
-  } else {
-    ft -= c_t * vt;
-    const double ft_len2 = norm2(ft);
-    if (ft_len2 > cap * cap) ft *= cap / shoal::sqrt(ft_len2);
-  }
+  // Gross sliding: the spring is shortened onto the Coulomb cone mu |F_n|.
+  const Vec3 ft = capped_spring(xi_t, k_t, c_t, vt, law.friction * shoal::fabs(fn));
   xi = xi_t;
   out.tangential = ft;
   out.force = ft - fn * n;
@@ -143,21 +150,10 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
     if (law.rolling_friction > 0) {
       const double mr = law.rolling_friction * r_eff;
       const double k_r = 2.25 * mr * mr * s_n;
-      const double cap_r = mr * shoal::fabs(fn);
       Vec3 th = *theta + dt * w_rel;
-      Vec3 m = -k_r * th;
-      const double m_len2 = norm2(m);
-      if (m_len2 > cap_r * cap_r) {
-        const double scale = cap_r / shoal::sqrt(m_len2);
-        th *= scale;
-        m *= scale;
-      } else {
-        m -= (law.damping_gamma * shoal::sqrt(i_eff * k_r)) * w_rel;
-        const double len2 = norm2(m);
-        if (len2 > cap_r * cap_r) m *= cap_r / shoal::sqrt(len2);
-      }
+      out.rolling_torque =
+          capped_spring(th, k_r, law.damping_gamma * shoal::sqrt(i_eff * k_r), w_rel, mr * shoal::fabs(fn));
       *theta = th;
-      out.rolling_torque = m;
     } else {
       *theta = Vec3{};
     }
