@@ -303,6 +303,78 @@ void PoissonSolver<ExecSpace>::update_direction(double alpha, double beta, const
 }
 
 template <class ExecSpace>
+bool PoissonSolver<ExecSpace>::az_from_residual() const {
+  return settings_.carried_product && settings_.multigrid && settings_.relaxation == 1.0 && settings_.pre_smooth > 0 && settings_.post_smooth > 0 &&
+         levels_.size() > 1;
+}
+
+template <class ExecSpace>
+double PoissonSolver<ExecSpace>::update_direction_product(double alpha, double beta, bool first, const Field& x,
+                                                          const Field& z, const Field& r, const Field& p,
+                                                          const Field& q) const {
+  // The post-smoothing of the V-cycle (M z = r) ends with an omega = 1 pass over the red
+  // cells (i + j + k even), so there  diag z - sum beta z_nb = r  exactly (round-off): A z
+  // needs the stencil on the black cells only, and A p = A z + beta A p_old by linearity.
+  const Level& L = levels_[0];
+  const auto st = stencil_of<Level, Field>(L, periodic_);
+  const int n2 = L.n[2];
+  if constexpr (runs_on_host<ExecSpace>()) {
+    const int n1 = L.n[1];
+    double sum = 0;
+    Kokkos::parallel_reduce(
+        "shoal::cfd::poisson::update_direction_product_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
+        [=](const int row, double& acc) {
+          const int i = row / n1, j = row - (row / n1) * n1;
+          if (first) {
+            for (int k = 0; k < n2; ++k) p(i, j, k) = z(i, j, k);
+          } else {
+#ifdef _OPENMP
+#pragma omp simd
+#endif
+            for (int k = 0; k < n2; ++k) {
+              const double pk = p(i, j, k);
+              x(i, j, k) += alpha * pk;
+              p(i, j, k) = z(i, j, k) + beta * pk;
+            }
+          }
+          const int red = (i + j) & 1;  // first red k of the row
+          double line = 0;
+          for (int k = red; k < n2; k += 2) {
+            const double az = st.diag(i, j, k) > 0 ? r(i, j, k) : 0.0;
+            const double v = first ? az : az + beta * q(i, j, k);
+            q(i, j, k) = v;
+            line += v * p(i, j, k);
+          }
+          for (int k = 1 - red; k < n2; k += 2) {
+            const double az = st.diag(i, j, k) * z(i, j, k) - st.neighbours(z, i, j, k);
+            const double v = first ? az : az + beta * q(i, j, k);
+            q(i, j, k) = v;
+            line += v * p(i, j, k);
+          }
+          acc += line;
+        },
+        sum);
+    return sum;
+  }
+  return reduce_cells(
+      "shoal::cfd::poisson::update_direction_product", space_, L.n[0], L.n[1], n2,
+      KOKKOS_LAMBDA(const int i, const int j, const int k, double& acc) {
+        double pk = z(i, j, k);
+        if (!first) {
+          const double old = p(i, j, k);
+          x(i, j, k) += alpha * old;
+          pk += beta * old;
+        }
+        p(i, j, k) = pk;
+        const double az = ((i + j + k) & 1) ? st.diag(i, j, k) * z(i, j, k) - st.neighbours(z, i, j, k)
+                                            : (st.diag(i, j, k) > 0 ? r(i, j, k) : 0.0);
+        const double v = first ? az : az + beta * q(i, j, k);
+        q(i, j, k) = v;
+        acc += v * pk;
+      });
+}
+
+template <class ExecSpace>
 void PoissonSolver<ExecSpace>::residual(int l, const Field& x, const Field& b, const Field& r, int only_color) const {
   const Level& L = levels_[l];
   const auto st = stencil_of<Level, Field>(L, periodic_);
@@ -653,11 +725,16 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
     return result;
   }
   double rz = precondition(r_, z_);
-  Kokkos::deep_copy(space_, p_, z_);
+  // q = A p: by the full product at the top of each iteration, or (az: see
+  // update_direction_product) carried along with the direction update.
+  const bool az = az_from_residual();
+  double pq = 0;
+  if (az) pq = update_direction_product(0.0, 0.0, true, x, z_, r_, p_, q_);
+  else Kokkos::deep_copy(space_, p_, z_);
   for (int it = 1; it <= settings_.max_iterations; ++it) {
     // Vector updates fused with the passes they follow: q = A p with p.q; r.z in the
-    // V-cycle's last sweep; x, r and r.r together unless fused as below. Only p = z + beta p stands alone.
-    const double pq = apply_dot(p_, q_);
+    // V-cycle's last sweep; x, r and r.r together unless fused as below.
+    if (!az) pq = apply_dot(p_, q_);
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;
     // With a multigrid preconditioner that pre-smooths, r -= alpha q rides on its first
@@ -675,7 +752,8 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
     const double rz_new = precondition(r_, z_, fuse);
     const double beta = rz_new / rz;
     rz = rz_new;
-    if (fuse) update_direction(alpha, beta, x, z_, p_);
+    if (az) pq = update_direction_product(alpha, beta, false, x, z_, r_, p_, q_);
+    else if (fuse) update_direction(alpha, beta, x, z_, p_);
     else blas::axpby(1.0, fz, beta, fp);
   }
   if (singular_) remove_mean(x);

@@ -32,6 +32,9 @@ struct PoissonSettings {
   // Host backends: residual and restriction along k fused in one pass over (i, j) rows.
   // false: the device path (residual, then restriction) everywhere; same operator.
   bool fused_transfers = true;
+  // q = A p carried along with the direction update from the V-cycle's exact last red
+  // pass (stencil on the black cells only); false: a full matrix-vector product per iteration.
+  bool carried_product = true;
 };
 
 struct PoissonResult {
@@ -104,6 +107,13 @@ class PoissonSolver {
   double update_residual_and_sweep(double alpha, const Field& q, const Field& r, const Field& z);
   /// x += alpha p, then p = z + beta p
   void update_direction(double alpha, double beta, const Field& x, const Field& z, const Field& p) const;
+  /// x += alpha p, p = z + beta p and q = A z + beta q (q = A p without a full matrix-vector
+  /// product: z = M r ends on an exact red pass, so (A z) = r on red cells and only the black
+  /// cells need the stencil); returns p . q. first: p = z, q = A z (x, old p and q unread).
+  double update_direction_product(double alpha, double beta, bool first, const Field& x, const Field& z,
+                                  const Field& r, const Field& p, const Field& q) const;
+  /// whether update_direction_product applies: the V-cycle's last pass is an exact red pass
+  bool az_from_residual() const;
 
   ExecSpace space_;
   std::array<double, 3> h_;

@@ -274,6 +274,52 @@ TEST(Poisson, HostFusedTransfersMatchTheGenericPath) {
     }
 }
 
+TEST(Poisson, CarriedProductGivesTheIteratesOfTheFullProduct) {
+  // q = A p carried as A z + beta q_old, A z taken from the V-cycle's exact last red pass
+  // (the stencil on black cells only), must reproduce CG with a full matrix-vector
+  // product: the same iterations, the same solution to round-off, and a true residual
+  // |b - A x| / |b| at the tolerance (the recurrence must not drift away from A x).
+  for (const Problem& pb : path_problems())
+    for (bool fused_path : {true, false}) {
+      shoal::cfd::PoissonSettings carried, full;
+      carried.fused_transfers = full.fused_transfers = fused_path;
+      full.carried_product = false;
+      const Outcome a = run(pb, carried), b = run(pb, full);
+      ASSERT_TRUE(a.solve.converged && b.solve.converged);
+      EXPECT_EQ(a.solve.iterations, b.solve.iterations);
+      double diff = 0, scale = 0;
+      for (std::size_t c = 0; c < a.solution.size(); ++c) {
+        diff = std::max(diff, std::fabs(a.solution[c] - b.solution[c]));
+        scale = std::max(scale, std::fabs(a.solution[c]));
+      }
+      // true residual of the carried solve
+      auto solver = make_solver(pb, carried);
+      Field x("x", pb.n[0], pb.n[1], pb.n[2]), rhs("rhs", pb.n[0], pb.n[1], pb.n[2]), ax("ax", pb.n[0], pb.n[1], pb.n[2]);
+      auto hr = Kokkos::create_mirror_view(rhs);
+      std::array<double, 3> h;
+      for (int d = 0; d < 3; ++d) h[d] = pb.length[d] / pb.n[d];
+      for (int i = 0; i < pb.n[0]; ++i)
+        for (int j = 0; j < pb.n[1]; ++j)
+          for (int k = 0; k < pb.n[2]; ++k) hr(i, j, k) = pb.source((i + 0.5) * h[0], (j + 0.5) * h[1], (k + 0.5) * h[2]);
+      Kokkos::deep_copy(rhs, hr);
+      const auto res = solver->solve(x, rhs);  // rhs: its mean removed when singular
+      solver->apply(x, ax);
+      auto gb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), rhs);
+      auto gax = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), ax);
+      double rr = 0, bb = 0;
+      for (std::size_t c = 0; c < gb.size(); ++c) {
+        rr += (gb.data()[c] - gax.data()[c]) * (gb.data()[c] - gax.data()[c]);
+        bb += gb.data()[c] * gb.data()[c];
+      }
+      const double true_residual = std::sqrt(rr / bb);
+      std::printf("  %dx%dx%d %s: %d / %d iterations, max difference %.2e of %.2e, true residual %.2e (reported %.2e)\n",
+                  pb.n[0], pb.n[1], pb.n[2], fused_path ? "fused" : "generic", a.solve.iterations, b.solve.iterations,
+                  diff, scale, true_residual, res.relative_residual);
+      EXPECT_LT(diff, 1e-8 * scale);
+      EXPECT_LT(true_residual, 2 * carried.tolerance);
+    }
+}
+
 TEST(Poisson, MultigridPreconditionerIsSymmetric) {
   // CG needs M = M^T: (M r1) . r2 = r1 . (M r2) for random r1, r2, on both paths,
   // with the coarse-level sweeps and the fused r.z.

@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# The study-size column scenes of issues 4 and 7, as two lanes run side by side
+# (dense and loose), each on one OpenMP thread (on a 2-core machine two 1-thread
+# runs get more done than one 2-thread run after another):
+#   prepare_<kind>  ->  dry_<kind>  ->  wet_<kind>
+# Resumable: a stage whose results/<stage>/summary.json says it finished is skipped;
+# one that has a results/<stage>/checkpoint.bin but no finished summary (an
+# interrupted run) continues from that checkpoint. SIGINT or SIGTERM to this
+# script interrupts the running scenes, which write their checkpoints on the way
+# out; run the script again to go on. A stage that goes non-finite stops its lane.
+#
+#   bash tools/full_geometry.sh [SHOAL_BINARY]        (from the repository root)
+#   LANES="dense" bash tools/full_geometry.sh         (one lane only)
+#
+# Logs: results/<stage>.log. Cost on the 2-vCPU development VM: one preparation
+# ~2-3 h, one collapse ~2.5-4 h on one core (docs/validation.md, "Full geometry").
+set -u
+shoal=${1:-build/shoal}
+lanes=${LANES:-"dense loose"}
+[ -x "$shoal" ] || { echo "full_geometry: no shoal binary at $shoal (make build)" >&2; exit 2; }
+[ -d cases/column_collapse ] || { echo "full_geometry: run from the repository root" >&2; exit 2; }
+# A copy of the binary: rebuilding build/ while the lanes run must not change them.
+bin=$(mktemp /tmp/shoal_full_geometry.XXXXXX)
+cp "$shoal" "$bin"
+mkdir -p results
+
+finished() {  # finished STAGE -> 0 when its summary says it ran to its end
+  python3 - "results/$1/summary.json" <<'EOF'
+import json, sys
+try:
+    s = json.load(open(sys.argv[1]))
+except (OSError, ValueError):
+    sys.exit(1)
+sys.exit(0 if s.get("stopped_by") not in ("interrupted", "non_finite", None) else 1)
+EOF
+}
+
+blew_up() {
+  python3 - "results/$1/summary.json" <<'EOF'
+import json, sys
+try:
+    s = json.load(open(sys.argv[1]))
+except (OSError, ValueError):
+    sys.exit(1)
+sys.exit(0 if s.get("stopped_by") == "non_finite" else 1)
+EOF
+}
+
+lane() {  # lane KIND
+  local kind=$1 stage
+  for stage in prepare_$kind dry_$kind wet_$kind; do
+    if finished "$stage"; then
+      echo "[full_geometry] $stage: finished earlier"
+      continue
+    fi
+    if [ -f "results/$stage/checkpoint.bin" ]; then
+      echo "[full_geometry] $stage: continuing from results/$stage/checkpoint.bin"
+      OMP_NUM_THREADS=1 "$bin" run "cases/column_collapse/$stage.toml" --restart "results/$stage/checkpoint.bin" \
+        >>"results/$stage.log" 2>&1 &
+    else
+      echo "[full_geometry] $stage: starting"
+      OMP_NUM_THREADS=1 "$bin" run "cases/column_collapse/$stage.toml" --out "results/$stage" \
+        >"results/$stage.log" 2>&1 &
+    fi
+    local pid=$!
+    echo "$pid" >"results/.full_geometry_$kind.pid"
+    wait "$pid"
+    local rc=$?
+    rm -f "results/.full_geometry_$kind.pid"
+    if blew_up "$stage"; then
+      echo "[full_geometry] $stage went non-finite (results/$stage.log); lane $kind stops" >&2
+      return 3
+    fi
+    if ! finished "$stage"; then
+      echo "[full_geometry] $stage stopped before its end (exit $rc); run the script again to continue" >&2
+      return 1
+    fi
+    echo "[full_geometry] $stage: done"
+  done
+}
+
+stop_all() {
+  echo "[full_geometry] interrupting the running scenes (they write checkpoints)" >&2
+  for f in results/.full_geometry_*.pid; do
+    [ -f "$f" ] && kill -INT "$(cat "$f")" 2>/dev/null
+  done
+}
+trap stop_all INT TERM
+
+pids=()
+for kind in $lanes; do
+  lane "$kind" &
+  pids+=($!)
+done
+status=0
+for p in "${pids[@]}"; do
+  while true; do
+    wait "$p"
+    rc=$?
+    # wait returns > 128 when a trapped signal interrupts it: keep waiting for the lane
+    if [ $rc -gt 128 ] && kill -0 "$p" 2>/dev/null; then continue; fi
+    [ $rc -ne 0 ] && status=$rc
+    break
+  done
+done
+rm -f "$bin"
+exit $status
