@@ -32,10 +32,11 @@ void Progress::emit(double t, long long steps, bool final_line) {
   char line[256];
   std::snprintf(line, sizeof line, "t = %.4g s (%5.1f%%)  step %lld  %.3g steps/s  elapsed %.0f s  ETA %.0f s",
                 t, 100 * fraction, steps, rate, wall, final_line ? 0.0 : eta);
+  const std::string text = note_.empty() ? std::string(line) : std::string(line) + "  " + note_;
   if (terminal_) {
-    std::fprintf(stream_, "\r%-100s%s", line, final_line ? "\n" : "");
+    std::fprintf(stream_, "\r%-100s%s", text.c_str(), final_line ? "\n" : "");
   } else {
-    std::fprintf(stream_, "[shoal] %s\n", line);
+    std::fprintf(stream_, "[shoal] %s\n", text.c_str());
   }
   std::fflush(stream_);
 }

@@ -16,6 +16,8 @@ class Progress {
   void update(double t, long long steps);
   /// Ends the status line.
   void finish(double t, long long steps, const std::string& reason);
+  /// Text appended to every later line (what a run that may stop before t_end waits for).
+  void note(std::string text) { note_ = std::move(text); }
 
  private:
   using clock = std::chrono::steady_clock;
@@ -26,6 +28,7 @@ class Progress {
   clock::time_point start_, last_;
   double interval_s_;
   long long steps_at_start_ = -1;
+  std::string note_;
 };
 
 }  // namespace shoal::core

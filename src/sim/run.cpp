@@ -540,6 +540,22 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
           stopped_by = "prepared";
         }
       }
+      // What a run that may end before t_end (so before its ETA) is waiting for.
+      {
+        char note[160] = "";
+        if (prep.enabled) {
+          std::snprintf(note, sizeof note, "[%s: KE %.2g J, at rest below %.2g J]",
+                        prep_phase == 0 ? "pour and settle" : "trimmed, settling again", last.kinetic(),
+                        prep.rest_kinetic_energy);
+        } else if (ts.stop_kinetic_energy > 0) {
+          std::snprintf(note, sizeof note, "[KE %.2g J, stops below %.2g J after t = %.3g s]", last.kinetic(),
+                        ts.stop_kinetic_energy, ts.stop_check_after);
+        } else if (ro.enabled && ro.stop_when_still > 0) {
+          std::snprintf(note, sizeof note, "[front %.4g m, stops when still after t = %.3g s]", deposit.front,
+                        ro.still_after);
+        }
+        progress.note(note);
+      }
     }
     if (scene.output.particles && frame_every > 0 && s % frame_every == 0 && s != total_steps) {
       write_frame();
