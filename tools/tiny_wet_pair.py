@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Tiny dense and loose columns collapsing dry and under water: the sign of the early
+excess pore pressure at the base (the check issue 7's regression test asks for).
+
+    /usr/bin/python3 tools/tiny_wet_pair.py PATH/TO/shoal OUT_DIR
+
+The columns and collapses are those of tests/regression/test_collapse.py (10 d x 8 d x
+6 d, aspect 0.8, E = 1 MPa, mu = 0.5 in the collapse), with two changes: the dense
+column is poured frictionless (mu = 0 while it is prepared, the usual way to a dense
+random packing; the regression test pours at mu = 0.5), and the wet collapses fill the
+domain with water (2 d cells, Syamlal-O'Brien drag, the gate opened after 0.05 s at rest
+in the water) with probes `base` (2 d up, 0.25 L_i behind the gate) and `mid` (5 d up).
+Prints one row per run: packing fraction, L_f/L_i, H_f/H_i, time at rest, and the probes'
+mean (min, max) excess pressure over the 0.1 s after the gate opens.
+"""
+import json
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "regression"))
+import test_collapse as tc  # noqa: E402  (the scene templates)
+
+WET = """
+[fluid]
+cells = [30, 6, 3]
+density = 1000.0
+viscosity = 1.0e-3
+
+[coupling]
+drag_law = "syamlal_obrien"
+
+[[probe]]
+name = "base"
+position = ["7.5 d", "2 d", "3 d"]
+
+[[probe]]
+name = "mid"
+position = ["7.5 d", "5 d", "3 d"]
+"""
+
+
+def run(shoal, scene_text, path, out):
+    with open(path, "w") as f:
+        f.write(scene_text)
+    env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
+    subprocess.run([shoal, "run", path, "--out", out, "-q"], check=True, env=env, stdout=subprocess.DEVNULL)
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def main():
+    shoal, root = sys.argv[1], sys.argv[2]
+    os.makedirs(root, exist_ok=True)
+    protocols = {"dense": dict(tc.PROTOCOLS["dense"], friction=0.0), "loose": dict(tc.PROTOCOLS["loose"])}
+    print("run, phi, Lf/Li, Hf/Hi, at rest [s], base early mean (min, max) [Pa], mid early mean (min, max) [Pa]")
+    for kind, protocol in protocols.items():
+        prep = run(shoal, tc.PREPARE.format(kind=kind, **protocol), os.path.join(root, f"prepare_{kind}.toml"),
+                   os.path.join(root, f"prepare_{kind}"))
+        phi = prep["preparation"]["packing_fraction"] if "preparation" in prep else prep.get("packing_fraction")
+        packing = os.path.abspath(os.path.join(root, f"prepare_{kind}", "packing.h5"))
+        for wet in (False, True):
+            scene = tc.COLLAPSE.format(kind=kind, packing=packing, t_end=3.0)
+            if wet:
+                scene = scene.replace("open_time = 0.0", "open_time = 0.05") + WET
+            name = f"{'wet' if wet else 'dry'}_{kind}"
+            s = run(shoal, scene, os.path.join(root, f"{name}.toml"), os.path.join(root, name))
+            probes = s.get("probes", {})
+
+            def cell(p):
+                if p not in probes:
+                    return "-"
+                q = probes[p]
+                return (f"{q['excess_pressure_early_mean_Pa']:+.2f} ({q['excess_pressure_min_Pa']:+.1f}, "
+                        f"{q['excess_pressure_max_Pa']:+.1f})")
+
+            print(f"{name}, {phi:.3f}, {s['runout_Lf_over_Li']:.2f}, {s['height_Hf_over_Hi']:.2f}, "
+                  f"{s['simulated_time_s']:.3f}, {cell('base')}, {cell('mid')}")
+            sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
