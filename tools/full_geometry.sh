@@ -5,9 +5,10 @@
 #   prepare_<kind>  ->  dry_<kind>  ->  wet_<kind>
 # Resumable: a stage whose results/<stage>/summary.json says it finished is skipped;
 # one that has a results/<stage>/checkpoint.bin but no finished summary (an
-# interrupted run) continues from that checkpoint. SIGINT or SIGTERM to this
-# script interrupts the running scenes, which write their checkpoints on the way
-# out; run the script again to go on. A stage that goes non-finite stops its lane.
+# interrupted run) continues from that checkpoint. SIGTERM (`kill PID`) or, in a
+# terminal, Ctrl-C interrupts the running scenes, which write their checkpoints on
+# the way out; run the script again to go on. (A script started with `&` or nohup
+# ignores SIGINT: use SIGTERM.) A stage that goes non-finite stops its lane.
 #
 #   bash tools/full_geometry.sh [SHOAL_BINARY]        (from the repository root)
 #   LANES="dense" bash tools/full_geometry.sh         (one lane only)
@@ -22,6 +23,7 @@ lanes=${LANES:-"dense loose"}
 # A copy of the binary: rebuilding build/ while the lanes run must not change them.
 bin=$(mktemp /tmp/shoal_full_geometry.XXXXXX)
 cp "$shoal" "$bin"
+chmod 755 "$bin"
 mkdir -p results
 
 finished() {  # finished STAGE -> 0 when its summary says it ran to its end
