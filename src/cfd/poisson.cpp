@@ -318,43 +318,48 @@ double PoissonSolver<ExecSpace>::update_direction_product(double alpha, double b
   const Level& L = levels_[0];
   const auto st = stencil_of<Level, Field>(L, periodic_);
   const int n2 = L.n[2];
+  // Host backends: one (i, j) row per work item, the colours as two strided loops; the
+  // per-cell generic path (what a GPU runs) with fused_transfers = false, for the tests.
   if constexpr (runs_on_host<ExecSpace>()) {
-    const int n1 = L.n[1];
-    double sum = 0;
-    Kokkos::parallel_reduce(
-        "shoal::cfd::poisson::update_direction_product_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
-        [=](const int row, double& acc) {
-          const int i = row / n1, j = row - (row / n1) * n1;
-          if (first) {
-            for (int k = 0; k < n2; ++k) p(i, j, k) = z(i, j, k);
-          } else {
+    if (settings_.fused_transfers) {
+      const int n1 = L.n[1];
+      double sum = 0;
+      Kokkos::parallel_reduce(
+          "shoal::cfd::poisson::update_direction_product_rows",
+          Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
+          [=](const int row, double& acc) {
+            const int i = row / n1, j = row - (row / n1) * n1;
+            if (first) {
+              for (int k = 0; k < n2; ++k) p(i, j, k) = z(i, j, k);
+            } else {
 #ifdef _OPENMP
 #pragma omp simd
 #endif
-            for (int k = 0; k < n2; ++k) {
-              const double pk = p(i, j, k);
-              x(i, j, k) += alpha * pk;
-              p(i, j, k) = z(i, j, k) + beta * pk;
+              for (int k = 0; k < n2; ++k) {
+                const double pk = p(i, j, k);
+                x(i, j, k) += alpha * pk;
+                p(i, j, k) = z(i, j, k) + beta * pk;
+              }
             }
-          }
-          const int red = (i + j) & 1;  // first red k of the row
-          double line = 0;
-          for (int k = red; k < n2; k += 2) {
-            const double az = st.diag(i, j, k) > 0 ? r(i, j, k) : 0.0;
-            const double v = first ? az : az + beta * q(i, j, k);
-            q(i, j, k) = v;
-            line += v * p(i, j, k);
-          }
-          for (int k = 1 - red; k < n2; k += 2) {
-            const double az = st.diag(i, j, k) * z(i, j, k) - st.neighbours(z, i, j, k);
-            const double v = first ? az : az + beta * q(i, j, k);
-            q(i, j, k) = v;
-            line += v * p(i, j, k);
-          }
-          acc += line;
-        },
-        sum);
-    return sum;
+            const int red = (i + j) & 1;  // first red k of the row
+            double line = 0;
+            for (int k = red; k < n2; k += 2) {
+              const double az = st.diag(i, j, k) > 0 ? r(i, j, k) : 0.0;
+              const double v = first ? az : az + beta * q(i, j, k);
+              q(i, j, k) = v;
+              line += v * p(i, j, k);
+            }
+            for (int k = 1 - red; k < n2; k += 2) {
+              const double az = st.diag(i, j, k) * z(i, j, k) - st.neighbours(z, i, j, k);
+              const double v = first ? az : az + beta * q(i, j, k);
+              q(i, j, k) = v;
+              line += v * p(i, j, k);
+            }
+            acc += line;
+          },
+          sum);
+      return sum;
+    }
   }
   return reduce_cells(
       "shoal::cfd::poisson::update_direction_product", space_, L.n[0], L.n[1], n2,
