@@ -26,32 +26,27 @@ cp "$shoal" "$bin"
 chmod 755 "$bin"
 mkdir -p results
 
-finished() {  # finished STAGE -> 0 when its summary says it ran to its end
+stopped_by() {  # stopped_by STAGE -> its summary's "stopped_by" (empty without a summary)
   python3 - "results/$1/summary.json" <<'EOF'
 import json, sys
 try:
-    s = json.load(open(sys.argv[1]))
+    print(json.load(open(sys.argv[1])).get("stopped_by", ""))
 except (OSError, ValueError):
-    sys.exit(1)
-sys.exit(0 if s.get("stopped_by") not in ("interrupted", "non_finite", None) else 1)
+    print("")
 EOF
 }
 
-blew_up() {
-  python3 - "results/$1/summary.json" <<'EOF'
-import json, sys
-try:
-    s = json.load(open(sys.argv[1]))
-except (OSError, ValueError):
-    sys.exit(1)
-sys.exit(0 if s.get("stopped_by") == "non_finite" else 1)
-EOF
+ran_to_end() {  # ran_to_end STOPPED_BY -> 0 unless absent, interrupted or non-finite
+  case "$1" in
+    "" | interrupted | non_finite) return 1 ;;
+    *) return 0 ;;
+  esac
 }
 
 lane() {  # lane KIND
   local kind=$1 stage
   for stage in prepare_$kind dry_$kind wet_$kind; do
-    if finished "$stage"; then
+    if ran_to_end "$(stopped_by "$stage")"; then
       echo "[full_geometry] $stage: finished earlier"
       continue
     fi
@@ -69,11 +64,13 @@ lane() {  # lane KIND
     wait "$pid"
     local rc=$?
     rm -f "results/.full_geometry_$kind.pid"
-    if blew_up "$stage"; then
+    local how
+    how=$(stopped_by "$stage")
+    if [ "$how" = non_finite ]; then
       echo "[full_geometry] $stage went non-finite (results/$stage.log); lane $kind stops" >&2
       return 3
     fi
-    if ! finished "$stage"; then
+    if ! ran_to_end "$how"; then
       echo "[full_geometry] $stage stopped before its end (exit $rc); run the script again to continue" >&2
       return 1
     fi
