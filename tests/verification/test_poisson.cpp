@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "cfd/poisson.hpp"
@@ -35,6 +36,7 @@ struct Problem {
 
 struct Outcome {
   double max_error = 0;
+  double true_residual = 0;  // |b - A x| / |b| of the returned x (b with its mean removed when singular)
   std::vector<double> solution;
   shoal::cfd::PoissonResult solve;
 };
@@ -78,6 +80,18 @@ Outcome run(const Problem& pb, shoal::cfd::PoissonSettings settings = {}) {
   Kokkos::deep_copy(rhs, hr);
   Outcome out;
   out.solve = solver.solve(x, rhs);
+  {
+    Field ax("ax", pb.n[0], pb.n[1], pb.n[2]);
+    solver.apply(x, ax);
+    auto gb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), rhs);
+    auto gax = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), ax);
+    double rr = 0, bb = 0;
+    for (std::size_t c = 0; c < gb.size(); ++c) {
+      rr += (gb.data()[c] - gax.data()[c]) * (gb.data()[c] - gax.data()[c]);
+      bb += gb.data()[c] * gb.data()[c];
+    }
+    out.true_residual = bb > 0 ? std::sqrt(rr / bb) : 0.0;
+  }
   auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), x);
   out.solution.assign(hx.data(), hx.data() + hx.size());
   // Compare up to the constant of a singular problem.
@@ -249,6 +263,16 @@ TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
 
 // The 3:2:1 periodic/wall box of the study's cells (semi-coarsened) and a
 // variable-coefficient walled cube: the two MG code paths and an SOR factor.
+/// Largest |a - b| over the cells, and the largest |a| (the scale it is measured against).
+std::pair<double, double> max_difference(const Outcome& a, const Outcome& b) {
+  double diff = 0, scale = 0;
+  for (std::size_t c = 0; c < a.solution.size(); ++c) {
+    diff = std::max(diff, std::fabs(a.solution[c] - b.solution[c]));
+    scale = std::max(scale, std::fabs(a.solution[c]));
+  }
+  return {diff, scale};
+}
+
 std::vector<Problem> path_problems() { return {variable_walls(16), anisotropic_periodic(4)}; }
 
 TEST(Poisson, HostFusedTransfersMatchTheGenericPath) {
@@ -263,11 +287,7 @@ TEST(Poisson, HostFusedTransfersMatchTheGenericPath) {
       const Outcome a = run(pb, fused), b = run(pb, generic);
       ASSERT_TRUE(a.solve.converged && b.solve.converged);
       EXPECT_NEAR(a.solve.iterations, b.solve.iterations, 1) << omega;
-      double diff = 0, scale = 0;
-      for (std::size_t c = 0; c < a.solution.size(); ++c) {
-        diff = std::max(diff, std::fabs(a.solution[c] - b.solution[c]));
-        scale = std::max(scale, std::fabs(a.solution[c]));
-      }
+      const auto [diff, scale] = max_difference(a, b);
       std::printf("  %dx%dx%d, omega %.1f: %d / %d iterations, max difference %.2e of %.2e\n", pb.n[0], pb.n[1],
                   pb.n[2], omega, a.solve.iterations, b.solve.iterations, diff, scale);
       EXPECT_LT(diff, 1e-8 * scale);
@@ -287,36 +307,12 @@ TEST(Poisson, CarriedProductGivesTheIteratesOfTheFullProduct) {
       const Outcome a = run(pb, carried), b = run(pb, full);
       ASSERT_TRUE(a.solve.converged && b.solve.converged);
       EXPECT_EQ(a.solve.iterations, b.solve.iterations);
-      double diff = 0, scale = 0;
-      for (std::size_t c = 0; c < a.solution.size(); ++c) {
-        diff = std::max(diff, std::fabs(a.solution[c] - b.solution[c]));
-        scale = std::max(scale, std::fabs(a.solution[c]));
-      }
-      // true residual of the carried solve
-      auto solver = make_solver(pb, carried);
-      Field x("x", pb.n[0], pb.n[1], pb.n[2]), rhs("rhs", pb.n[0], pb.n[1], pb.n[2]), ax("ax", pb.n[0], pb.n[1], pb.n[2]);
-      auto hr = Kokkos::create_mirror_view(rhs);
-      std::array<double, 3> h;
-      for (int d = 0; d < 3; ++d) h[d] = pb.length[d] / pb.n[d];
-      for (int i = 0; i < pb.n[0]; ++i)
-        for (int j = 0; j < pb.n[1]; ++j)
-          for (int k = 0; k < pb.n[2]; ++k) hr(i, j, k) = pb.source((i + 0.5) * h[0], (j + 0.5) * h[1], (k + 0.5) * h[2]);
-      Kokkos::deep_copy(rhs, hr);
-      const auto res = solver->solve(x, rhs);  // rhs: its mean removed when singular
-      solver->apply(x, ax);
-      auto gb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), rhs);
-      auto gax = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), ax);
-      double rr = 0, bb = 0;
-      for (std::size_t c = 0; c < gb.size(); ++c) {
-        rr += (gb.data()[c] - gax.data()[c]) * (gb.data()[c] - gax.data()[c]);
-        bb += gb.data()[c] * gb.data()[c];
-      }
-      const double true_residual = std::sqrt(rr / bb);
+      const auto [diff, scale] = max_difference(a, b);
       std::printf("  %dx%dx%d %s: %d / %d iterations, max difference %.2e of %.2e, true residual %.2e (reported %.2e)\n",
                   pb.n[0], pb.n[1], pb.n[2], fused_path ? "fused" : "generic", a.solve.iterations, b.solve.iterations,
-                  diff, scale, true_residual, res.relative_residual);
+                  diff, scale, a.true_residual, a.solve.relative_residual);
       EXPECT_LT(diff, 1e-8 * scale);
-      EXPECT_LT(true_residual, 2 * carried.tolerance);
+      EXPECT_LT(a.true_residual, 2 * carried.tolerance);
     }
 }
 
