@@ -12,12 +12,14 @@
 #
 #   bash tools/full_geometry.sh [SHOAL_BINARY]        (from the repository root)
 #   LANES="dense" bash tools/full_geometry.sh         (one lane only)
+#   LANES="dense" THREADS=2 bash tools/full_geometry.sh   (one lane on both cores)
 #
 # Logs: results/<stage>.log. Cost on the 2-vCPU development VM: one preparation
 # ~2-3 h, one collapse ~2.5-4 h on one core (docs/validation.md, "Full geometry").
 set -u
 shoal=${1:-build/shoal}
 lanes=${LANES:-"dense loose"}
+threads=${THREADS:-1}
 [ -x "$shoal" ] || { echo "full_geometry: no shoal binary at $shoal (make build)" >&2; exit 2; }
 [ -d cases/column_collapse ] || { echo "full_geometry: run from the repository root" >&2; exit 2; }
 # A copy of the binary: rebuilding build/ while the lanes run must not change them.
@@ -52,11 +54,11 @@ lane() {  # lane KIND
     fi
     if [ -f "results/$stage/checkpoint.bin" ]; then
       echo "[full_geometry] $stage: continuing from results/$stage/checkpoint.bin"
-      OMP_NUM_THREADS=1 "$bin" run "cases/column_collapse/$stage.toml" --restart "results/$stage/checkpoint.bin" \
+      OMP_NUM_THREADS=$threads "$bin" run "cases/column_collapse/$stage.toml" --restart "results/$stage/checkpoint.bin" \
         >>"results/$stage.log" 2>&1 &
     else
       echo "[full_geometry] $stage: starting"
-      OMP_NUM_THREADS=1 "$bin" run "cases/column_collapse/$stage.toml" --out "results/$stage" \
+      OMP_NUM_THREADS=$threads "$bin" run "cases/column_collapse/$stage.toml" --out "results/$stage" \
         >"results/$stage.log" 2>&1 &
     fi
     local pid=$!

@@ -18,6 +18,9 @@ class Progress {
   void finish(double t, long long steps, const std::string& reason);
   /// Text appended to every later line (what a run that may stop before t_end waits for).
   void note(std::string text) { note_ = std::move(text); }
+  /// Wall seconds left at simulated time t, from the pace since this process began at
+  /// t_start after `wall` seconds (a restarted run began at its checkpoint's time, not 0).
+  static double eta_seconds(double wall, double t_start, double t, double t_end);
 
  private:
   using clock = std::chrono::steady_clock;
@@ -28,6 +31,7 @@ class Progress {
   clock::time_point start_, last_;
   double interval_s_;
   long long steps_at_start_ = -1;
+  double t_at_start_ = 0;
   std::string note_;
 };
 

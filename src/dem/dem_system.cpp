@@ -59,16 +59,30 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
 
 /// A grain (centre xi, radius r, mass m) against one wall: false when apart; otherwise the
 /// contact force `c` from the spring, the normal `nrm` (grain to wall) and the overlap.
+/// The overlap of a grain with a wall (<= 0: apart; a removed gate is always apart).
+KOKKOS_INLINE_FUNCTION double wall_overlap(const contact::Wall& wall, double time, const Vec3& xi, double r,
+                                           Vec3& nrm) {
+  return wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
+}
+
+/// The contact force of a grain on a wall it overlaps by delta > 0 along nrm.
+KOKKOS_INLINE_FUNCTION contact::ContactForce wall_force_on(const contact::Wall& wall, double time, double dt,
+                                                          const Vec3& vi, const Vec3& wi, double r, double m,
+                                                          const Vec3& nrm, double delta, Vec3& spring,
+                                                          Vec3* rolling = nullptr) {
+  const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
+  const bool inertia = wall.law.rolling_spin_limit > 0 || wall.law.rolling_spring;
+  return contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt,
+                                   inertia ? sphere_inertia(m, r) : 0.0, rolling);
+}
+
 KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time, double dt, const Vec3& xi,
                                          const Vec3& vi, const Vec3& wi, double r, double m, Vec3& spring,
                                          contact::ContactForce& c, Vec3& nrm, double& delta,
                                          Vec3* rolling = nullptr) {
-  delta = wall.active(time) ? wall.overlap(xi, r, time, nrm) : -1.0;
+  delta = wall_overlap(wall, time, xi, r, nrm);
   if (delta <= 0) return false;
-  const Vec3 v_rel = vi + cross(r * wi, nrm) - wall.velocity(time);
-  const bool inertia = wall.law.rolling_spin_limit > 0 || wall.law.rolling_spring;
-  c = contact::evaluate_contact(wall.law, delta, r, m, nrm, v_rel, wi, spring, dt,
-                                inertia ? sphere_inertia(m, r) : 0.0, rolling);
+  c = wall_force_on(wall, time, dt, vi, wi, r, m, nrm, delta, spring, rolling);
   return true;
 }
 
@@ -232,13 +246,14 @@ struct GrainWalls {
         int touching = 0;
         for (int k = 0; k < nw; ++k) {
           Vec3 nrm;
-          double delta;
-          contact::ContactForce c;
+          const contact::Wall& wall = walls(k);
+          const double delta = wall_overlap(wall, time, xi, r, nrm);
+          if (delta <= 0) continue;  // most grains touch no wall: their springs are never loaded
           const bool was = (touched >> k) & 1;
           Vec3 spring = was ? Vec3{wall_hist(i, k, 0), wall_hist(i, k, 1), wall_hist(i, k, 2)} : Vec3{};
           Vec3 theta = Rolling && was ? Vec3{wall_roll(i, k, 0), wall_roll(i, k, 1), wall_roll(i, k, 2)} : Vec3{};
-          if (!wall_contact(walls(k), time, dt, xi, vi, wi, r, m, spring, c, nrm, delta, Rolling ? &theta : nullptr))
-            continue;
+          const contact::ContactForce c =
+              wall_force_on(wall, time, dt, vi, wi, r, m, nrm, delta, spring, Rolling ? &theta : nullptr);
           f += c.force;
           tq += cross(r * nrm, c.tangential) + c.rolling_torque;
           Kokkos::atomic_add(&wall_force(k, 0), -c.force.x);

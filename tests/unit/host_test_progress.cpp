@@ -33,6 +33,16 @@ TEST(Progress, LogLinesCarryTheFractionTheNoteAndTheStopReason) {
   EXPECT_NE(text.find("[shoal] stopped: prepared"), std::string::npos) << text;
 }
 
+TEST(Progress, EtaFollowsThePaceSinceThisProcessStarted) {
+  using shoal::core::Progress;
+  // From t = 0: 10 s for 0.1 s of 1.5 s -> 140 s left.
+  EXPECT_NEAR(Progress::eta_seconds(10.0, 0.0, 0.1, 1.5), 140.0, 1e-9);
+  // Restarted at t = 1.0 s: 10 s for 0.1 s -> 40 s left (not 10 * 0.4 / 1.1 from the fraction of t_end).
+  EXPECT_NEAR(Progress::eta_seconds(10.0, 1.0, 1.1, 1.5), 40.0, 1e-9);
+  EXPECT_EQ(Progress::eta_seconds(0.0, 1.0, 1.0, 1.5), 0.0);  // no pace yet
+  EXPECT_EQ(Progress::eta_seconds(5.0, 0.0, 1.5, 1.5), 0.0);  // at the end
+}
+
 TEST(Progress, NeverModeWritesNothing) {
   std::FILE* f = std::tmpfile();
   ASSERT_NE(f, nullptr);
