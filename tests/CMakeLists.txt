@@ -80,6 +80,13 @@ add_test(NAME regression.collapse
 # One thread: the collapse is chaotic, so its numbers are those of a fixed thread count.
 set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
+# Dense and loose tiny columns in air and in a viscosity-scaled pore fluid (issue 7): the sign
+# of the early excess pore pressure, wet < dry, no grain lost, restart. One thread, as above.
+add_test(NAME regression.wet_collapse
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_wet_collapse.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.wet_collapse PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
 add_test(NAME regression.rheology
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_rheology.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})

@@ -1,0 +1,265 @@
+#!/usr/bin/env python3
+"""A tiny dense and a tiny loose column collapsing in air and in a viscous pore fluid,
+through the real shoal binary: the sign test of issue 7.
+
+Usage:
+    /usr/bin/python3 tests/regression/test_wet_collapse.py PATH/TO/shoal SOURCE_DIR [unittest options]
+
+The columns are those of test_collapse.py (L_i = 10 d, H_i = 8 d, W = 6 d, aspect 0.8,
+E = 1 MPa), with the dense one poured frictionless (mu = 0 while it is prepared, the
+usual way to a dense random packing: phi = 0.59-0.60 here) and the loose one with the
+preparation aids (phi = 0.37-0.40); every collapse runs with mu = 0.5. Wet: the domain
+is filled with a fluid of density 1000 and viscosity 15.6 mPa s (2 d cells, Syamlal-O'Brien
+drag), the gate opens after 0.05 s at rest in the fluid, probes `base` (2 d up, 0.25 L_i
+behind the gate) and `mid` (5 d up).
+
+Why not water: the excess pressure a dilating or compacting layer of height H builds
+against its effective stress grows as mu_f H^{3/2} / k (docs/validation.md, "Numerical
+sensitivity"), and k ~ d^2 is the same here as in the study. In water a column of 8 d
+keeps (8/50)^{3/2} = 1/15.6 of the ratio of the study's 50 d column, and its pore pressures
+stay at the level of the grain-scale noise (docs/validation.md, "A denser dense packing").
+A fluid 15.6 times as viscous restores the study's ratio: the viscosity scaling of
+centrifuge modelling, here for a small column at 1 g.
+
+Checks (the regression test issue 7 asks for): the mean excess pore pressure at `base` over
+the first 0.1 s after the gate opens is negative for the dense column (dilation: suction)
+and positive for the loose one (compaction); wet runout < dry runout for each packing (as
+the distance holding 95% of the grain volume: see test_wet_runs_out_less_than_dry); no
+grain lost (count, and every grain inside the domain); a wet run restarted from its
+checkpoint reproduces the uninterrupted run to round-off.
+Needs Python >= 3.11 with numpy and h5py: Debian's /usr/bin/python3.
+Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+try:
+    import h5py
+    import numpy as np
+except ImportError as error:
+    sys.stderr.write("test_wet_collapse.py: needs numpy and h5py (%s); run it with /usr/bin/python3\n" % error)
+    sys.exit(2)
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import test_collapse as tc  # noqa: E402  (the tiny columns' scene templates)
+
+SHOAL = None
+SOURCE_DIR = None
+TIMEOUT_S = 600  # per shoal invocation
+T_END = 3.0
+GATE_OPENS = 0.05  # s at rest in the fluid before the gate opens
+VISCOSITY = 1.56e-2  # Pa s: water (1e-3) scaled by (H_study / H_i)^{3/2} = (50 d / 8 d)^{3/2}, see the docstring
+
+# The dense column is poured frictionless; the loose one keeps its aids (mu 2, rolling 1).
+PROTOCOLS = {"dense": dict(tc.PROTOCOLS["dense"], friction=0.0), "loose": dict(tc.PROTOCOLS["loose"])}
+
+WET = """
+[fluid]
+cells = [30, 6, 3]
+density = 1000.0
+viscosity = {viscosity}
+
+[coupling]
+drag_law = "syamlal_obrien"
+
+[[probe]]
+name = "base"
+position = ["7.5 d", "2 d", "3 d"]
+
+[[probe]]
+name = "mid"
+position = ["7.5 d", "5 d", "3 d"]
+"""
+
+
+def collapse_scene(kind, packing, wet, t_end=T_END):
+    scene = tc.COLLAPSE.format(kind=kind, packing=packing, t_end=t_end)
+    if wet:
+        scene = scene.replace("open_time = 0.0", "open_time = %g" % GATE_OPENS) + WET.format(viscosity=VISCOSITY)
+        # A dense column held by suction fails slowly (its front creeps ~1 bin per 0.05 s until
+        # ~0.5 s): test_collapse's "still for 0.1 s after 0.2 s" stopped it while it crept.
+        scene = scene.replace("still_after = 0.2", "still_after = 0.5")
+        assert "open_time = %g" % GATE_OPENS in scene and "still_after = 0.5" in scene
+    return scene
+
+
+def volume_percentile_x(frame, q):
+    """The x below which the fraction q of the grains' volume lies (last frame)."""
+    with h5py.File(frame, "r") as h:
+        x, r = h["position"][:, 0], h["radius"][:]
+    order = np.argsort(x)
+    cumulative = np.cumsum(r[order] ** 3)
+    return float(x[order][np.searchsorted(cumulative, q * cumulative[-1])])
+
+
+def run(args, cwd):
+    return subprocess.run([SHOAL] + [str(a) for a in args], cwd=cwd, capture_output=True, text=True,
+                          timeout=TIMEOUT_S)
+
+
+def last_frame(folder):
+    frames = sorted(f for f in os.listdir(folder) if f.startswith("particles_") and f.endswith(".h5"))
+    return os.path.join(folder, frames[-1])
+
+
+class WetColumnCollapse(unittest.TestCase):
+    tmp = None
+    prep = {}
+    coll = {}  # (kind, "dry" | "wet") -> summary.json (with "_dir")
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="shoal_wet_collapse_")
+        if os.environ.get("SHOAL_KEEP"):
+            print("test_wet_collapse: keeping %s" % cls.tmp, file=sys.stderr)
+        for kind, proto in PROTOCOLS.items():
+            t0 = time.time()
+            scene = os.path.join(cls.tmp, "prepare_%s.toml" % kind)
+            with open(scene, "w") as f:
+                f.write(tc.PREPARE.format(kind=kind, **proto))
+            out = os.path.join(cls.tmp, "prepare_%s" % kind)
+            p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+            if p.returncode != 0:
+                raise AssertionError("preparation %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
+            with open(os.path.join(out, "summary.json")) as f:
+                cls.prep[kind] = json.load(f)
+            packing = os.path.join(out, "packing.h5")
+            for medium in ("dry", "wet"):
+                scene = os.path.join(cls.tmp, "%s_%s.toml" % (medium, kind))
+                with open(scene, "w") as f:
+                    f.write(collapse_scene(kind, packing, medium == "wet"))
+                out = os.path.join(cls.tmp, "%s_%s" % (medium, kind))
+                p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+                if p.returncode != 0:
+                    raise AssertionError("%s collapse %s failed (%d):\n%s%s" % (medium, kind, p.returncode, p.stdout,
+                                                                               p.stderr))
+                with open(os.path.join(out, "summary.json")) as f:
+                    cls.coll[kind, medium] = json.load(f)
+                cls.coll[kind, medium]["_dir"] = out
+            dry, wet = cls.coll[kind, "dry"], cls.coll[kind, "wet"]
+            base = wet["probes"]["base"]
+            print("test_wet_collapse: %s: phi = %.3f, L_f/L_i dry %.2f wet %.2f, H_f/H_i dry %.2f wet %.2f, "
+                  "at rest dry %.3f s wet %.3f s, base early mean %+.2f Pa (%+.1f, %+.1f), mid %+.2f Pa, %.0f s wall"
+                  % (kind, cls.prep[kind]["preparation"]["packing_fraction"], dry["runout_Lf_over_Li"],
+                     wet["runout_Lf_over_Li"], dry["height_Hf_over_Hi"], wet["height_Hf_over_Hi"], dry["t_stop_s"],
+                     wet["t_stop_s"], base["excess_pressure_early_mean_Pa"], base["excess_pressure_min_Pa"],
+                     base["excess_pressure_max_Pa"], wet["probes"]["mid"]["excess_pressure_early_mean_Pa"],
+                     time.time() - t0), file=sys.stderr)
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.tmp and not os.environ.get("SHOAL_KEEP"):
+            shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def test_packings_are_dense_and_loose(self):
+        # the contrast the test is about: a dense packing (frictionless pour: 0.59-0.60 nominal
+        # on this wall-dominated column, seeds 5-8) and a loose one (0.37-0.40)
+        self.assertGreater(self.prep["dense"]["preparation"]["packing_fraction"], 0.57)
+        self.assertLess(self.prep["loose"]["preparation"]["packing_fraction"], 0.42)
+
+    def test_dense_column_sucks_and_loose_column_pressurises(self):
+        # The study's mechanism: after the gate opens the dense column dilates as it shears
+        # and draws fluid in (negative excess pressure at its base), the loose one compacts
+        # and pressurises it. Measured with these scenes, seeds 5-8: dense -6.6, -7.0, -7.5,
+        # (seed 8 not run) Pa; loose +5.4, +7.6, +4.6, +4.1 Pa; in water (1 mPa s) both sit
+        # at the probe's noise (dense -1.6, loose -0.3 Pa), see the docstring.
+        dense = self.coll["dense", "wet"]["probes"]["base"]
+        loose = self.coll["loose", "wet"]["probes"]["base"]
+        self.assertLess(dense["excess_pressure_early_mean_Pa"], 0.0)
+        self.assertGreater(loose["excess_pressure_early_mean_Pa"], 0.0)
+
+    def test_wet_runs_out_less_than_dry(self):
+        # Runout as the distance within which 95% of the grains' volume lies. Not the deposit
+        # front of summary.json (the far edge of the contiguous bins at least 0.5 d thick):
+        # in air these tiny columns shed a sheet of rolling grains (no rolling resistance;
+        # by 1.4-2.8 s 15-20% of them lie at the domain's end wall, 6 L_i), so the dry
+        # deposit thins behind them and its front depends on when the run stops: dense 2.30,
+        # loose 2.20 at rest after 0.79 / 0.37 s (as here), 2.40 / 1.80 when made to wait
+        # 0.3 s instead of 0.1 s, against 1.90 / 2.10 in the fluid that stops the grains
+        # together (docs/validation.md, "Viscosity-scaled tiny columns"). Measured x95/L_i:
+        # dry 3.99 dense, 3.33 loose; wet 1.54, 1.86.
+        L_i = 10e-3
+        for kind in PROTOCOLS:
+            dry = volume_percentile_x(last_frame(self.coll[kind, "dry"]["_dir"]), 0.95) / L_i
+            wet = volume_percentile_x(last_frame(self.coll[kind, "wet"]["_dir"]), 0.95) / L_i
+            print("test_wet_collapse: %s: x95/L_i dry %.2f wet %.2f" % (kind, dry, wet), file=sys.stderr)
+            self.assertLess(wet, dry, kind)
+            self.assertGreater(wet, 1.2, kind)  # the wet column did collapse past the gate
+
+    def test_every_run_stops_at_rest(self):
+        for key, c in self.coll.items():
+            self.assertEqual(c["stopped_by"], "deposit_at_rest", key)
+            self.assertLess(c["t_stop_s"], T_END, key)
+
+    def test_no_grain_lost(self):
+        for (kind, medium), c in self.coll.items():
+            n0 = self.prep[kind]["preparation"]["n_particles"]
+            self.assertEqual(c["n_particles"], n0, (kind, medium))
+            with h5py.File(last_frame(c["_dir"]), "r") as h:
+                x, r = h["position"][:], h["radius"][:]
+            self.assertEqual(len(r), n0, (kind, medium))
+            lo, hi = np.zeros(3), np.array([60e-3, 12e-3, 6e-3])
+            inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]),
+                            axis=1)
+            self.assertTrue(inside.all(), "%s %s: %d grains outside the domain" % (medium, kind, (~inside).sum()))
+
+    def test_restart_reproduces_the_uninterrupted_run(self):
+        # The wet loose collapse to 0.02 s after the gate opens, straight and as two halves
+        # (the second from the first's checkpoint): same backend and threads, so the grains
+        # and the fluid agree to round-off.
+        packing = os.path.join(self.tmp, "prepare_loose", "packing.h5")
+        t_end = GATE_OPENS + 0.02
+        scene = os.path.join(self.tmp, "restart_loose.toml")
+        with open(scene, "w") as f:
+            f.write(collapse_scene("loose", packing, True, t_end=t_end))
+        straight, part = os.path.join(self.tmp, "restart_straight"), os.path.join(self.tmp, "restart_part")
+        p = run(["run", scene, "--out", straight, "-q"], self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        p = run(["run", scene, "--out", part, "-q", "--set", "time.t_end=%g" % (GATE_OPENS + 0.01)], self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        p = run(["run", scene, "--restart", os.path.join(part, "checkpoint.bin"), "-q"], self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        summaries = []
+        for folder in (straight, part):
+            with open(os.path.join(folder, "summary.json")) as f:
+                summaries.append(json.load(f))
+        self.assertAlmostEqual(summaries[1]["simulated_time_s"], summaries[0]["simulated_time_s"], places=12)
+        self.assertEqual(summaries[0]["steps"], summaries[1]["steps"])
+        self.assertEqual(summaries[0]["fluid_steps"], summaries[1]["fluid_steps"])
+        with h5py.File(last_frame(straight), "r") as a, h5py.File(last_frame(part), "r") as b:
+            self.assertAlmostEqual(float(a.attrs["time"]), float(b.attrs["time"]), places=12)
+            ia, ib = np.argsort(a["id"][:]), np.argsort(b["id"][:])
+            dx = np.abs(a["position"][:][ia] - b["position"][:][ib]).max()
+            dv = np.abs(a["velocity"][:][ia] - b["velocity"][:][ib]).max()
+            vmax = np.abs(a["velocity"][:]).max()
+        self.assertGreater(vmax, 1e-3)  # the column is moving: the comparison is not of a bed at rest
+        self.assertLess(dx, 1e-12, "positions differ beyond round-off")
+        self.assertLess(dv, 1e-9 * vmax, "velocities differ beyond round-off")
+        # The probes agree to the pressure solver's tolerance (relative residual 1e-10 on a
+        # ~100 Pa pressure), not bit for bit: measured 6.6e-9 Pa apart while the grains agree
+        # to 1e-12 m (the cause of that last 1e-10 was not traced).
+        for name in ("base", "mid"):
+            self.assertAlmostEqual(summaries[0]["probes"][name]["excess_pressure_final_Pa"],
+                                   summaries[1]["probes"][name]["excess_pressure_final_Pa"], delta=1e-6, msg=name)
+
+
+def main():
+    global SHOAL, SOURCE_DIR
+    if len(sys.argv) < 3:
+        sys.stderr.write(__doc__)
+        return 2
+    SHOAL = os.path.abspath(sys.argv[1])
+    SOURCE_DIR = os.path.abspath(sys.argv[2])
+    prog = unittest.main(argv=[sys.argv[0]] + sys.argv[3:], exit=False)
+    return 0 if prog.result.wasSuccessful() else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
