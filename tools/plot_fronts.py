@@ -33,8 +33,14 @@ def main():
         rows = list(csv.DictReader(open(os.path.join(run, "timeseries.csv"))))
         t = [float(r["time_s"]) - t0 for r in rows]
         x = [(float(r["front_position_m"]) - ro["origin_m"]) / ro["column_length_m"] for r in rows]
-        style = "-" if "wet" in s["scene"] else "--"
-        ax.plot(t, x, style, label="%s (L_f/L_i %.2f)" % (s["scene"], s["runout_Lf_over_Li"]))
+        # Wet runs (a fluid in the summary) solid, dry dashed; labelled by scene, and by the
+        # results folder when it says more (one scene run dry and wet).
+        wet = "fluid_steps" in s
+        name = s["scene"]
+        folder = os.path.basename(os.path.normpath(run))
+        if folder != name:
+            name = "%s: %s" % (folder, name)
+        ax.plot(t, x, "-" if wet else "--", label="%s (L_f/L_i %.2f)" % (name, s["runout_Lf_over_Li"]))
     ax.set_xlim(left=0)
     ax.set_xlabel("time since the gate opened [s]")
     ax.set_ylabel("front (x_f - x_0) / L_i")

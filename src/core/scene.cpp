@@ -154,6 +154,14 @@ Scene build(SceneReader& reader, const std::string& file) {
   if (c.rolling_model == "spring" && c.rolling_spin_limit > 0)
     contact.fail("rolling_spin_limit", "applies to the constant rolling torque only; remove it or set "
                  "contact.rolling_model = \"constant\"");
+  c.aids_until = contact.real("aids_until", 0.0, Range::non_negative());
+  if (c.aids_until > 0) {
+    c.aid_friction = contact.real("aid_friction", c.friction, Range::non_negative());
+    c.aid_rolling_friction = contact.real("aid_rolling_friction", 0.0, Range::non_negative());
+  } else {
+    for (const char* key : {"aid_friction", "aid_rolling_friction"})
+      if (contact.has(key)) contact.fail(key, "applies only with contact.aids_until > 0 (the time the aids come off)");
+  }
   if (c.model == "linear") {
     c.linear_normal_stiffness = contact.real("normal_stiffness", std::nullopt, Range::positive());
     c.linear_stiffness_ratio = contact.real("stiffness_ratio", 2.0 / 7.0, Range::positive());
@@ -418,6 +426,8 @@ Scene build(SceneReader& reader, const std::string& file) {
     Section tx = root.table("triaxial");
     TriaxialSpec& t = sc.triaxial;
     t.enabled = true;
+    if (sc.contact.aids_until > 0)
+      tx.fail("", "a triaxial test has its own preparation aids ([triaxial] preparation_*); remove contact.aids_until");
     t.axis = tx.has("axis") ? axis_index(tx, "axis") : 1;
     for (int a = 0; a < 3; ++a)
       if (sc.periodic[std::size_t(a)]) tx.fail("", "a triaxial specimen needs walls on every side (no periodic axis)");

@@ -50,6 +50,13 @@ struct ContactSpec {
   double rolling_friction = 0.0;
   double rolling_spin_limit = 0.0;  // (0, 1]: rolling torque <= this x I* |w_rel| / dt (0: off)
   std::string rolling_model = "constant";  // "constant" torque | elastic-plastic "spring"
+  // Preparation aids held on after a packing is loaded: grain-grain friction aid_friction and
+  // rolling resistance aid_rolling_friction until t = aids_until [s] (0: none), then the
+  // values above. A loose packing made with aids then stands at rest (in a fluid: drained)
+  // until its gate opens, instead of compacting as soon as it is loaded.
+  double aids_until = 0;
+  double aid_friction = 0;
+  double aid_rolling_friction = 0;
   double linear_normal_stiffness = 0;  // [N/m], linear model
   double linear_stiffness_ratio = 2.0 / 7.0;
 };

@@ -306,6 +306,8 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   const auto& mat = scene.particles.material;
   grain_law_ = make_pair_law(scene.contact, mat, mat.youngs_modulus, mat.poisson_ratio,
                              scene.contact.restitution, scene.contact.friction);
+  aids_on_ = scene.contact.aids_until > 0;
+  if (aids_on_) set_grain_friction(scene.contact.aid_friction, scene.contact.aid_rolling_friction);
 
   // Walls
   for (const auto& w : scene.walls) {
@@ -501,6 +503,13 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done) {
+  if (aids_on_ && time_ >= scene_.contact.aids_until) {
+    // The aids come off: every force evaluated at t >= aids_until is the scene's own law.
+    // Decided here, by the time of the evaluation alone, so a run restarted from a
+    // checkpoint evaluates the same law at every step as the run that never stopped.
+    set_grain_friction(scene_.contact.friction, scene_.contact.rolling_friction);
+    aids_on_ = false;
+  }
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   if (!walls_done) {

@@ -245,6 +245,7 @@ class DemSystem {
   int layout_generation_ = 1;   // bumped when reordering or removal replaces the arrays
   int scatter_generation_ = 0;  // layout_generation_ the ScatterViews were made for  // kept between steps: their per-thread copies are large
   contact::PairLaw grain_law_;
+  bool aids_on_ = false;  // contact.aid_* in force until contact.aids_until
   double max_radius_ = 0;
   double gravity_[3] = {0, 0, 0};
   double dt_ = 0;

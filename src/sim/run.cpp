@@ -267,6 +267,10 @@ nlohmann::json describe_scene(const core::Scene& scene) {
   // On when [contact] sets it or a specimen's preparation aids use it (while they are on).
   const bool aided_rolling = scene.triaxial.enabled && scene.triaxial.preparation &&
                              scene.triaxial.preparation_rolling_friction > 0;
+  if (scene.contact.aids_until > 0)
+    physics["preparation_aids"] = {{"friction", scene.contact.aid_friction},
+                                   {"rolling_friction", scene.contact.aid_rolling_friction},
+                                   {"until_s", scene.contact.aids_until}};
   if (scene.contact.rolling_friction > 0 || aided_rolling)
     physics["rolling_resistance"] = scene.contact.rolling_model + (scene.contact.rolling_friction > 0 ? "" : " (preparation aids only)");
   else
