@@ -667,7 +667,12 @@ double DemSystem<ExecSpace>::kick_drift(bool with_walls) {
   auto x0 = x_at_build_;
   // Velocity Verlet's closing half kick of the previous step is deferred into
   // this one (one pass over the grains less); synchronize() applies it on demand.
-  const double h = (euler_ || velocities_lag_ ? 1.0 : 0.5) * dt_;
+  // Deferred or not, it is the same half kick in the same order (not one kick of dt, which
+  // rounds differently and, with the semi-implicit drag, is another scheme): a step gives
+  // the same bits whether or not something observed the velocities before it (a log row,
+  // a frame, a checkpoint), so a restarted run goes on exactly as the uninterrupted one.
+  const double h = (euler_ ? 1.0 : 0.5) * dt_;
+  const bool closing_half = !euler_ && velocities_lag_;
   velocities_lag_ = false;
   const double dt = dt_;
   const auto grain_kick = make_kick();
@@ -678,6 +683,7 @@ double DemSystem<ExecSpace>::kick_drift(bool with_walls) {
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
+        if (closing_half) grain_kick(i, h);
         grain_kick(i, h);
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
@@ -959,6 +965,11 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
     c.reals["dem.wall_rolling_history"] = io::flat_reals(wall_rolling_);
   }
   c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
+  // What a restart needs to go on bit for bit: the build positions the rebuild test compares
+  // with, and the slabs of the phased force pass (the rows, list and springs are above).
+  c.reals["dem.x_at_build"] = io::flat_reals(x_at_build_);
+  c.set_int("dem.list.slabs", list_.slabs);
+  if (list_.slabs > 0) c.ints["dem.list.slab_start"] = io::flat_ints(list_.slab_start);
   {
     std::vector<double> walls;
     for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
@@ -1013,6 +1024,20 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     if (it == saved_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
     hmap(k) = it->second;
   }
+  // A checkpoint with the build positions is continued exactly: the grains go back to its
+  // rows (the constructor sorted them by cell now, the run had them in the order of its last
+  // reorder) and keep its list, springs, build positions and slabs, so every sum runs in the
+  // same order as in the run that wrote it. Older checkpoints: the list is rebuilt in the
+  // constructor's order (the same contacts and springs; the sums in another order).
+  const bool exact = c.has("dem.x_at_build") && c.has("dem.list.slabs");
+  if (exact) {
+    Kokkos::View<int*, memory_space> ours_of_saved("shoal::dem::restart_rows_inverse", n);
+    auto hinv = Kokkos::create_mirror_view(ours_of_saved);
+    for (int k = 0; k < n; ++k) hinv(hmap(k)) = k;
+    Kokkos::deep_copy(ours_of_saved, hinv);
+    apply_row_map(ours_of_saved);  // rows now those of the checkpoint
+    for (int k = 0; k < n; ++k) hmap(k) = k;
+  }
   Kokkos::deep_copy(old_of_new, hmap);
   // The checkpoint's list (its rows) becomes the "old" list a rebuild carries springs from.
   const auto& offsets = c.int_array("dem.list.offsets");
@@ -1030,8 +1055,18 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
       typename NeighborList<ExecSpace>::history_view("shoal::dem::rolling_history", saved_rolling ? neighbors.size() : 0);
   if (saved_rolling) io::fill_from(list_.rolling_history, c.array("dem.list.rolling_history"), "dem.list.rolling_history");
   list_.entries = static_cast<int>(neighbors.size());
-  list_.build(space_, particles_, box_, max_radius_, old_of_new);
-  remember_build_positions();
+  if (exact) {
+    io::fill_from(x_at_build_, c.array("dem.x_at_build"), "dem.x_at_build");
+    list_.slabs = static_cast<int>(c.integer("dem.list.slabs"));
+    if (list_.slabs > 0) {
+      const auto& ss = c.int_array("dem.list.slab_start");
+      list_.slab_start = typename NeighborList<ExecSpace>::int_view("shoal::dem::slab_start", ss.size());
+      io::fill_from(list_.slab_start, ss, "dem.list.slab_start");
+    }
+  } else {
+    list_.build(space_, particles_, box_, max_radius_, old_of_new);
+    remember_build_positions();
+  }
   rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
   reorders_ = static_cast<int>(c.integer("dem.reorders"));
   // Per-grain arrays: filled in the checkpoint's rows, then put in ours.

@@ -159,6 +159,9 @@ PROTOCOLS = {
 # The height: a < 1.15 keeps an undisturbed top (Lube: H_f/L_i ~ a, i.e. H_f/H_i ~ 1);
 # it must not grow (the column cannot rise) and must not drop below half.
 LF_BAND = (1.5, 4.5)
+# Further preparation seeds, collapsed only for the loose-vs-dense comparison (seed 5, in
+# PROTOCOLS, carries every other check).
+EXTRA_SEEDS = (6, 7, 8)
 HF_BAND = (0.5, 1.1)
 
 
@@ -179,6 +182,26 @@ class ColumnCollapse(unittest.TestCase):
         cls.tmp = tempfile.mkdtemp(prefix="shoal_collapse_")
         if os.environ.get("SHOAL_KEEP"):
             print("test_collapse: keeping %s" % cls.tmp, file=sys.stderr)
+        cls.seed_runouts = {kind: [] for kind in PROTOCOLS}
+        for seed in EXTRA_SEEDS:  # loose vs dense is compared over several seeds (see the test)
+            for kind, proto in PROTOCOLS.items():
+                tag = "%s_seed%d" % (kind, seed)
+                scene = os.path.join(cls.tmp, "prepare_%s.toml" % tag)
+                with open(scene, "w") as f:
+                    f.write(PREPARE.format(kind=kind, **dict(proto, seed=seed)))
+                out = os.path.join(cls.tmp, "prepare_%s" % tag)
+                p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+                if p.returncode != 0:
+                    raise AssertionError("preparation %s failed (%d):\n%s%s" % (tag, p.returncode, p.stdout, p.stderr))
+                scene = os.path.join(cls.tmp, "collapse_%s.toml" % tag)
+                with open(scene, "w") as f:
+                    f.write(COLLAPSE.format(kind=kind, packing=os.path.join(out, "packing.h5"), t_end=T_END))
+                out = os.path.join(cls.tmp, "collapse_%s" % tag)
+                p = run(["run", scene, "--out", out, "-q"], cls.tmp)
+                if p.returncode != 0:
+                    raise AssertionError("collapse %s failed (%d):\n%s%s" % (tag, p.returncode, p.stdout, p.stderr))
+                with open(os.path.join(out, "summary.json")) as f:
+                    cls.seed_runouts[kind].append(json.load(f)["runout_Lf_over_Li"])
         for kind, proto in PROTOCOLS.items():
             scene = os.path.join(cls.tmp, "prepare_%s.toml" % kind)
             with open(scene, "w") as f:
@@ -209,6 +232,10 @@ class ColumnCollapse(unittest.TestCase):
                                                     pr["n_particles"], c["runout_Lf_over_Li"],
                                                     c["height_Hf_over_Hi"], c["t_stop_s"], time.time() - t0),
                   file=sys.stderr)
+            cls.seed_runouts[kind].append(c["runout_Lf_over_Li"])
+        print("test_collapse: L_f/L_i over seeds %s and %d: dense %s, loose %s" % (
+            EXTRA_SEEDS, PROTOCOLS["dense"]["seed"], cls.seed_runouts["dense"], cls.seed_runouts["loose"]),
+              file=sys.stderr)
 
     @classmethod
     def tearDownClass(cls):
@@ -285,12 +312,17 @@ class ColumnCollapse(unittest.TestCase):
     # marker has to be removed then.
     @unittest.expectedFailure
     def test_loose_runs_out_at_least_as_far_as_dense(self):
-        # The study's dry result (4.01 loose vs 3.69 dense). Measured 2026-12-12 with these
-        # scenes, seeds 5-8: dense 2.3, 2.2, 2.7, 2.3; loose 1.9, 2.3, 2.1, 2.0 -- shoal's
-        # loose column compacts when the preparation aids are removed and runs out LESS
-        # (also on the 20 d column: 2.15 vs 2.60, docs/validation.md). This check is kept
-        # strict on purpose: it fails until that is understood, rather than being weakened.
-        self.assertGreaterEqual(self.coll["loose"]["runout_Lf_over_Li"], self.coll["dense"]["runout_Lf_over_Li"])
+        # The study's dry result (4.01 loose vs 3.69 dense), compared as the mean over seeds
+        # 5-8: one seed is a coin toss -- the runout of one tiny column moves by +-0.2 L_i
+        # with its seed or with round-off (a change in the integrator's rounding alone turned
+        # seed 5 from dense 2.30 / loose 1.90 into 2.10 / 2.20). Measured 2026-12-12, seeds
+        # 5-8: dense 2.3, 2.2, 2.7, 2.3 (2.38 +- 0.22); loose 1.9, 2.3, 2.1, 2.0 (2.08 +- 0.17)
+        # -- shoal's loose column compacts when the preparation aids are removed and runs out
+        # LESS (also on the 20 d column: 2.15 vs 2.60, docs/validation.md). Kept strict on
+        # purpose: it fails until that is understood, rather than being weakened.
+        dense, loose = self.seed_runouts["dense"], self.seed_runouts["loose"]
+        self.assertEqual(len(dense), len(EXTRA_SEEDS) + 1)
+        self.assertGreaterEqual(sum(loose) / len(loose), sum(dense) / len(dense))
 
 
 def main():

@@ -27,7 +27,7 @@ the first 0.1 s after the gate opens is negative for the dense column (dilation:
 and positive for the loose one (compaction); wet runout < dry runout for each packing (as
 the distance holding 95% of the grain volume: see test_wet_runs_out_less_than_dry); no
 grain lost (count, and every grain inside the domain); a wet run restarted from its
-checkpoint reproduces the uninterrupted run to round-off.
+checkpoint reproduces the uninterrupted run bit for bit.
 Needs Python >= 3.11 with numpy and h5py: Debian's /usr/bin/python3.
 Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
 """
@@ -182,9 +182,10 @@ class WetColumnCollapse(unittest.TestCase):
     def test_dense_column_sucks_and_loose_column_pressurises(self):
         # The study's mechanism: after the gate opens the dense column dilates as it shears
         # and draws fluid in (negative excess pressure at its base), the loose one compacts
-        # and pressurises it. Measured with these scenes, seeds 5-8: dense -6.6, -7.0, -7.5,
-        # (seed 8 not run) Pa; loose +5.4, +7.6, +4.6, +4.1 Pa; in water (1 mPa s) both sit
-        # at the probe's noise (dense -1.6, loose -0.3 Pa), see the docstring.
+        # and pressurises it. Measured with these scenes: dense -7.36 Pa (min -14.8), loose
+        # +9.68 Pa (max +17.1); at 11 mPa s, seeds 5-7, dense -6.6, -7.0, -7.5 Pa (the loose
+        # runs of that pass lost their aids on loading: docs/validation.md); in water (1 mPa s)
+        # both sit at the probe's noise (dense -1.6, loose -0.3 Pa), see the docstring.
         dense = self.coll["dense", "wet"]["probes"]["base"]
         loose = self.coll["loose", "wet"]["probes"]["base"]
         self.assertLess(dense["excess_pressure_early_mean_Pa"], 0.0)
@@ -212,7 +213,8 @@ class WetColumnCollapse(unittest.TestCase):
         # loose 2.20 at rest after 0.79 / 0.37 s (as here), 2.40 / 1.80 when made to wait
         # 0.3 s instead of 0.1 s, against 1.90 / 2.10 in the fluid that stops the grains
         # together (docs/validation.md, "Viscosity-scaled tiny columns"). Measured x95/L_i:
-        # dry 3.99 dense, 3.33 loose; wet 1.54, 1.86.
+        # dry 5.07 dense, 3.29 loose; wet 1.46, 1.94 (front rule: dry 2.60 / 2.20, wet 1.80 /
+        # 2.10).
         L_i = 10e-3
         for kind in PROTOCOLS:
             dry = volume_percentile_x(last_frame(self.coll[kind, "dry"]["_dir"]), 0.95) / L_i
@@ -241,8 +243,7 @@ class WetColumnCollapse(unittest.TestCase):
     def test_restart_reproduces_the_uninterrupted_run(self):
         # The wet loose collapse to 0.02 s after the gate opens, straight and as two halves
         # (the second from the first's checkpoint, written after the aids came off): same
-        # backend and threads, so the grains and the fluid agree to round-off (as amplified
-        # by the flow, see below).
+        # backend and threads, so the grains and the fluid agree bit for bit.
         packing = os.path.join(self.tmp, "prepare_loose", "packing.h5")
         t_end = GATE_OPENS + 0.02
         scene = os.path.join(self.tmp, "restart_loose.toml")
@@ -269,14 +270,12 @@ class WetColumnCollapse(unittest.TestCase):
             dv = np.abs(a["velocity"][:][ia] - b["velocity"][:][ib]).max()
             vmax = np.abs(a["velocity"][:]).max()
         self.assertGreater(vmax, 1e-3)  # the column is moving: the comparison is not of a bed at rest
-        # Not bit for bit: the two runs differ in the last bits somewhere at the restart (not
-        # traced; the dry column, without any fluid, shows the same), and a dense column in
-        # motion amplifies such differences roughly e-fold per few contact times (2e-4 s here).
-        # Measured after 0.01 s: positions 8e-12 m, velocities 2.4e-9 m/s = 7e-8 of the
-        # largest (dry, same scene: 3e-13 m, 5e-9); test_cli's dilute restart scene holds 1e-12.
-        self.assertLess(dx, 1e-9, "positions differ beyond amplified round-off")
-        self.assertLess(dv, 1e-6 * vmax, "velocities differ beyond amplified round-off")
-        # The probes, likewise: measured 6.6e-9 Pa apart on a ~100 Pa pressure.
+        # Bit for bit: the checkpoint keeps the rows, list, springs, build positions and slabs,
+        # and a step rounds the same whether or not the velocities were observed before it.
+        # (Before both were so, the halves drifted apart by 2.4e-9 m/s within 0.01 s: a dense
+        # column in motion amplifies a last-bit difference e-fold every few contact times.)
+        self.assertEqual(dx, 0.0, "positions differ")
+        self.assertEqual(dv, 0.0, "velocities differ")
         for name in ("base", "mid"):
             self.assertAlmostEqual(summaries[0]["probes"][name]["excess_pressure_final_Pa"],
                                    summaries[1]["probes"][name]["excess_pressure_final_Pa"], delta=1e-6, msg=name)
