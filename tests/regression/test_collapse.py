@@ -315,9 +315,9 @@ class ColumnCollapse(unittest.TestCase):
         # The study's dry result (4.01 loose vs 3.69 dense), compared as the mean over seeds
         # 5-8: one seed is a coin toss -- the runout of one tiny column moves by +-0.2 L_i
         # with its seed or with round-off (a change in the integrator's rounding alone turned
-        # seed 5 from dense 2.30 / loose 1.90 into 2.10 / 2.20). Measured 2026-12-12, seeds
-        # 5-8: dense 2.3, 2.2, 2.7, 2.3 (2.38 +- 0.22); loose 1.9, 2.3, 2.1, 2.0 (2.08 +- 0.17)
-        # -- shoal's loose column compacts when the preparation aids are removed and runs out
+        # seed 5 from dense 2.30 / loose 1.90 into 2.10 / 2.20). Measured 2026-12-15, seeds
+        # 5-8: dense 2.1, 2.5, 2.7, 2.6 (mean 2.48); loose 2.2, 2.0, 2.3, 2.2 (mean 2.18); on
+        # 2026-12-12 (the earlier rounding) dense 2.38, loose 2.08 -- shoal's loose column compacts when the preparation aids are removed and runs out
         # LESS (also on the 20 d column: 2.15 vs 2.60, docs/validation.md). Kept strict on
         # purpose: it fails until that is understood, rather than being weakened.
         dense, loose = self.seed_runouts["dense"], self.seed_runouts["loose"]
