@@ -1051,8 +1051,8 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   // Rolling springs: carried when the checkpoint has them, zero otherwise (a run that
   // switches the rolling model on at a restart starts its springs unloaded).
   const bool saved_rolling = rolling_springs_ && c.has("dem.list.rolling_history");
-  list_.rolling_history =
-      typename NeighborList<ExecSpace>::history_view("shoal::dem::rolling_history", saved_rolling ? neighbors.size() : 0);
+  list_.rolling_history = typename NeighborList<ExecSpace>::history_view(
+      "shoal::dem::rolling_history", rolling_springs_ ? neighbors.size() : 0);  // zeros unless saved
   if (saved_rolling) io::fill_from(list_.rolling_history, c.array("dem.list.rolling_history"), "dem.list.rolling_history");
   list_.entries = static_cast<int>(neighbors.size());
   if (exact) {
