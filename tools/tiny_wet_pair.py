@@ -28,24 +28,8 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "regression"))
 import test_collapse as tc  # noqa: E402  (the scene templates)
+from test_wet_collapse import WET  # noqa: E402  (the fluid, drag and probes of the wet test)
 
-WET = """
-[fluid]
-cells = [30, 6, 3]
-density = 1000.0
-viscosity = {viscosity}
-
-[coupling]
-drag_law = "syamlal_obrien"
-
-[[probe]]
-name = "base"
-position = ["7.5 d", "2 d", "3 d"]
-
-[[probe]]
-name = "mid"
-position = ["7.5 d", "5 d", "3 d"]
-"""
 
 
 def run(shoal, scene_text, path, out):

@@ -165,6 +165,22 @@ EXTRA_SEEDS = (6, 7, 8)
 HF_BAND = (0.5, 1.1)
 
 
+DOMAIN_HI = (60e-3, 12e-3, 6e-3)  # the collapse domain of COLLAPSE (60 d x 12 d x 6 d)
+
+
+def last_frame(folder):
+    """The last particles_*.h5 frame a run wrote into folder."""
+    frames = sorted(f for f in os.listdir(folder) if f.startswith("particles_") and f.endswith(".h5"))
+    return os.path.join(folder, frames[-1])
+
+
+def grains_outside_domain(x, r):
+    """How many grains (centres x, radii r) stick out of the collapse domain by more than 0.1 r."""
+    lo, hi = np.zeros(3), np.array(DOMAIN_HI)
+    inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]), axis=1)
+    return int((~inside).sum())
+
+
 def run(args, cwd):
     return subprocess.run([SHOAL] + [str(a) for a in args], cwd=cwd, capture_output=True, text=True,
                           timeout=TIMEOUT_S)
@@ -282,14 +298,11 @@ class ColumnCollapse(unittest.TestCase):
         for kind in PROTOCOLS:
             n0 = self.prep[kind]["preparation"]["n_particles"]
             self.assertEqual(self.coll[kind]["n_particles"], n0, kind)
-            last = sorted(f for f in os.listdir(self.coll[kind]["_dir"]) if f.startswith("particles_"))[-1]
-            with h5py.File(os.path.join(self.coll[kind]["_dir"], last), "r") as h:
+            with h5py.File(last_frame(self.coll[kind]["_dir"]), "r") as h:
                 x, r = h["position"][:], h["radius"][:]
             self.assertEqual(len(r), n0, kind)
-            lo, hi = np.zeros(3), np.array([60e-3, 12e-3, 6e-3])
-            inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]),
-                            axis=1)
-            self.assertTrue(inside.all(), "%s: %d grains outside the domain" % (kind, (~inside).sum()))
+            outside = grains_outside_domain(x, r)
+            self.assertEqual(outside, 0, "%s: %d grains outside the domain" % (kind, outside))
 
     def test_stops_before_t_end(self):
         for kind in PROTOCOLS:

@@ -119,9 +119,7 @@ def run(args, cwd):
                           timeout=TIMEOUT_S)
 
 
-def last_frame(folder):
-    frames = sorted(f for f in os.listdir(folder) if f.startswith("particles_") and f.endswith(".h5"))
-    return os.path.join(folder, frames[-1])
+last_frame = tc.last_frame
 
 
 class WetColumnCollapse(unittest.TestCase):
@@ -235,10 +233,8 @@ class WetColumnCollapse(unittest.TestCase):
             with h5py.File(last_frame(c["_dir"]), "r") as h:
                 x, r = h["position"][:], h["radius"][:]
             self.assertEqual(len(r), n0, (kind, medium))
-            lo, hi = np.zeros(3), np.array([60e-3, 12e-3, 6e-3])
-            inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]),
-                            axis=1)
-            self.assertTrue(inside.all(), "%s %s: %d grains outside the domain" % (medium, kind, (~inside).sum()))
+            outside = tc.grains_outside_domain(x, r)
+            self.assertEqual(outside, 0, "%s %s: %d grains outside the domain" % (medium, kind, outside))
 
     def test_restart_reproduces_the_uninterrupted_run(self):
         # The wet loose collapse to 0.02 s after the gate opens, straight and as two halves
@@ -276,9 +272,9 @@ class WetColumnCollapse(unittest.TestCase):
         # column in motion amplifies a last-bit difference e-fold every few contact times.)
         self.assertEqual(dx, 0.0, "positions differ")
         self.assertEqual(dv, 0.0, "velocities differ")
-        for name in ("base", "mid"):
-            self.assertAlmostEqual(summaries[0]["probes"][name]["excess_pressure_final_Pa"],
-                                   summaries[1]["probes"][name]["excess_pressure_final_Pa"], delta=1e-6, msg=name)
+        for name in ("base", "mid"):  # the fluid too (measured: 0.0 Pa apart)
+            self.assertEqual(summaries[0]["probes"][name]["excess_pressure_final_Pa"],
+                             summaries[1]["probes"][name]["excess_pressure_final_Pa"], name)
 
 
 def main():
