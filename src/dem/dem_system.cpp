@@ -57,8 +57,6 @@ KOKKOS_INLINE_FUNCTION PairResult pair_force(const contact::PairLaw& law, const 
   return out;
 }
 
-/// A grain (centre xi, radius r, mass m) against one wall: false when apart; otherwise the
-/// contact force `c` from the spring, the normal `nrm` (grain to wall) and the overlap.
 /// The overlap of a grain with a wall (<= 0: apart; a removed gate is always apart).
 KOKKOS_INLINE_FUNCTION double wall_overlap(const contact::Wall& wall, double time, const Vec3& xi, double r,
                                            Vec3& nrm) {
@@ -76,6 +74,8 @@ KOKKOS_INLINE_FUNCTION contact::ContactForce wall_force_on(const contact::Wall& 
                                    inertia ? sphere_inertia(m, r) : 0.0, rolling);
 }
 
+/// A grain (centre xi, radius r, mass m) against one wall: false when apart; otherwise the
+/// contact force `c` from the spring, the normal `nrm` (grain to wall) and the overlap.
 KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time, double dt, const Vec3& xi,
                                          const Vec3& vi, const Vec3& wi, double r, double m, Vec3& spring,
                                          contact::ContactForce& c, Vec3& nrm, double& delta,

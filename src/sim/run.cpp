@@ -265,8 +265,9 @@ nlohmann::json describe_scene(const core::Scene& scene) {
   physics["contact"] = scene.contact.model + " (damping " + scene.contact.damping + ")";
   physics["gravity"] = scene.gravity;
   // On when [contact] sets it or a specimen's preparation aids use it (while they are on).
-  const bool aided_rolling = scene.triaxial.enabled && scene.triaxial.preparation &&
-                             scene.triaxial.preparation_rolling_friction > 0;
+  const bool aided_rolling = (scene.triaxial.enabled && scene.triaxial.preparation &&
+                              scene.triaxial.preparation_rolling_friction > 0) ||
+                             (scene.contact.aids_until > 0 && scene.contact.aid_rolling_friction > 0);
   if (scene.contact.aids_until > 0)
     physics["preparation_aids"] = {{"friction", scene.contact.aid_friction},
                                    {"rolling_friction", scene.contact.aid_rolling_friction},

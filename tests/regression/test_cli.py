@@ -444,6 +444,18 @@ class OverrideTest(TempDirTest):
         self.assertEqual(resolved["contact"]["damping"], "tsuji")
         self.assertEqual(derived["steps_estimate"], math.ceil(0.002 / derived["dt_s"]))
 
+    def test_physics_lists_preparation_aids(self):
+        # Rolling resistance that only the preparation aids use is reported as such, not as off.
+        path = self.write_scene(BASE_SCENE)
+        aids = ("--set", "contact.aids_until=0.001", "--set", "contact.aid_friction=1.0")
+        for rolling, expected in (("0", False), ("0.5", "constant (preparation aids only)")):
+            with self.subTest(aid_rolling_friction=rolling):
+                p = shoal("check", path, *aids, "--set", "contact.aid_rolling_friction=" + rolling)
+                self.assertEqual(p.returncode, 0, describe(p))
+                physics = split_check_output(p.stdout)[1]["physics"]
+                self.assertEqual(physics["rolling_resistance"], expected)
+                self.assertEqual(physics["preparation_aids"]["until_s"], 0.001)
+
     def test_override_in_run_without_out(self):
         # Without --out the results go to results/<scene name> below the working directory.
         path = self.write_scene(BASE_SCENE)
