@@ -220,6 +220,11 @@ struct GrainWalls {
   Vec3 plate_v{};
   WallHistory wall_roll{};  // rolling springs (rolling = true)
   bool rolling = false;
+  // Walls a grain can touch before the next list build: those near its build position and
+  // the moving ones (cull = false: every wall).
+  Mask wall_near{};
+  int moving = 0;
+  bool cull = false;
 
   KOKKOS_INLINE_FUNCTION void operator()(int i) const {
     if (rolling) grain<true>(i);
@@ -239,12 +244,14 @@ struct GrainWalls {
           f = f + Vec3{b * (hydro_uf(i, 0) - p.v(i, 0)), b * (hydro_uf(i, 1) - p.v(i, 1)), b * (hydro_uf(i, 2) - p.v(i, 2))};
         }
         Vec3 tq{};
-        const Vec3 xi{box.wrap(0, p.x(i, 0)), box.wrap(1, p.x(i, 1)), box.wrap(2, p.x(i, 2))};
-        const Vec3 vi = load(p.v, i), wi = load(p.w, i);
         // Springs of walls not touched last step are stale and never read.
         const int touched = wall_mask(i);
         int touching = 0;
-        for (int k = 0; k < nw; ++k) {
+        const int candidates = cull ? (wall_near(i) | moving) : ~0;
+        const Vec3 xi{box.wrap(0, p.x(i, 0)), box.wrap(1, p.x(i, 1)), box.wrap(2, p.x(i, 2))};
+        const Vec3 vi = candidates ? load(p.v, i) : Vec3{}, wi = candidates ? load(p.w, i) : Vec3{};
+        for (int k = 0; candidates && k < nw; ++k) {
+          if (!((candidates >> k) & 1)) continue;
           Vec3 nrm;
           const contact::Wall& wall = walls(k);
           const double delta = wall_overlap(wall, time, xi, r, nrm);
@@ -323,6 +330,7 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     }
     cw.open_time = std::isfinite(w.open_time) ? w.open_time : 1e300;
     cw.open_mode = w.open_mode == "move" ? 1 : 0;
+    if (cw.open_mode == 1 && host_walls_.size() < 31) moving_walls_ |= 1 << static_cast<int>(host_walls_.size());
     cw.law = make_pair_law(scene.contact, mat, w.youngs_modulus, w.poisson_ratio, w.restitution,
                            w.friction);
     host_walls_.push_back(cw);
@@ -430,6 +438,36 @@ void DemSystem<ExecSpace>::remember_build_positions() {
       Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)), KOKKOS_LAMBDA(int i) {
         for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(x(i, c));
       });
+  mark_near_walls();
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::mark_near_walls() {
+  // Between two list builds no grain moves more than skin/2 from its build position (the
+  // rebuild rule in step()), so a static wall further than r + skin from it cannot be touched
+  // before the next build: the wall pass skips it. From the build positions (not the current
+  // ones), so a run restarted from a checkpoint marks the same walls.
+  const int n = static_cast<int>(particles_.n);
+  if (static_cast<int>(wall_near_.extent(0)) != n)
+    wall_near_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_near", n);
+  cull_walls_ = !box_.any_periodic;
+  if (!cull_walls_ || walls_.extent(0) == 0) return;
+  auto near = wall_near_;
+  auto x_build = x_at_build_;
+  auto radius = particles_.radius;
+  auto walls = walls_;
+  const int nw = static_cast<int>(walls_.extent(0));
+  const double reach = list_.skin, time = time_;
+  Kokkos::parallel_for(
+      "shoal::dem::mark_near_walls", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        const Vec3 xi{x_build(i, 0), x_build(i, 1), x_build(i, 2)};
+        int bits = 0;
+        for (int k = 0; k < nw; ++k) {
+          Vec3 nrm;  // geometry only: a removed gate counts as near, it is skipped anyway
+          if (walls(k).overlap(xi, radius(i) + reach, time, nrm) > 0) bits |= 1 << k;
+        }
+        near(i) = bits;
+      });
 }
 
 template <class ExecSpace>
@@ -495,6 +533,9 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
   w.plate_v = Vec3{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
   w.wall_roll = wall_rolling_;
   w.rolling = rolling_springs_;
+  w.wall_near = wall_near_;
+  w.moving = moving_walls_;
+  w.cull = cull_walls_ && cull_allowed_;
   // The pass sums the walls' and the backing plane's forces afresh.
   Kokkos::deep_copy(space_, wall_force_, 0.0);
   if (w.backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
@@ -1057,6 +1098,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   list_.entries = static_cast<int>(neighbors.size());
   if (exact) {
     io::fill_from(x_at_build_, c.array("dem.x_at_build"), "dem.x_at_build");
+    mark_near_walls();
     list_.slabs = static_cast<int>(c.integer("dem.list.slabs"));
     if (list_.slabs > 0) {
       const auto& ss = c.int_array("dem.list.slab_start");
@@ -1210,7 +1252,7 @@ double DemSystem<ExecSpace>::bytes_per_particle() const {
   double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
   bytes += static_cast<double>(x_at_build_.span() * sizeof(float));
   bytes += static_cast<double>((wall_history_.span() + wall_rolling_.span()) * sizeof(float) +
-                               wall_mask_.span() * sizeof(int));
+                               (wall_mask_.span() + wall_near_.span()) * sizeof(int));
   bytes += static_cast<double>(list_.bytes());
   if (hydro_enabled_) bytes += 7.0 * sizeof(double) * n;
   if (list_.half && !phased_contacts_) {
@@ -1290,6 +1332,8 @@ double DemSystem<ExecSpace>::solid_volume() {
 template <class ExecSpace>
 void DemSystem<ExecSpace>::move_wall(int k, double position, double velocity) {
   auto& w = host_walls_.at(std::size_t(k));
+  // Once moved, always tested by every grain (its near marks were made where it stood).
+  if (position != w.position || velocity != 0) moving_walls_ |= 1 << k;
   w.position = position;
   for (double& d : w.drift) d = 0;
   w.drift[w.axis] = velocity;

@@ -136,6 +136,7 @@ class DemSystem {
   void hydro_force_changed(const Kokkos::View<double* [3], memory_space>& previous);
 
   double time() const { return time_; }
+  double dt() const { return dt_; }
   std::int64_t steps() const { return steps_; }
   int rebuilds() const { return rebuilds_; }
   int reorders() const { return reorders_; }
@@ -148,6 +149,9 @@ class DemSystem {
   /// contacts (default): the same numbers (a test says so); the fused pass measured 3.5%
   /// slower on the 10^5 bed (perf/bench_dem_step, docs/performance.md), so it is opt-in.
   void fuse_walls(bool fuse) { fuse_walls_ = fuse; }
+  /// The wall pass tests a grain only against the static walls near its list-build position
+  /// and the moving walls (default), or against every wall (false): the same numbers (a test).
+  void cull_walls(bool cull) { cull_allowed_ = cull; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -224,6 +228,13 @@ class DemSystem {
   Kokkos::View<float** [3], memory_space> wall_rolling_;  // rolling springs (n x walls, or n x 0)
   bool rolling_springs_ = false;                           // contact.rolling_model = "spring"
   Kokkos::View<int*, memory_space> wall_mask_;  // bit k: touching wall k last step
+  // Bit k: the grain's build position lies within r + skin of wall k (static walls only; see
+  // mark_near_walls). The wall pass tests only these walls and the moving ones.
+  Kokkos::View<int*, memory_space> wall_near_;
+  int moving_walls_ = 0;     // bit k: wall k moves (a gate opening by moving, a servo wall)
+  bool cull_walls_ = false;  // false with periodic axes (a wrapped grain jumps across the box)
+  bool cull_allowed_ = true;
+  void mark_near_walls();
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;
   Hydrodynamics hydro_;

@@ -88,6 +88,69 @@ TEST(Gate, LiftedAtFiniteSpeedLetsGrainsOutUnderneath) {
   EXPECT_GT(beyond, 5u) << "grains must flow out under the lifted gate";
 }
 
+TEST(Gate, WallCullingChangesNothing) {
+  // The wall pass skips static walls far from a grain's list-build position (and tests moving
+  // walls always): the same state to the last bit as testing every wall, through the gate's
+  // opening (removed, or lifted), list rebuilds, and an end wall pushed in by the host.
+  for (const std::string gate : {"open_mode = \"remove\"\n", "open_mode = \"move\"\nopen_velocity = [0.0, 0.1, 0.0]\n"}) {
+    SCOPED_TRACE(gate);
+    System culled(gated(gate).scene(), column()), every(gated(gate).scene(), column());
+    every.cull_walls(false);
+    const auto& names = culled.wall_names();
+    const int end = static_cast<int>(std::find(names.begin(), names.end(), "x_hi") - names.begin());
+    ASSERT_LT(end, static_cast<int>(names.size()));
+    double end_at = culled.wall_position(end), end_push = 0;
+    while (culled.time() < 0.45) {
+      if (culled.time() > 0.3) {  // the end wall closes in on the deposit, then stops
+        const double v = end_at > kGate + 6 * kR ? -1.0 : 0.0;
+        end_at += v * culled.dt();
+        culled.move_wall(end, end_at, v);
+        every.move_wall(end, end_at, v);
+      }
+      culled.step();
+      every.step();
+      end_push = std::max(end_push, std::fabs(culled.wall_forces()[std::size_t(end)][0]));
+    }
+    ASSERT_GT(culled.rebuilds(), 0);
+    const auto a = culled.to_host(), b = every.to_host();
+    ASSERT_EQ(a.size(), b.size());
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      for (std::size_t c = 0; c < 3; ++c)
+        if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
+    }
+    EXPECT_EQ(differ, 0u);
+    EXPECT_GT(end_push, 0.0) << "the moved end wall must have reached grains";
+  }
+  // Grains at rest, apart, without gravity: no list rebuild until the moving end wall reaches
+  // them, so only its "moving" mark makes the culled pass see it coming.
+  shoal::test::SceneText t = gated("open_mode = \"remove\"\n");
+  t.gravity = "[0.0, 0.0, 0.0]";
+  shoal::dem::HostParticles h;
+  for (int i = 0; i < 5; ++i) shoal::test::add_grain(h, 0.05 + 3 * kR * i, 0.05, 0.006, kR);
+  System culled(t.scene(), h), every(t.scene(), h);
+  every.cull_walls(false);
+  const auto& names = culled.wall_names();
+  const int end = static_cast<int>(std::find(names.begin(), names.end(), "x_hi") - names.begin());
+  double end_at = culled.wall_position(end);
+  while (end_at > 0.07) {  // the last grain stood at 0.074 m
+    end_at -= culled.dt();  // 1 m/s
+    culled.move_wall(end, end_at, -1.0);
+    every.move_wall(end, end_at, -1.0);
+    culled.step();
+    every.step();
+  }
+  const auto a = culled.to_host(), b = every.to_host();
+  double x_max = 0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    x_max = std::max(x_max, b.position[3 * i]);
+    for (std::size_t c = 0; c < 3; ++c) differ += a.position[3 * i + c] != b.position[3 * i + c] ? 1 : 0;
+  }
+  EXPECT_LT(x_max, end_at) << "the end wall must have pushed the last grain";
+  EXPECT_EQ(differ, 0u);
+}
+
 TEST(Integrators, FreeFallMatchesTheDiscreteSolutions) {
   for (const char* integrator : {"velocity_verlet", "euler"}) {
     shoal::test::SceneText t;
