@@ -221,7 +221,7 @@ struct GrainWalls {
   WallHistory wall_roll{};  // rolling springs (rolling = true)
   bool rolling = false;
   // Walls a grain can touch before the next list build: those near its build position and
-  // the moving ones (cull = false: every wall).
+  // those every grain tests (moving, or across a periodic axis); cull = false: every wall.
   Mask wall_near{};
   int moving = 0;
   bool cull = false;
@@ -330,7 +330,8 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     }
     cw.open_time = std::isfinite(w.open_time) ? w.open_time : 1e300;
     cw.open_mode = w.open_mode == "move" ? 1 : 0;
-    if (cw.open_mode == 1 && host_walls_.size() < 31) moving_walls_ |= 1 << static_cast<int>(host_walls_.size());
+    const bool wraps = box_.any_periodic && (cw.kind == 1 || box_.periodic[cw.axis]);
+    if ((cw.open_mode == 1 || wraps) && host_walls_.size() < 31) always_walls_ |= 1 << static_cast<int>(host_walls_.size());
     cw.law = make_pair_law(scene.contact, mat, w.youngs_modulus, w.poisson_ratio, w.restitution,
                            w.friction);
     host_walls_.push_back(cw);
@@ -450,8 +451,7 @@ void DemSystem<ExecSpace>::mark_near_walls() {
   const int n = static_cast<int>(particles_.n);
   if (static_cast<int>(wall_near_.extent(0)) != n)
     wall_near_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_near", n);
-  cull_walls_ = !box_.any_periodic;
-  if (!cull_walls_ || walls_.extent(0) == 0) return;
+  if (walls_.extent(0) == 0) return;
   auto near = wall_near_;
   auto x_build = x_at_build_;
   auto radius = particles_.radius;
@@ -534,8 +534,8 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
   w.wall_roll = wall_rolling_;
   w.rolling = rolling_springs_;
   w.wall_near = wall_near_;
-  w.moving = moving_walls_;
-  w.cull = cull_walls_ && cull_allowed_;
+  w.moving = always_walls_;
+  w.cull = cull_walls_;
   // The pass sums the walls' and the backing plane's forces afresh.
   Kokkos::deep_copy(space_, wall_force_, 0.0);
   if (w.backing) Kokkos::deep_copy(space_, backing_force_, 0.0);
@@ -1333,7 +1333,7 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::move_wall(int k, double position, double velocity) {
   auto& w = host_walls_.at(std::size_t(k));
   // Once moved, always tested by every grain (its near marks were made where it stood).
-  if (position != w.position || velocity != 0) moving_walls_ |= 1 << k;
+  if (position != w.position || velocity != 0) always_walls_ |= 1 << k;
   w.position = position;
   for (double& d : w.drift) d = 0;
   w.drift[w.axis] = velocity;

@@ -151,7 +151,7 @@ class DemSystem {
   void fuse_walls(bool fuse) { fuse_walls_ = fuse; }
   /// The wall pass tests a grain only against the static walls near its list-build position
   /// and the moving walls (default), or against every wall (false): the same numbers (a test).
-  void cull_walls(bool cull) { cull_allowed_ = cull; }
+  void cull_walls(bool cull) { cull_walls_ = cull; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -231,9 +231,11 @@ class DemSystem {
   // Bit k: the grain's build position lies within r + skin of wall k (static walls only; see
   // mark_near_walls). The wall pass tests only these walls and the moving ones.
   Kokkos::View<int*, memory_space> wall_near_;
-  int moving_walls_ = 0;     // bit k: wall k moves (a gate opening by moving, a servo wall)
-  bool cull_walls_ = false;  // false with periodic axes (a wrapped grain jumps across the box)
-  bool cull_allowed_ = true;
+  // Bit k: every grain tests wall k. Moving walls (a gate opening by moving, a servo wall),
+  // and with periodic axes the plates and planes across a periodic axis (a grain wrapped to
+  // the other side of the box jumps further than its build position says).
+  int always_walls_ = 0;
+  bool cull_walls_ = true;
   void mark_near_walls();
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;

@@ -249,21 +249,28 @@ TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
   // contacts: the same state to the last bit, through rebuilds and reorders.
   const shoal::test::SceneText t = dense_cloud_scene(0.05);
   const auto h = random_grains(1500, 0.05, 0.002, 5);
-  System fused(t.scene(), h), separate(t.scene(), h);
+  // A third system tests every grain against every wall (no culling, see Gate.WallCulling...):
+  // across the periodic axis too, the same state.
+  System fused(t.scene(), h), separate(t.scene(), h), every(t.scene(), h);
   fused.fuse_walls(true);
   separate.fuse_walls(false);
+  every.cull_walls(false);
   for (int s = 0; s < 400; ++s) {
     fused.step();
     separate.step();
+    every.step();
   }
   ASSERT_GT(fused.rebuilds(), 0);
-  const auto a = fused.to_host(), b = separate.to_host();
+  const auto a = fused.to_host(), b = separate.to_host(), e = every.to_host();
   ASSERT_EQ(a.size(), b.size());
-  std::size_t differ = 0;
+  std::size_t differ = 0, differ_every = 0;
   for (std::size_t i = 0; i < a.size(); ++i)
-    for (std::size_t c = 0; c < 3; ++c)
+    for (std::size_t c = 0; c < 3; ++c) {
       if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
+      if (e.position[3 * i + c] != b.position[3 * i + c] || e.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ_every;
+    }
   EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(differ_every, 0u);
   const auto fa = fused.wall_forces(), fb = separate.wall_forces();
   double floor_force = 0;
   for (std::size_t k = 0; k < fa.size(); ++k)
