@@ -653,28 +653,57 @@ struct GrainKick {
   double g[3] = {0, 0, 0};
   double plate_v[3] = {0, 0, 0};
 
-  KOKKOS_INLINE_FUNCTION void operator()(int i, double h) const {
+  /// `kicks` kicks of h in a row (the deferred closing half kick and the opening one); the
+  /// grain's new velocity also into `v_out`. The views are read once and written once: a
+  /// loop over components that stored into one view and read the next went through memory
+  /// for every component (the compiler cannot prove the views apart), half of this pass's
+  /// time on the wet columns.
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double h, int kicks = 1) const {
+    Vec3 v;
+    (*this)(i, h, kicks, v);
+  }
+
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double h, int kicks, Vec3& v_out) const {
     if (grouped && group(i) != 0) {  // fixed grains rest, plate grains move with the plate
       const bool plate = group(i) == 2;
       for (int c = 0; c < 3; ++c) {
         p.v(i, c) = plate ? plate_v[c] : 0.0;
         p.w(i, c) = 0.0;
       }
+      v_out = plate ? Vec3{plate_v[0], plate_v[1], plate_v[2]} : Vec3{};
       return;
     }
     const double a = h / p.mass(i), b = h / p.inertia(i);
-    const double k = semi_implicit ? a * hy.drag(i) : 0.0;
+    const double drag = (semi_implicit || book) ? hy.drag(i) : 0.0;
+    const double k = semi_implicit ? a * drag : 0.0;
     const double r = p.radius(i);
+    double v[3], w[3], f[3], t[3], uf[3] = {0, 0, 0}, imp[3] = {0, 0, 0}, hf[3] = {0, 0, 0};
     for (int c = 0; c < 3; ++c) {
-      const double v0 = p.v(i, c);
-      const double target = semi_implicit ? k * hy.fluid_velocity(i, c) : 0.0;
-      p.v(i, c) = (v0 + a * p.f(i, c) + target) / (1 + k);
-      p.w(i, c) += b * p.t(i, c);
-      // explicit drag: at the velocity before the kick (what the force held, to O(h))
-      if (book)
-        hy.impulse(i, c) += h * (hy.force(i, c) + buoyancy * r * r * r * g[c] +
-                                 hy.drag(i) * (hy.fluid_velocity(i, c) - (semi_implicit ? p.v(i, c) : v0)));
+      v[c] = p.v(i, c);
+      w[c] = p.w(i, c);
+      f[c] = p.f(i, c);
+      t[c] = p.t(i, c);
+      if (semi_implicit || book) uf[c] = hy.fluid_velocity(i, c);
+      if (book) {
+        imp[c] = hy.impulse(i, c);
+        hf[c] = hy.force(i, c);
+      }
     }
+    for (int kick = 0; kick < kicks; ++kick)
+      for (int c = 0; c < 3; ++c) {
+        const double v0 = v[c];
+        const double target = semi_implicit ? k * uf[c] : 0.0;
+        v[c] = (v0 + a * f[c] + target) / (1 + k);
+        w[c] += b * t[c];
+        // explicit drag: at the velocity before the kick (what the force held, to O(h))
+        if (book) imp[c] += h * (hf[c] + buoyancy * r * r * r * g[c] + drag * (uf[c] - (semi_implicit ? v[c] : v0)));
+      }
+    for (int c = 0; c < 3; ++c) {
+      p.v(i, c) = v[c];
+      p.w(i, c) = w[c];
+      if (book) hy.impulse(i, c) = imp[c];
+    }
+    v_out = Vec3{v[0], v[1], v[2]};
   }
 };
 }  // namespace
@@ -724,12 +753,13 @@ double DemSystem<ExecSpace>::kick_drift(bool with_walls) {
   Kokkos::parallel_reduce(
       "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
       KOKKOS_LAMBDA(int i, double& m) {
-        if (closing_half) grain_kick(i, h);
-        grain_kick(i, h);
+        Vec3 v;
+        grain_kick(i, h, closing_half ? 2 : 1, v);
+        const double x[3] = {p.x(i, 0) + dt * v.x, p.x(i, 1) + dt * v.y, p.x(i, 2) + dt * v.z};
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
-          p.x(i, c) += dt * p.v(i, c);
-          const double d = p.x(i, c) - x0(i, c);
+          p.x(i, c) = x[c];
+          const double d = x[c] - x0(i, c);
           d2 += d * d;
         }
         if (d2 > m) m = d2;
