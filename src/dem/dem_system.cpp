@@ -223,7 +223,7 @@ struct GrainWalls {
   // Walls a grain can touch before the next list build: those near its build position and
   // those every grain tests (moving, or across a periodic axis); cull = false: every wall.
   Mask wall_near{};
-  int moving = 0;
+  int always = 0;
   bool cull = false;
 
   KOKKOS_INLINE_FUNCTION void operator()(int i) const {
@@ -247,7 +247,7 @@ struct GrainWalls {
         // Springs of walls not touched last step are stale and never read.
         const int touched = wall_mask(i);
         int touching = 0;
-        const int candidates = cull ? (wall_near(i) | moving) : ~0;
+        const int candidates = cull ? (wall_near(i) | always) : ~0;
         const Vec3 xi{box.wrap(0, p.x(i, 0)), box.wrap(1, p.x(i, 1)), box.wrap(2, p.x(i, 2))};
         const Vec3 vi = candidates ? load(p.v, i) : Vec3{}, wi = candidates ? load(p.w, i) : Vec3{};
         for (int k = 0; candidates && k < nw; ++k) {
@@ -534,7 +534,7 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
   w.wall_roll = wall_rolling_;
   w.rolling = rolling_springs_;
   w.wall_near = wall_near_;
-  w.moving = always_walls_;
+  w.always = always_walls_;
   w.cull = cull_walls_;
   // The pass sums the walls' and the backing plane's forces afresh.
   Kokkos::deep_copy(space_, wall_force_, 0.0);

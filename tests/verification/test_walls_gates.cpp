@@ -41,9 +41,21 @@ shoal::dem::HostParticles column() {
   return h;
 }
 
-std::size_t gate_index(System& sys) {
+std::size_t wall_index(System& sys, const std::string& name) {
   const auto& names = sys.wall_names();
-  return static_cast<std::size_t>(std::find(names.begin(), names.end(), "gate") - names.begin());
+  return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+std::size_t gate_index(System& sys) { return wall_index(sys, "gate"); }
+
+/// How many position and velocity components of two systems' grains differ (0: the same bits).
+std::size_t differing_values(System& a_sys, System& b_sys) {
+  const auto a = a_sys.to_host(), b = b_sys.to_host();
+  if (a.size() != b.size()) return std::max(a.position.size(), b.position.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.position.size(); ++i)
+    differ += (a.position[i] != b.position[i] || a.velocity[i] != b.velocity[i]) ? 1 : 0;
+  return differ;
 }
 
 }  // namespace
@@ -96,9 +108,8 @@ TEST(Gate, WallCullingChangesNothing) {
     SCOPED_TRACE(gate);
     System culled(gated(gate).scene(), column()), every(gated(gate).scene(), column());
     every.cull_walls(false);
-    const auto& names = culled.wall_names();
-    const int end = static_cast<int>(std::find(names.begin(), names.end(), "x_hi") - names.begin());
-    ASSERT_LT(end, static_cast<int>(names.size()));
+    const int end = static_cast<int>(wall_index(culled, "x_hi"));
+    ASSERT_LT(end, static_cast<int>(culled.wall_names().size()));
     double end_at = culled.wall_position(end), end_push = 0;
     while (culled.time() < 0.45) {
       if (culled.time() > 0.3) {  // the end wall closes in on the deposit, then stops
@@ -112,14 +123,7 @@ TEST(Gate, WallCullingChangesNothing) {
       end_push = std::max(end_push, std::fabs(culled.wall_forces()[std::size_t(end)][0]));
     }
     ASSERT_GT(culled.rebuilds(), 0);
-    const auto a = culled.to_host(), b = every.to_host();
-    ASSERT_EQ(a.size(), b.size());
-    std::size_t differ = 0;
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      for (std::size_t c = 0; c < 3; ++c)
-        if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
-    }
-    EXPECT_EQ(differ, 0u);
+    EXPECT_EQ(differing_values(culled, every), 0u);
     EXPECT_GT(end_push, 0.0) << "the moved end wall must have reached grains";
   }
   // Grains at rest, apart, without gravity: no list rebuild until the moving end wall reaches
@@ -130,8 +134,8 @@ TEST(Gate, WallCullingChangesNothing) {
   for (int i = 0; i < 5; ++i) shoal::test::add_grain(h, 0.05 + 3 * kR * i, 0.05, 0.006, kR);
   System culled(t.scene(), h), every(t.scene(), h);
   every.cull_walls(false);
-  const auto& names = culled.wall_names();
-  const int end = static_cast<int>(std::find(names.begin(), names.end(), "x_hi") - names.begin());
+  const int end = static_cast<int>(wall_index(culled, "x_hi"));
+  ASSERT_LT(end, static_cast<int>(culled.wall_names().size()));
   double end_at = culled.wall_position(end);
   while (end_at > 0.07) {  // the last grain stood at 0.074 m
     end_at -= culled.dt();  // 1 m/s
@@ -140,15 +144,11 @@ TEST(Gate, WallCullingChangesNothing) {
     culled.step();
     every.step();
   }
-  const auto a = culled.to_host(), b = every.to_host();
+  const auto b = every.to_host();
   double x_max = 0;
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    x_max = std::max(x_max, b.position[3 * i]);
-    for (std::size_t c = 0; c < 3; ++c) differ += a.position[3 * i + c] != b.position[3 * i + c] ? 1 : 0;
-  }
+  for (std::size_t i = 0; i < b.size(); ++i) x_max = std::max(x_max, b.position[3 * i]);
   EXPECT_LT(x_max, end_at) << "the end wall must have pushed the last grain";
-  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(differing_values(culled, every), 0u);
 }
 
 TEST(Integrators, FreeFallMatchesTheDiscreteSolutions) {
