@@ -14,6 +14,11 @@
 #   LANES="dense" bash tools/full_geometry.sh         (one lane only)
 #   LANES="dense" THREADS=2 bash tools/full_geometry.sh   (one lane on both cores)
 #
+# A new checkout has no results/: where cases/column_collapse/packings/<kind>.h5 holds a
+# committed packing (tools/store_packing.py wrote it from a finished preparation), the lane
+# starts from it instead of preparing again, unless results/prepare_<kind>/ already holds a
+# run or FRESH_PREPARATION=1 is set.
+#
 # Logs: results/<stage>.log. Cost on the 2-vCPU development VM: one preparation
 # ~2-3 h, one collapse ~2.5-4 h on one core (docs/validation.md, "Full geometry").
 set -u
@@ -45,8 +50,20 @@ ran_to_end() {  # ran_to_end STOPPED_BY -> 0 unless absent, interrupted or non-f
   esac
 }
 
+seed_packing() {  # seed_packing KIND: results/prepare_KIND/ from the committed packing
+  local kind=$1 stored="cases/column_collapse/packings/$1.h5" dir="results/prepare_$1"
+  [ "${FRESH_PREPARATION:-0}" = 1 ] && return 0
+  [ -f "$stored" ] || return 0
+  { [ -e "$dir/summary.json" ] || [ -e "$dir/checkpoint.bin" ]; } && return 0
+  mkdir -p "$dir"
+  cp "$stored" "$dir/packing.h5"
+  printf '{\n  "stopped_by": "stored_packing",\n  "packing_source": "%s"\n}\n' "$stored" >"$dir/summary.json"
+  echo "[full_geometry] prepare_$kind: using the committed packing $stored"
+}
+
 lane() {  # lane KIND
   local kind=$1 stage
+  seed_packing "$kind"
   for stage in prepare_$kind dry_$kind wet_$kind; do
     if ran_to_end "$(stopped_by "$stage")"; then
       echo "[full_geometry] $stage: finished earlier"

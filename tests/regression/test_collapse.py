@@ -294,6 +294,36 @@ class ColumnCollapse(unittest.TestCase):
             np.testing.assert_array_equal(r0[o0], r[o])
             np.testing.assert_array_equal(x0[o0], x[o])
 
+    def test_stored_packing_keeps_the_grains(self):
+        # tools/store_packing.py (the compact copy committed for the study-size columns) keeps
+        # every grain's id, radius and position bit for bit, refuses an unfinished
+        # preparation, and the stored file is a packing a collapse scene accepts
+        tool = os.path.join(SOURCE_DIR, "tools", "store_packing.py")
+        kind = "dense"
+        stored = os.path.join(self.tmp, "stored_%s.h5" % kind)
+        p = subprocess.run([sys.executable, tool, os.path.dirname(self.packing[kind]), stored],
+                           capture_output=True, text=True, timeout=TIMEOUT_S)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        x0, r0, id0 = self.start[kind]
+        with h5py.File(stored, "r") as h:
+            np.testing.assert_array_equal(h["id"][:], id0)
+            np.testing.assert_array_equal(h["radius"][:], r0)
+            np.testing.assert_array_equal(h["position"][:], x0)
+            pr = json.loads(h.attrs["preparation_summary"])
+        self.assertEqual(pr["packing_fraction"], self.prep[kind]["preparation"]["packing_fraction"])
+        unfinished = os.path.join(self.tmp, "unfinished")
+        os.makedirs(unfinished, exist_ok=True)
+        shutil.copy(self.packing[kind], unfinished)
+        with open(os.path.join(unfinished, "summary.json"), "w") as f:
+            json.dump({"stopped_by": "interrupted", "preparation": {"completed": False}}, f)
+        p = subprocess.run([sys.executable, tool, unfinished, os.path.join(self.tmp, "no.h5")],
+                           capture_output=True, text=True, timeout=TIMEOUT_S)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "no.h5")))
+        scene = os.path.join(self.tmp, "collapse_%s.toml" % kind)
+        p = run(["check", scene, "--set", 'particles.from="%s"' % stored], self.tmp)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+
     def test_no_grain_lost(self):
         for kind in PROTOCOLS:
             n0 = self.prep[kind]["preparation"]["n_particles"]
