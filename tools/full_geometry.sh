@@ -14,10 +14,14 @@
 #   LANES="dense" bash tools/full_geometry.sh         (one lane only)
 #   LANES="dense" THREADS=2 bash tools/full_geometry.sh   (one lane on both cores)
 #
-# A new checkout has no results/: where cases/column_collapse/packings/<kind>.h5 holds a
-# committed packing (tools/store_packing.py wrote it from a finished preparation), the lane
-# starts from it instead of preparing again, unless results/prepare_<kind>/ already holds a
-# run or FRESH_PREPARATION=1 is set.
+# A new checkout has no results/, and these runs outlast a working session, so their state
+# can travel in the repository (`bash tools/full_geometry_state.sh save` after the lanes
+# stopped writes it): where cases/column_collapse/packings/<kind>.h5 holds a committed
+# packing (tools/store_packing.py wrote it from a finished preparation), the lane starts
+# from it instead of preparing again, unless results/prepare_<kind>/ already holds a run or
+# FRESH_PREPARATION=1 is set; where cases/column_collapse/state/<stage>.tar.xz holds an
+# unfinished run (its checkpoint and small files, no particle frames) and results/<stage>/
+# holds none, the stage continues from it.
 #
 # Logs: results/<stage>.log. Cost on the 2-vCPU development VM: one preparation
 # ~2-3 h, one collapse ~2.5-4 h on one core (docs/validation.md, "Full geometry").
@@ -61,10 +65,20 @@ seed_packing() {  # seed_packing KIND: results/prepare_KIND/ from the committed 
   echo "[full_geometry] prepare_$kind: using the committed packing $stored"
 }
 
+restore_state() {  # restore_state STAGE: results/STAGE/ from a committed unfinished run
+  local stage=$1 bundle="cases/column_collapse/state/$1.tar.xz"
+  [ -f "$bundle" ] || return 0
+  { [ -e "results/$stage/checkpoint.bin" ] || [ -e "results/$stage/summary.json" ]; } && return 0
+  mkdir -p "results/$stage"
+  tar -xJf "$bundle" -C "results/$stage" || { echo "[full_geometry] cannot unpack $bundle" >&2; return 1; }
+  echo "[full_geometry] $stage: restored from the committed $bundle"
+}
+
 lane() {  # lane KIND
   local kind=$1 stage
-  seed_packing "$kind"
+  seed_packing "$kind"  # a committed finished packing first; then any committed unfinished run
   for stage in prepare_$kind dry_$kind wet_$kind; do
+    restore_state "$stage" || return 1
     if ran_to_end "$(stopped_by "$stage")"; then
       echo "[full_geometry] $stage: finished earlier"
       continue
