@@ -10,6 +10,7 @@
 
 #include "dem/pair_laws.hpp"
 #include "io/checkpoint_views.hpp"
+#include "kernels/contact/contact_lanes.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 namespace shoal::dem {
@@ -87,14 +88,14 @@ KOKKOS_INLINE_FUNCTION bool wall_contact(const contact::Wall& wall, double time,
 }
 
 template <class View>
-KOKKOS_INLINE_FUNCTION Vec3 load(const View& v, int i) {
+KOKKOS_FORCEINLINE_FUNCTION Vec3 load(const View& v, int i) {
   return {v(i, 0), v(i, 1), v(i, 2)};
 }
 
 /// Springs are stored in single precision: they are small displacements whose
 /// relative precision 1e-7 is far below the accuracy of the contact model.
 template <class View>
-KOKKOS_INLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
+KOKKOS_FORCEINLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
   v(i, 0) = static_cast<float>(x.x);
   v(i, 1) = static_cast<float>(x.y);
   v(i, 2) = static_cast<float>(x.z);
@@ -114,13 +115,99 @@ struct ContactSweep {
   bool update_history;  // false: evaluate forces, leave flags and springs as they are
   Kokkos::View<float* [3], MemorySpace> roll{};  // rolling springs (rolling = true)
   bool rolling = false;
+  // Host, Hertz-Mindlin without rolling resistance: a row's touching pairs evaluated four at
+  // a time (contact::ContactLanes, SIMD); the same law as the scalar row.
+  bool lanes = false;
 
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
     // The rolling springs' test hoisted out of the row: without them the contact law's spring
     // branch folds away (measured 8% of the step when tested per contact).
     if (rolling) row<true>(i, fi, ti, partner);
+    else if (lanes) row_lanes(i, fi, ti, partner);
     else row<false>(i, fi, ti, partner);
+  }
+
+  /// Whether row_lanes applies to `law` on `ExecSpace`.
+  template <class ExecSpace>
+  static bool lanes_apply(const contact::PairLaw& law, bool rolling_springs) {
+    return Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible &&
+           law.model == contact::Model::hertz_mindlin &&
+           law.rolling_friction == 0 && !law.rolling_spring && !rolling_springs;
+  }
+
+  /// row<false> with the touching pairs gathered into lanes of four and evaluated together:
+  /// the same springs, flags, forces and order of sums. The gather has no data-dependent
+  /// branch (every entry is written into the next free lane, which advances only when the
+  /// pair touches): the apart-or-touching test of each entry, a coin toss in a dense
+  /// packing, no longer mispredicts and holds back the loads of the entries after it.
+  template <class Partner>
+  KOKKOS_INLINE_FUNCTION void row_lanes(int i, Vec3& fi, Vec3& ti, Partner& partner) const {
+#if !defined(__CUDA_ARCH__) && !defined(__HIP_DEVICE_COMPILE__)
+    constexpr int W = 4;
+    contact::ContactLanes<W> c;
+    int kk[W], jj[W];
+    int m = 0;
+    const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
+    const double ri = p.radius(i), mi = p.mass(i);
+    auto flush = [&](int count) {
+      for (int l = 0; l < W; ++l) {
+        const int j = jj[l < count ? l : 0];  // idle lanes repeat lane 0 (results unused)
+        if (l >= count) {
+          c.dx[l] = c.dx[0]; c.dy[l] = c.dy[0]; c.dz[l] = c.dz[0]; c.dist2[l] = c.dist2[0];
+          c.rj[l] = c.rj[0]; c.sx[l] = c.sx[0]; c.sy[l] = c.sy[0]; c.sz[l] = c.sz[0];
+        }
+        const Vec3 vj = load(p.v, j), wj = load(p.w, j);
+        const Vec3 u = ri * wi + c.rj[l] * wj;
+        c.ri[l] = ri; c.mi[l] = mi; c.mj[l] = p.mass(j);
+        c.vx[l] = vi.x - vj.x; c.vy[l] = vi.y - vj.y; c.vz[l] = vi.z - vj.z;
+        c.ux[l] = u.x; c.uy[l] = u.y; c.uz[l] = u.z;
+      }
+      c.evaluate(law, dt);
+      for (int l = 0; l < count; ++l) {
+        PairResult r;
+        r.force_i = {c.fx[l], c.fy[l], c.fz[l]};
+        r.torque_i = {c.tix[l], c.tiy[l], c.tiz[l]};
+        r.torque_j = {c.tjx[l], c.tjy[l], c.tjz[l]};
+        r.normal = {c.nx[l], c.ny[l], c.nz[l]};
+        r.delta = c.delta[l];
+        fi += r.force_i;
+        ti += r.torque_i;
+        partner(jj[l], r);
+        if (update_history) store(hist, kk[l], Vec3{c.sx[l], c.sy[l], c.sz[l]});
+      }
+    };
+    const int end = offsets(i + 1);
+    for (int k = offsets(i); k < end; ++k) {
+      const int code = nbr(k);
+      const int j = neighbor_index(code);
+      const Vec3 d = box.separation(xi, load(p.x, j));
+      const double dist2 = norm2(d);
+      const double rj = p.radius(j);
+      const double reach = ri + rj;
+      const bool touching = (dist2 < reach * reach) & (dist2 > 0);
+      const bool was = neighbor_touching(code);
+      // Apart: only the geometry was read and the spring is dropped; touching: the spring
+      // from the list (zero when the pair was apart before). An apart entry's lane is
+      // overwritten by the next entry.
+      if (update_history) nbr(k) = touching ? ~j : j;
+      const float h0 = hist(k, 0), h1 = hist(k, 1), h2 = hist(k, 2);
+      c.dx[m] = d.x; c.dy[m] = d.y; c.dz[m] = d.z; c.dist2[m] = dist2; c.rj[m] = rj;
+      c.sx[m] = was ? double(h0) : 0.0;
+      c.sy[m] = was ? double(h1) : 0.0;
+      c.sz[m] = was ? double(h2) : 0.0;
+      kk[m] = k;
+      jj[m] = j;
+      m += touching;
+      if (m == W) {
+        flush(W);
+        m = 0;
+      }
+    }
+    if (m > 0) flush(m);
+#else
+    row<false>(i, fi, ti, partner);
+#endif
   }
 
   template <bool Rolling, class Partner>
@@ -561,9 +648,10 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
   }
   const double dt = dt_;
 
-  const ContactSweep<memory_space> sweep{p,        list_.offsets, list_.neighbors, list_.history,
-                                         grain_law_, box_,          dt,              advance_springs,
-                                         list_.rolling_history, list_.rolling};
+  ContactSweep<memory_space> sweep{p,        list_.offsets, list_.neighbors, list_.history,
+                                   grain_law_, box_,          dt,              advance_springs,
+                                   list_.rolling_history, list_.rolling};
+  sweep.lanes = contact_lanes_ && ContactSweep<memory_space>::template lanes_apply<ExecSpace>(grain_law_, list_.rolling);
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in

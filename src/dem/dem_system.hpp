@@ -152,6 +152,9 @@ class DemSystem {
   /// The wall pass tests a grain only against the static walls near its list-build position
   /// and the moving walls (default), or against every wall (false): the same numbers (a test).
   void cull_walls(bool cull) { cull_walls_ = cull; }
+  /// Host backends, Hertz-Mindlin without rolling resistance: evaluate a row's contacts four
+  /// at a time (SIMD lanes, the default); false: one at a time. The same law either way.
+  void contact_lanes(bool on) { contact_lanes_ = on; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -236,6 +239,7 @@ class DemSystem {
   // the other side of the box jumps further than its build position says).
   int always_walls_ = 0;
   bool cull_walls_ = true;
+  bool contact_lanes_ = true;
   void mark_near_walls();
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;

@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 
 #include "dem/restitution.hpp"
 #include "harness/exec_space.hpp"
-#include "kernels/contact/contact_law.hpp"
+#include "kernels/contact/contact_lanes.hpp"
 
 using shoal::Vec3;
 using shoal::contact::Model;
@@ -192,4 +194,81 @@ TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
   const auto c = shoal::contact::evaluate_contact(off, delta, r_eff, m_eff, n, Vec3{}, Vec3{0, 5, 0}, xi, dt, i_eff, &theta);
   EXPECT_EQ(shoal::norm(c.rolling_torque), 0.0);
   EXPECT_EQ(shoal::norm(theta), 0.0);
+}
+
+// contact::ContactLanes (the sweep's four-at-a-time Hertz-Mindlin form, branch-free) against
+// evaluate_contact pair by pair: random overlapping pairs, springs that stick, slide or are
+// empty, approaching and separating pairs (the normal force clipped at zero), with and without
+// the dashpot's attraction. Round-off only (the two forms may contract into FMAs differently).
+TEST(ContactLanes, MatchTheScalarLaw) {
+  constexpr int W = 4;
+  std::uint64_t state = 12345;
+  auto uniform = [&state](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
+  };
+  int sliding = 0, sticking = 0, released = 0, empty = 0;
+  for (int attraction = 0; attraction < 2; ++attraction) {
+    auto law = hertz(0.5);
+    law.damping_gamma = 0.8;
+    law.allow_attraction = attraction;
+    for (int batch = 0; batch < 400; ++batch) {
+      shoal::contact::ContactLanes<W> c;
+      Vec3 d[W], vij[W], u[W], xi[W];
+      for (int l = 0; l < W; ++l) {
+        c.ri[l] = uniform(4e-4, 6e-4);
+        c.rj[l] = uniform(4e-4, 6e-4);
+        c.mi[l] = 2500 * 4.18879 * c.ri[l] * c.ri[l] * c.ri[l];
+        c.mj[l] = 2500 * 4.18879 * c.rj[l] * c.rj[l] * c.rj[l];
+        const Vec3 dir{uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
+        const double dist = (c.ri[l] + c.rj[l]) * (1 - std::exp(uniform(std::log(1e-6), std::log(2e-2))));
+        d[l] = (dist / shoal::norm(dir)) * dir;
+        vij[l] = {uniform(-0.5, 0.5), uniform(-0.5, 0.5), uniform(-0.5, 0.5)};
+        u[l] = {uniform(-1e-3, 1e-3), uniform(-1e-3, 1e-3), uniform(-1e-3, 1e-3)};
+        const double s = (batch % 4 == 0) ? 0.0 : uniform(0, 3e-6);  // an empty spring, or up to past the cap
+        xi[l] = {s * uniform(-1, 1), s * uniform(-1, 1), s * uniform(-1, 1)};
+        if (batch % 2 == 1) {  // as in a running contact: nearly in the tangent plane (the series branch)
+          const Vec3 nn = (1.0 / shoal::norm(d[l])) * d[l];
+          xi[l] = xi[l] - (shoal::dot(xi[l], nn) * (1 - uniform(0, 5e-3))) * nn;
+        }
+        c.dx[l] = d[l].x; c.dy[l] = d[l].y; c.dz[l] = d[l].z; c.dist2[l] = shoal::norm2(d[l]);
+        c.vx[l] = vij[l].x; c.vy[l] = vij[l].y; c.vz[l] = vij[l].z;
+        c.ux[l] = u[l].x; c.uy[l] = u[l].y; c.uz[l] = u[l].z;
+        c.sx[l] = xi[l].x; c.sy[l] = xi[l].y; c.sz[l] = xi[l].z;
+      }
+      const double dt = 1e-6;
+      c.evaluate(law, dt);
+      for (int l = 0; l < W; ++l) {
+        // pair_force's geometry, then the scalar law
+        const double dist = std::sqrt(c.dist2[l]);
+        const Vec3 n = (1.0 / dist) * d[l];
+        const double delta = c.ri[l] + c.rj[l] - dist;
+        const double r_sum = c.ri[l] + c.rj[l], m_sum = c.mi[l] + c.mj[l], inv = 1.0 / (r_sum * m_sum);
+        const double r_eff = c.ri[l] * c.rj[l] * m_sum * inv, m_eff = c.mi[l] * c.mj[l] * r_sum * inv;
+        const Vec3 v_rel = vij[l] + shoal::cross(u[l], n);
+        Vec3 spring = xi[l];
+        const auto s = shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, n, v_rel, Vec3{}, spring, dt);
+        const double fscale = shoal::norm(s.force) + 1e-30, sscale = shoal::norm(spring) + 1e-30;
+        const Vec3 f{c.fx[l], c.fy[l], c.fz[l]}, sl{c.sx[l], c.sy[l], c.sz[l]};
+        EXPECT_LT(shoal::norm(f - s.force), 1e-12 * fscale) << "batch " << batch << " lane " << l;
+        EXPECT_LT(shoal::norm(sl - spring), 1e-12 * sscale) << "batch " << batch << " lane " << l;
+        const Vec3 ti = shoal::cross(c.ri[l] * n, s.tangential), tj = shoal::cross(c.rj[l] * n, s.tangential);
+        EXPECT_LT(shoal::norm(Vec3{c.tix[l], c.tiy[l], c.tiz[l]} - ti), 1e-12 * (shoal::norm(ti) + 1e-30));
+        EXPECT_LT(shoal::norm(Vec3{c.tjx[l], c.tjy[l], c.tjz[l]} - tj), 1e-12 * (shoal::norm(tj) + 1e-30));
+        EXPECT_NEAR(c.delta[l], delta, 1e-15 * delta + 1e-20);
+        const double ft = shoal::norm(s.tangential);
+        if (shoal::norm2(xi[l]) == 0) ++empty;
+        if (s.normal == 0) ++released;
+        else if (ft > 0.999999 * law.friction * std::fabs(s.normal)) ++sliding;
+        else ++sticking;
+      }
+    }
+  }
+  // every branch of the law was taken, in a good share of the pairs
+  EXPECT_GT(sliding, 200);
+  EXPECT_GT(sticking, 200);
+  EXPECT_GT(released, 50);
+  EXPECT_GT(empty, 200);
+  std::printf("[measured] lanes vs scalar: %d sliding, %d sticking, %d released, %d empty springs\n", sliding,
+              sticking, released, empty);
 }

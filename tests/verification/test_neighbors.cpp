@@ -282,6 +282,41 @@ TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
   EXPECT_GT(floor_force, 0.0);  // the walls were touched
 }
 
+TEST(DemSystem, ContactLanesChangeNothing) {
+  // The host contact row's four-at-a-time evaluation (contact::ContactLanes, the default for
+  // Hertz-Mindlin without rolling resistance) against the scalar row: a dense frictional
+  // cloud falling onto the floor through rebuilds and reorders. The same law and order of
+  // sums; the two forms may contract into FMAs differently, so round-off is allowed, grown
+  // by 400 steps of a chaotic packing, and nothing more (measured with g++ 12: half the values
+  // differ in their last bits, max |dx| 5e-15 m, max |dv| 2e-12 m/s).
+  const shoal::test::SceneText t = dense_cloud_scene(0.05);
+  const auto h = random_grains(1500, 0.05, 0.002, 5);
+  System lanes(t.scene(), h), scalar(t.scene(), h);
+  lanes.contact_lanes(true);
+  scalar.contact_lanes(false);
+  for (int s = 0; s < 400; ++s) {
+    lanes.step();
+    scalar.step();
+  }
+  ASSERT_GT(lanes.rebuilds(), 0);
+  const auto a = lanes.to_host(), b = scalar.to_host();
+  ASSERT_EQ(a.size(), b.size());
+  double dx = 0, dv = 0, vmax = 0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t c = 0; c < 3; ++c) {
+      dx = std::max(dx, std::fabs(a.position[3 * i + c] - b.position[3 * i + c]));
+      dv = std::max(dv, std::fabs(a.velocity[3 * i + c] - b.velocity[3 * i + c]));
+      vmax = std::max(vmax, std::fabs(b.velocity[3 * i + c]));
+      if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
+    }
+  std::printf("[measured] lanes vs scalar row after 400 steps: %zu of %zu values differ; max |dx| %.3g m, max |dv| %.3g m/s\n",
+              differ, 6 * a.size(), dx, dv);
+  EXPECT_GT(vmax, 0.01);  // the cloud moved
+  EXPECT_LT(dx, 1e-12);   // the box is 0.05 m
+  EXPECT_LT(dv, 1e-9 * vmax);
+}
+
 TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
   // Grains resting on a frictional floor and on each other after being pushed
   // sideways: springs are loaded. A forced rebuild with reorder must not change
