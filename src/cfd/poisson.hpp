@@ -7,8 +7,9 @@
 // no Dirichlet face its null space is the constants, which the solver removes.
 //
 // Solver: conjugate gradients preconditioned by one geometric multigrid V-cycle
-// (red-black Gauss-Seidel smoothing, symmetric; cell-averaged restriction,
-// trilinear prolongation; face coefficients averaged onto coarse faces; axes coarsened
+// (red-black Gauss-Seidel smoothing, symmetric; trilinear prolongation and its transpose
+// (weights 3/8, 1/8 per coarsened axis) as the restriction, so the cycle is symmetric;
+// face coefficients averaged onto coarse faces; axes coarsened
 // only while their spacing is within 1.5x of the finest, so anisotropic cells are
 // semi-coarsened until they are nearly isotropic).
 #pragma once
