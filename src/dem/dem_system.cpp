@@ -1101,6 +1101,66 @@ HostParticles DemSystem<ExecSpace>::to_host() {
 
 
 template <class ExecSpace>
+io::ContactTable DemSystem<ExecSpace>::contact_springs() {
+  synchronize();
+  auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);
+  auto nbr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.neighbors);
+  auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.history);
+  auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  io::ContactTable table;
+  const int n = static_cast<int>(particles_.n);
+  for (int i = 0; i < n && off.extent(0) > std::size_t(n); ++i)
+    for (int k = off(i); k < off(i + 1); ++k) {
+      if (!neighbor_touching(nbr(k))) continue;
+      const int j = neighbor_index(nbr(k));
+      if (!list_.half && id(i) > id(j)) continue;  // a full list holds the pair twice
+      const double sign = id(i) < id(j) ? 1.0 : -1.0;
+      table.ids.insert(table.ids.end(), {std::min(id(i), id(j)), std::max(id(i), id(j))});
+      table.spring.insert(table.spring.end(), {sign * hist(k, 0), sign * hist(k, 1), sign * hist(k, 2)});
+    }
+  return table;
+}
+
+template <class ExecSpace>
+std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& table) {
+  std::unordered_map<std::int64_t, int> row_of;  // global id -> row
+  auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  const int n = static_cast<int>(particles_.n);
+  row_of.reserve(std::size_t(n));
+  for (int i = 0; i < n; ++i) row_of[id(i)] = i;
+  auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);
+  auto nbr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.neighbors);
+  auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.history);
+  if (off.extent(0) <= std::size_t(n)) return 0;
+  std::size_t loaded = 0;
+  // Puts spring s (of the grain in row a relative to the one in row b) into row a's entry
+  // for b; false when the list holds no such entry.
+  auto put = [&](int a, int b, double s0, double s1, double s2) {
+    for (int k = off(a); k < off(a + 1); ++k)
+      if (neighbor_index(nbr(k)) == b) {
+        nbr(k) = ~b;
+        hist(k, 0) = float(s0);
+        hist(k, 1) = float(s1);
+        hist(k, 2) = float(s2);
+        return true;
+      }
+    return false;
+  };
+  for (std::size_t c = 0; c < table.size(); ++c) {
+    const auto ia = row_of.find(table.ids[2 * c]), ib = row_of.find(table.ids[2 * c + 1]);
+    if (ia == row_of.end() || ib == row_of.end()) continue;
+    const double* s = &table.spring[3 * c];
+    bool found = put(ia->second, ib->second, s[0], s[1], s[2]);
+    found = put(ib->second, ia->second, -s[0], -s[1], -s[2]) || found;  // the other row (full list)
+    loaded += found;
+  }
+  Kokkos::deep_copy(list_.neighbors, nbr);
+  Kokkos::deep_copy(list_.history, hist);
+  compute_forces(false);  // the forces of the next kick with these springs
+  return loaded;
+}
+
+template <class ExecSpace>
 void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   synchronize();
   c.set("dem.time", time_);

@@ -15,6 +15,7 @@
 #include "dem/neighbor_list.hpp"
 #include "dem/particle_set.hpp"
 #include "io/checkpoint.hpp"
+#include "io/hdf5_io.hpp"
 #include "kernels/contact/wall.hpp"
 
 namespace shoal::dem {
@@ -129,6 +130,13 @@ class DemSystem {
   /// same scene (and enable_hydrodynamics() already called for a coupled run).
   void restore_state(const io::Checkpoint& c);
   static HostParticles checkpoint_particles(const io::Checkpoint& c);
+  /// The grain-grain contacts of the last force evaluation with their tangential springs, by
+  /// global id, each pair once (the smaller id first): what a packing file keeps.
+  io::ContactTable contact_springs();
+  /// Loads the springs of `table` into the pairs of the current list that it names (a
+  /// collapse starting from a packing keeps the preparation's springs; wall springs start at
+  /// zero). Pairs the list does not hold are skipped. Returns how many springs were loaded.
+  std::size_t seed_contact_springs(const io::ContactTable& table);
 
   /// The coupling replaced the hydrodynamic force (`previous` holds the old one): the force
   /// the next kick uses changes by the difference; contacts are not re-evaluated (a

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <type_traits>
 #include <vector>
 
 #include "io/atomic_file.hpp"
@@ -205,6 +206,9 @@ void validate_particle_frame(const std::string& path, const ParticleFrame& frame
   }
   if (!has_position) {
     throw_format_error("particle frame for '" + path + "' has no real field 'position'");
+  }
+  if (frame.contacts.ids.size() % 2 != 0 || frame.contacts.spring.size() != 3 * frame.contacts.size()) {
+    throw_format_error("contact table for '" + path + "' must hold 2 ids and 3 spring components per contact");
   }
   for (const auto& [key, value] : frame.attributes) {
     validate_name(key, "attribute", path);
@@ -544,6 +548,16 @@ void write_particle_frame(const std::string& path, const ParticleFrame& frame) {
     }
     write_time_and_step(writer, frame.time, frame.step);
     for (const auto& [key, value] : frame.attributes) write_string_attribute(writer, key, value);
+    if (frame.contacts.size() > 0) {
+      const std::string what = "cannot write group '/contacts' to '" + writer.path + "'";
+      Handle group = checked(H5Gcreate2(writer.file, "contacts", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                             H5Gclose, what);
+      const hsize_t m = static_cast<hsize_t>(frame.contacts.size());
+      write_dataset(writer, "contacts/ids", H5T_STD_I64LE, H5T_NATIVE_INT64, {m, 2},
+                    frame.contacts.ids.data(), frame.contacts.ids.size());
+      write_dataset(writer, "contacts/spring", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {m, 3},
+                    frame.contacts.spring.data(), frame.contacts.spring.size());
+    }
   });
 }
 
@@ -590,6 +604,25 @@ ParticleFrame read_particle_frame(const std::string& path) {
     }
   }
 
+  if (has_link(file.get(), "contacts", path)) {
+    auto table = [&](const std::string& name, int components, hid_t memory_type, auto* out) {
+      const std::string what = "dataset '/contacts/" + name + "' in '" + path + "'";
+      if (!has_link(file.get(), "contacts/" + name, path)) throw_format_error("'" + path + "' has no " + what);
+      Handle dataset = open_dataset_if_any(file.get(), "contacts/" + name, path);
+      if (dataset.get() < 0) throw_format_error(what + " is not a dataset");
+      const DatasetShape shape = shape_of(dataset.get(), "cannot inspect " + what);
+      if (shape.dims.size() != 2 || shape.dims[1] != hsize_t(components))
+        throw_format_error(what + " must have shape (m, " + std::to_string(components) + "), has " +
+                           describe_dims(shape.dims));
+      using Value = typename std::remove_pointer_t<decltype(out)>::value_type;
+      *out = read_values<Value>(dataset.get(), memory_type, std::size_t(shape.dims[0]) * components,
+                                "cannot read " + what);
+    };
+    table("ids", 2, H5T_NATIVE_INT64, &frame.contacts.ids);
+    table("spring", 3, H5T_NATIVE_DOUBLE, &frame.contacts.spring);
+    if (frame.contacts.spring.size() != 3 * frame.contacts.size())
+      throw_format_error("'/contacts/ids' and '/contacts/spring' in '" + path + "' differ in length");
+  }
   read_numeric_attribute(file.get(), "time", H5T_NATIVE_DOUBLE, &frame.time, 1, path);
   read_numeric_attribute(file.get(), "step", H5T_NATIVE_INT64, &frame.step, 1, path);
   for (const std::string& name : root_attribute_names(file.get(), path)) {

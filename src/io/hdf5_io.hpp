@@ -9,6 +9,7 @@
 //   @time        float64 scalar attribute
 //   @step        int64 scalar attribute
 //   @<key>       UTF-8 variable-length string attribute, one per ParticleFrame::attributes entry
+//   /contacts/   optional group: ids int64 (m, 2), spring float64 (m, 3) (ContactTable)
 //
 // Grid file layout: cell-centred fields as float64 datasets shaped (nz, ny, nx) or
 // (nz, ny, nx, components), i.e. C order with x varying fastest. Root attributes @time, @step,
@@ -41,6 +42,17 @@ struct IntField {
   std::vector<std::int64_t> data;
 };
 
+/// @brief Pairs beside the per-grain fields: the grain–grain contact springs of a packing.
+///
+/// Contact c joins the grains with global ids ids[2c] and ids[2c + 1] (the first the smaller);
+/// its tangential spring (the first grain's displacement relative to the second, m) is
+/// spring[3c..3c+2]. Stored as /contacts/ids int64 (m, 2) and /contacts/spring float64 (m, 3).
+struct ContactTable {
+  std::vector<std::int64_t> ids;
+  std::vector<double> spring;
+  std::size_t size() const { return ids.size() / 2; }
+};
+
 /// @brief One output step of the particle state.
 ///
 /// Every field holds n * components values. `reals` must contain "position" with 3 components.
@@ -53,6 +65,7 @@ struct ParticleFrame {
   std::vector<RealField> reals;
   std::vector<IntField> ints;
   std::map<std::string, std::string> attributes;  ///< String attributes on the root group.
+  ContactTable contacts;  ///< Optional (a packing's springs); written only when non-empty.
 };
 
 /// @brief One output step of cell-centred fluid fields on a uniform Cartesian grid.

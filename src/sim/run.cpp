@@ -321,6 +321,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const dem::HostParticles initial = restart ? dem::DemSystem<ExecSpace>::checkpoint_particles(checkpoint)
                                              : dem::make_initial_particles(scene);
   dem::DemSystem<ExecSpace> system(scene, initial);
+  // A packing file's grain-grain springs (untiled packings: a tiled copy's pairs across the
+  // copies were never in contact in the preparation).
+  std::size_t seeded_springs = 0;
+  if (!restart && scene.particles.generator == "file" && scene.particles.tile == std::array<int, 3>{1, 1, 1}) {
+    const io::ContactTable springs = io::read_particle_frame(scene.particles.from).contacts;
+    if (springs.size() > 0) seeded_springs = system.seed_contact_springs(springs);
+  }
   // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
   std::unique_ptr<coupling::CoupledSystem<ExecSpace>> coupled;
   if (scene.coupling.enabled) coupled = std::make_unique<coupling::CoupledSystem<ExecSpace>>(scene, system);
@@ -583,6 +590,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   nlohmann::json j = summary_head(scene, setup_s, run_s, output_s);
   const double stepping_s = j["stepping_time_s"].get<double>();
   j["n_particles"] = system.size();
+  if (seeded_springs > 0) j["packing_contact_springs_loaded"] = seeded_springs;
   j["steps"] = system.steps();
   j["dt_s"] = dt;
   j["contact_time_s"] = ts.contact_time;
@@ -678,10 +686,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     // A stable name for collapse scenes to load (the frame numbers vary with the run).
     if (prep_phase == 1 && frames > 0) {
       const std::string last = j["preparation"]["packing_file"].get<std::string>();
-      const std::string tmp = io::temporary_path_for((out / "packing.h5").string());
-      fs::copy_file(out / last, tmp, fs::copy_options::overwrite_existing);
-      io::commit_file(tmp, (out / "packing.h5").string());
+      // The last frame and the grain-grain springs of the settled packing (a collapse loads
+      // both: its contacts start where the preparation left them).
+      io::ParticleFrame packing = io::read_particle_frame((out / last).string());
+      packing.contacts = system.contact_springs();
+      io::write_particle_frame((out / "packing.h5").string(), packing);
       j["preparation"]["packing_file"] = "packing.h5";
+      j["preparation"]["contact_springs"] = packing.contacts.size();
     }
   }
   io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");

@@ -310,7 +310,25 @@ class ColumnCollapse(unittest.TestCase):
             np.testing.assert_array_equal(h["radius"][:], r0)
             np.testing.assert_array_equal(h["position"][:], x0)
             pr = json.loads(h.attrs["preparation_summary"])
+            stored_pairs, stored_springs = h["contacts/ids"][:], h["contacts/spring"][:]
         self.assertEqual(pr["packing_fraction"], self.prep[kind]["preparation"]["packing_fraction"])
+        # the springs: the preparation's packing.h5 holds them, the stored file keeps them, and
+        # the tool's fallback for older packing files (the run's checkpoint) finds the same ones
+        with h5py.File(self.packing[kind], "r") as h:
+            pairs, springs = h["contacts/ids"][:], h["contacts/spring"][:]
+        self.assertEqual(len(pairs), self.prep[kind]["preparation"]["contact_springs"])
+        self.assertGreater(len(pairs), len(r0))  # a settled packing: more contacts than grains
+        self.assertGreater(np.abs(springs).max(), 0.0)
+        np.testing.assert_array_equal(stored_pairs, pairs)
+        np.testing.assert_array_equal(stored_springs, springs)
+        sys.path.insert(0, os.path.dirname(tool))
+        import store_packing
+        ck_pairs, ck_springs = store_packing.springs_from_checkpoint(
+            os.path.join(os.path.dirname(self.packing[kind]), "checkpoint.bin"))
+        np.testing.assert_array_equal(ck_pairs, pairs)
+        np.testing.assert_array_equal(ck_springs, springs)
+        # the collapse loaded every one of them
+        self.assertEqual(self.coll[kind]["packing_contact_springs_loaded"], len(pairs))
         unfinished = os.path.join(self.tmp, "unfinished")
         os.makedirs(unfinished, exist_ok=True)
         shutil.copy(self.packing[kind], unfinished)

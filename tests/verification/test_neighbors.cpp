@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -315,6 +317,33 @@ TEST(DemSystem, ContactLanesChangeNothing) {
   EXPECT_GT(vmax, 0.01);  // the cloud moved
   EXPECT_LT(dx, 1e-12);   // the box is 0.05 m
   EXPECT_LT(dv, 1e-9 * vmax);
+}
+
+TEST(ContactHistory, PackingSpringsLoadIntoANewSystem) {
+  // What a preparation writes into its packing file (every grain-grain spring by id) loads into
+  // a system built afresh from the same grains: the same springs on the same pairs (to the
+  // bit: both are the list's single-precision values). Wall springs are not carried.
+  const shoal::test::SceneText t = dense_cloud_scene(0.05);
+  const auto h = random_grains(1500, 0.05, 0.002, 5);
+  System a(t.scene(), h);
+  for (int s = 0; s < 300; ++s) a.step();
+  const shoal::io::ContactTable table = a.contact_springs();
+  ASSERT_GT(table.size(), 500u);
+  double loaded_norm = 0;
+  for (double x : table.spring) loaded_norm = std::max(loaded_norm, std::fabs(x));
+  EXPECT_GT(loaded_norm, 0.0);  // the springs are loaded
+  System b(t.scene(), a.to_host());
+  EXPECT_EQ(b.seed_contact_springs(table), table.size());
+  const shoal::io::ContactTable again = b.contact_springs();
+  ASSERT_EQ(again.size(), table.size());
+  std::map<std::pair<std::int64_t, std::int64_t>, std::array<double, 3>> by_pair;
+  for (std::size_t c = 0; c < table.size(); ++c)
+    by_pair[{table.ids[2 * c], table.ids[2 * c + 1]}] = {table.spring[3 * c], table.spring[3 * c + 1], table.spring[3 * c + 2]};
+  for (std::size_t c = 0; c < again.size(); ++c) {
+    const auto it = by_pair.find({again.ids[2 * c], again.ids[2 * c + 1]});
+    ASSERT_NE(it, by_pair.end());
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(again.spring[3 * c + k], it->second[k]);
+  }
 }
 
 TEST(ContactHistory, SurvivesForcedRebuildsAndReorders) {
