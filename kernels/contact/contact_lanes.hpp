@@ -1,10 +1,10 @@
 // Hertz–Mindlin grain–grain contacts evaluated W at a time (host SIMD).
 //
-// The contact sweep is bound by the latency of one dependent chain per pair: |d|, then
-// sqrt(R* delta), then sqrt(m* S_n), then the Coulomb cap's root and division (perf.md,
-// "Where the time goes"). A pair's code is too long for the out-of-order window to overlap
-// two pairs, so the sweep gathers the touching pairs of a grain's row into lanes and
-// evaluates W of them side by side, in SIMD registers on CPUs. The law is exactly that of
+// Each pair's law is one dependent chain: |d|, then sqrt(R* delta), then sqrt(m* S_n), then
+// the Coulomb cap's root and division. The host contact row gathers the touching pairs of a
+// grain's row into W lanes without branching on each entry (the gather, not the law, was
+// where the scalar row lost its time: docs/performance.md, 2026-12-16) and evaluates the W
+// of them side by side, in SIMD registers on CPUs. The law is exactly that of
 // pair_force + evaluate_contact (contact_law.hpp) for the Hertz–Mindlin model without
 // rolling resistance, written without branches (both sides of each test computed, one
 // selected), term for term in the same order; test ContactLanes.MatchTheScalarLaw.
