@@ -37,15 +37,7 @@ cp "$shoal" "$bin"
 chmod 755 "$bin"
 mkdir -p results
 
-stopped_by() {  # stopped_by STAGE -> its summary's "stopped_by" (empty without a summary)
-  python3 - "results/$1/summary.json" <<'EOF'
-import json, sys
-try:
-    print(json.load(open(sys.argv[1])).get("stopped_by", ""))
-except (OSError, ValueError):
-    print("")
-EOF
-}
+. "$(dirname "$0")/full_geometry_lib.sh"  # stopped_by
 
 ran_to_end() {  # ran_to_end STOPPED_BY -> 0 unless absent, interrupted or non-finite
   case "$1" in

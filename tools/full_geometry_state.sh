@@ -24,15 +24,7 @@ packings=cases/column_collapse/packings
 py=/usr/bin/python3  # the one with h5py (scripts/install-deps.sh)
 [ -x "$py" ] || py=python3
 
-stopped_by() {
-  "$py" - "results/$1/summary.json" <<'EOF'
-import json, sys
-try:
-    print(json.load(open(sys.argv[1])).get("stopped_by", ""))
-except (OSError, ValueError):
-    print("")
-EOF
-}
+. "$(dirname "$0")/full_geometry_lib.sh"  # stopped_by
 
 case "${1:-}" in
   save)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
+#include <utility>
 
 #include "io/hdf5_io.hpp"
 
@@ -84,8 +85,8 @@ HostParticles generate_lattice(const core::Scene& scene) {
   return out;
 }
 
-HostParticles read_packing(const std::string& path) {
-  const io::ParticleFrame frame = io::read_particle_frame(path);
+HostParticles read_packing(const std::string& path, io::ContactTable* springs) {
+  io::ParticleFrame frame = io::read_particle_frame(path);
   HostParticles out;
   out.resize(frame.n);
   bool has_position = false, has_radius = false;
@@ -100,6 +101,7 @@ HostParticles read_packing(const std::string& path) {
   std::iota(out.id.begin(), out.id.end(), 0);
   for (const auto& f : frame.ints)
     if (f.name == "id" && f.components == 1) out.id = f.data;
+  if (springs) *springs = std::move(frame.contacts);
   return out;
 }
 
@@ -130,9 +132,13 @@ HostParticles tile_packing(const HostParticles& base, const std::array<int, 3>& 
   return out;
 }
 
-HostParticles make_initial_particles(const core::Scene& scene) {
+HostParticles make_initial_particles(const core::Scene& scene, io::ContactTable* springs) {
   const auto& p = scene.particles;
-  if (p.generator == "file") return tile_packing(read_packing(p.from), p.tile, p.tile_period);
+  if (springs) *springs = io::ContactTable{};
+  if (p.generator == "file") {
+    const bool untiled = p.tile == std::array<int, 3>{1, 1, 1};
+    return tile_packing(read_packing(p.from, untiled ? springs : nullptr), p.tile, p.tile_period);
+  }
   return generate_lattice(scene);
 }
 

@@ -318,16 +318,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   Kokkos::Timer setup_timer;
   io::Checkpoint checkpoint;
   if (restart) checkpoint = io::read_checkpoint(options.restart);
+  // A packing file's grain-grain springs come with its grains (untiled packings only).
+  io::ContactTable springs;
   const dem::HostParticles initial = restart ? dem::DemSystem<ExecSpace>::checkpoint_particles(checkpoint)
-                                             : dem::make_initial_particles(scene);
+                                             : dem::make_initial_particles(scene, &springs);
   dem::DemSystem<ExecSpace> system(scene, initial);
-  // A packing file's grain-grain springs (untiled packings: a tiled copy's pairs across the
-  // copies were never in contact in the preparation).
   std::size_t seeded_springs = 0;
-  if (!restart && scene.particles.generator == "file" && scene.particles.tile == std::array<int, 3>{1, 1, 1}) {
-    const io::ContactTable springs = io::read_particle_frame(scene.particles.from).contacts;
-    if (springs.size() > 0) seeded_springs = system.seed_contact_springs(springs);
-  }
+  if (springs.size() > 0) seeded_springs = system.seed_contact_springs(springs);
   // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
   std::unique_ptr<coupling::CoupledSystem<ExecSpace>> coupled;
   if (scene.coupling.enabled) coupled = std::make_unique<coupling::CoupledSystem<ExecSpace>>(scene, system);
