@@ -1,8 +1,8 @@
 // DEM step throughput on the settled 10^5 bed of perf/scenes/dense_bed_1e5.toml, with the
 // walls and gravity fused into the kick-drift pass (fused/1) or in a pass of their own
 // (fused/0, the default). Same binary, same bed, same threads: the pair isolates the fusion.
-//   OMP_NUM_THREADS=2 build/perf/bench_dem_step --benchmark_repetitions=6 \
-//       --benchmark_enable_random_interleaving=true
+//   OMP_NUM_THREADS=2 build/perf/bench_dem_step --benchmark_repetitions=6
+//       --benchmark_enable_random_interleaving=true   (one command line)
 // (run from the source tree after `bash perf/run_benchmarks.sh build 1e4`, which makes the bed).
 #include <benchmark/benchmark.h>
 

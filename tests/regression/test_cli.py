@@ -35,7 +35,8 @@ except ImportError as error:  # a pyenv python without the Debian packages
 
 SHOAL = None  # absolute path of the binary, from argv[1]
 SOURCE_DIR = None  # repository root, from argv[2]
-TIMEOUT_S = 60  # per invocation; a hang is a failure, not a stuck CTest
+TIMEOUT_S = 180  # per invocation; a hang is a failure, not a stuck CTest (a 2-thread run
+                 # beside other jobs on a 2-core machine can take minutes: 60 s timed out once)
 
 # ----------------------------------------------------------------------------- scenes
 
