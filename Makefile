@@ -1,5 +1,5 @@
 # shoal — the two commands a user needs:
-#   make demo   install what is missing, build, run the default scene
+#   make demo   install what is missing, build, run the default scene (the quick submerged collapse)
 #   make test   install what is missing, build, run the whole CTest suite
 #
 # Bring your own Kokkos 4.x (CUDA/HIP): make test KOKKOS_ROOT=/path/to/kokkos
@@ -26,7 +26,7 @@ endif
 export OMP_PROC_BIND ?= spread
 export OMP_PLACES ?= threads
 
-.PHONY: all deps configure build test demo demo-collapse bench sanitize clean
+.PHONY: all deps configure build test demo demo-settling demo-collapse bench sanitize clean
 
 all: build
 

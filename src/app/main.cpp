@@ -1,4 +1,4 @@
-// shoal command line: run | check | info.
+// shoal command line: run | check | info | analyze | fit.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
