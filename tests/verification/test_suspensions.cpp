@@ -405,8 +405,8 @@ TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
   // 720 grains raining onto the floor of a closed box of water (contacts, wall springs, a
   // fluid in motion): N steps straight, against N/2 steps, a checkpoint written to disk, a new
   // system built from it, and N/2 more. Same backend and thread count: the states must agree
-  // to round-off (the restarted neighbour list is rebuilt at once, so sums run in another
-  // order; contacts amplify that a little).
+  // (the checkpoint keeps rows, list and slabs, so a restart is bit for bit since 2026-12-15;
+  // the tolerance below is the older round-off bound, kept).
   LatticeScene ls;
   ls.pitch = 1.2;
   ls.height = 36;
