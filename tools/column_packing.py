@@ -26,12 +26,14 @@ import numpy as np
 
 
 def length(value, d):
-    """A scene length: a number in m or a string "<x> d"."""
+    """A scene length: a number in m or a string "<x> d" / "<x>d" (d: the reference diameter)."""
     if isinstance(value, str):
-        number, unit = value.split()
-        if unit != "d":
+        text = value.strip()
+        if not text.endswith("d"):
             raise ValueError(f"unknown length unit in {value!r}")
-        return float(number) * d
+        if d is None:
+            raise ValueError(f"{value!r} needs scene.reference_diameter")
+        return float(text[:-1]) * d
     return float(value)
 
 
@@ -39,21 +41,32 @@ def column_series(run, x_max, margin, below_top):
     """[(time, top, phi)] of one run's frames."""
     with open(os.path.join(run, "scene.resolved.toml"), "rb") as f:
         scene = tomllib.load(f)
-    d = float(scene["scene"]["reference_diameter"])
-    li = length(scene["runout"]["column_length"], d)
-    width = length(scene["domain"]["hi"][2], d) - length(scene["domain"]["lo"][2], d)
     frames = sorted(glob.glob(os.path.join(run, "particles_*.h5")))
     if not frames:
         sys.exit(f"column_packing: no particles_*.h5 in {run}")
+    d = scene.get("scene", {}).get("reference_diameter")
+    if d is None:  # a scene in metres: the first frame's mean diameter
+        with h5py.File(frames[0], "r") as h:
+            d = 2.0 * float(np.mean(h["radius"][:]))
+    d = float(d)
+    runout = scene["runout"]
+    if (runout.get("flow_axis", "x"), runout.get("up_axis", "y")) != ("x", "y"):
+        sys.exit("column_packing: expects runout.flow_axis = \"x\" and up_axis = \"y\" (width along z)")
+    li = length(runout["column_length"], d)
+    lo = [length(v, d) for v in scene["domain"]["lo"]]
+    hi = [length(v, d) for v in scene["domain"]["hi"]]
+    x0 = length(runout.get("origin", lo[0]), d)  # the back wall
     m = margin * d
     series = []
     for path in frames:
         with h5py.File(path, "r") as h:
             x, r, t = h["position"][:], h["radius"][:], float(h.attrs["time"])
+        x = x - np.array([x0, lo[1], lo[2]])
+        width = hi[2] - lo[2]
         inside = (x[:, 0] > m) & (x[:, 0] < x_max * li) & (x[:, 2] > m) & (x[:, 2] < width - m)
         if not inside.any():
             continue
-        top = np.percentile(x[inside, 1], 99.5)
+        top = np.percentile(x[inside, 1], 99.5)  # above the floor
         y1 = top - below_top * d
         sel = inside & (x[:, 1] > m) & (x[:, 1] < y1)
         volume = (x_max * li - m) * (y1 - m) * (width - 2 * m)
@@ -74,7 +87,7 @@ def main():
     print("run,time_s,top_d,packing_fraction")
     all_series = {}
     for run in a.runs:
-        name = os.path.basename(os.path.normpath(run))
+        name = os.path.normpath(run)
         all_series[name] = column_series(run, a.x_max, a.margin, a.below_top)
         for t, top, phi in all_series[name]:
             print(f"{name},{t:.4f},{top:.2f},{phi:.4f}")

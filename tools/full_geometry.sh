@@ -37,7 +37,7 @@ cp "$shoal" "$bin"
 chmod 755 "$bin"
 mkdir -p results
 
-. "$(dirname "$0")/full_geometry_lib.sh"  # stopped_by
+. "$(dirname "$0")/full_geometry_lib.sh" || { echo "full_geometry: tools/full_geometry_lib.sh is missing" >&2; exit 2; }  # stopped_by
 
 ran_to_end() {  # ran_to_end STOPPED_BY -> 0 unless absent, interrupted or non-finite
   case "$1" in

@@ -24,7 +24,7 @@ packings=cases/column_collapse/packings
 py=/usr/bin/python3  # the one with h5py (scripts/install-deps.sh)
 [ -x "$py" ] || py=python3
 
-. "$(dirname "$0")/full_geometry_lib.sh"  # stopped_by
+. "$(dirname "$0")/full_geometry_lib.sh" || { echo "full_geometry: tools/full_geometry_lib.sh is missing" >&2; exit 2; }  # stopped_by
 
 case "${1:-}" in
   save)
