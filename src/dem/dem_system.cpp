@@ -123,17 +123,20 @@ struct ContactSweep {
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
     // The rolling springs' test hoisted out of the row: without them the contact law's spring
     // branch folds away (measured 8% of the step when tested per contact).
-    if (rolling) row<true>(i, fi, ti, partner);
-    else if (lanes) row_lanes(i, fi, ti, partner);
+    if (lanes) row_lanes(i, fi, ti, partner);
+    else if (rolling) row<true>(i, fi, ti, partner);
     else row<false>(i, fi, ti, partner);
   }
 
-  /// Whether row_lanes applies to `law` on `ExecSpace`.
+  /// Whether row_lanes applies to `law` on `ExecSpace`: Hertz-Mindlin without rolling
+  /// resistance. With the rolling spring model and mu_r = 0 (a specimen's rolling aids came
+  /// off) the spring carries no torque, so the lanes apply too; they leave the rolling springs
+  /// of the list as they are (the scalar row would zero them), unused while mu_r = 0 (aids
+  /// come off once, so mu_r does not rise again in a run).
   template <class ExecSpace>
-  static bool lanes_apply(const contact::PairLaw& law, bool rolling_springs) {
+  static bool lanes_apply(const contact::PairLaw& law) {
     return Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible &&
-           law.model == contact::Model::hertz_mindlin &&
-           law.rolling_friction == 0 && !law.rolling_spring && !rolling_springs;
+           law.model == contact::Model::hertz_mindlin && law.rolling_friction == 0;
   }
 
   /// row<false> with the touching pairs gathered into lanes of four and evaluated together:
@@ -651,7 +654,8 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
   ContactSweep<memory_space> sweep{p,        list_.offsets, list_.neighbors, list_.history,
                                    grain_law_, box_,          dt,              advance_springs,
                                    list_.rolling_history, list_.rolling};
-  sweep.lanes = contact_lanes_ && ContactSweep<memory_space>::template lanes_apply<ExecSpace>(grain_law_, list_.rolling);
+  sweep.lanes = contact_lanes_ && ContactSweep<memory_space>::template lanes_apply<ExecSpace>(grain_law_);
+  contact_lanes_used_ = sweep.lanes;
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in

@@ -160,9 +160,12 @@ class DemSystem {
   /// The wall pass tests a grain only against the static walls near its list-build position
   /// and the moving walls (default), or against every wall (false): the same numbers (a test).
   void cull_walls(bool cull) { cull_walls_ = cull; }
-  /// Host backends, Hertz-Mindlin without rolling resistance: evaluate a row's contacts four
-  /// at a time (SIMD lanes, the default); false: one at a time. The same law either way.
+  /// Host backends, Hertz-Mindlin without rolling resistance (mu_r = 0, also with the rolling
+  /// spring model, e.g. after a specimen's rolling aids came off): evaluate a row's contacts
+  /// four at a time (SIMD lanes, the default); false: one at a time. The same law either way.
   void contact_lanes(bool on) { contact_lanes_ = on; }
+  /// Whether the last force evaluation took the four-lane row.
+  bool contact_lanes_used() const { return contact_lanes_used_; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -248,6 +251,7 @@ class DemSystem {
   int always_walls_ = 0;
   bool cull_walls_ = true;
   bool contact_lanes_ = true;
+  bool contact_lanes_used_ = false;
   void mark_near_walls();
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;

@@ -319,6 +319,47 @@ TEST(DemSystem, ContactLanesChangeNothing) {
   EXPECT_LT(dv, 1e-9 * vmax);
 }
 
+TEST(DemSystem, ContactLanesTakeOverWhenRollingAidsComeOff) {
+  // The rolling spring model with preparation aids (mu_r = 0.5 until t = 100 dt, then the
+  // scene's mu_r = 0, as wet_loose.toml): while the aids hold, the scalar row with rolling
+  // springs; after them the spring carries no torque and the four-lane row applies. Against
+  // the scalar row throughout: identical while the aids hold, round-off after (as
+  // ContactLanesChangeNothing).
+  shoal::test::SceneText t = dense_cloud_scene(0.05);
+  const double dt = System(t.scene(), random_grains(10, 0.05, 0.002, 5)).dt();
+  t.extra_contact = "rolling_model = \"spring\"\naids_until = " + std::to_string(100.5 * dt) +
+                    "\naid_rolling_friction = 0.5\n";
+  const auto h = random_grains(1500, 0.05, 0.002, 5);
+  System lanes(t.scene(), h), scalar(t.scene(), h);
+  lanes.contact_lanes(true);
+  scalar.contact_lanes(false);
+  const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, System::memory_space>::accessible;
+  for (int s = 0; s < 400; ++s) {
+    lanes.step();
+    scalar.step();
+    if (s == 50) {
+      EXPECT_FALSE(lanes.contact_lanes_used()) << "mu_r = 0.5: the rolling row";
+      const auto a = lanes.to_host(), b = scalar.to_host();
+      EXPECT_EQ(a.position, b.position);
+      EXPECT_EQ(a.velocity, b.velocity);
+    }
+  }
+  EXPECT_EQ(lanes.contact_lanes_used(), host) << "mu_r = 0 after the aids: the lanes (host)";
+  EXPECT_FALSE(scalar.contact_lanes_used());
+  const auto a = lanes.to_host(), b = scalar.to_host();
+  double dx = 0, dv = 0, vmax = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t c = 0; c < 3; ++c) {
+      dx = std::max(dx, std::fabs(a.position[3 * i + c] - b.position[3 * i + c]));
+      dv = std::max(dv, std::fabs(a.velocity[3 * i + c] - b.velocity[3 * i + c]));
+      vmax = std::max(vmax, std::fabs(b.velocity[3 * i + c]));
+    }
+  std::printf("[measured] lanes after the rolling aids vs the rolling row: max |dx| %.3g m, max |dv| %.3g m/s\n", dx, dv);
+  EXPECT_GT(vmax, 0.01);
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_LT(dv, 1e-9 * vmax);
+}
+
 TEST(ContactHistory, PackingSpringsLoadIntoANewSystem) {
   // What a preparation writes into its packing file (every grain-grain spring by id) loads into
   // a system built afresh from the same grains: the same springs on the same pairs (to the
