@@ -43,6 +43,15 @@ def main():
     ap.add_argument("--figures", help="also copy the PNGs here, prefixed with the scene name")
     args = ap.parse_args()
     d = args.results
+    if not os.path.exists(os.path.join(d, "summary.json")):
+        # A run still going (or interrupted) has no summary yet: its side views only.
+        import tomllib
+        with open(os.path.join(d, "scene.resolved.toml"), "rb") as f:
+            name = tomllib.load(f)["scene"]["name"]
+        print("plot_collapse: %s has no summary.json (still running?): side views only" % d, file=sys.stderr)
+        written = snapshots(d, frames(d), args.times)
+        copy_and_print(written, args.figures, name)
+        return 0
     with open(os.path.join(d, "summary.json")) as f:
         summary = json.load(f)
     if "runout" not in summary:
@@ -85,30 +94,43 @@ def main():
         fig.tight_layout()
         written.append(os.path.join(d, "deposit.png"))
         fig.savefig(written[-1], dpi=110)
-        for want in args.times:
-            tf, path = min(fr, key=lambda f: abs(f[0] - want))
-            with h5py.File(path, "r") as h:
-                x = h["position"][:]
-                s = h["speed"][:]
-            fig, ax = plt.subplots(figsize=(8, 2.6))
-            sc = ax.scatter(x[:, 0], x[:, 1], c=s, s=4, cmap="viridis")
-            ax.set_aspect("equal")
-            ax.set_xlabel("x [m]")
-            ax.set_ylabel("y [m]")
-            ax.set_title("t = %.3f s (frame nearest %.3f s)" % (tf, want))
-            fig.colorbar(sc, ax=ax, label="speed [m/s]")
-            fig.tight_layout()
-            written.append(os.path.join(d, "snapshot_%s.png" % re.sub(r"\W", "_", "%.3f" % want)))
-            fig.savefig(written[-1], dpi=110)
-    if args.figures:
-        os.makedirs(args.figures, exist_ok=True)
+        written += snapshots(d, fr, args.times)
+    copy_and_print(written, args.figures, summary["scene"])
+    return 0
+
+
+def snapshots(d, fr, times):
+    """Side views coloured by speed at the frames nearest `times`; the PNGs written."""
+    written = []
+    for want in times if fr else []:
+        tf, path = min(fr, key=lambda f: abs(f[0] - want))
+        with h5py.File(path, "r") as h:
+            x = h["position"][:]
+            s = h["speed"][:]
+        fig, ax = plt.subplots(figsize=(8, 2.6))
+        sc = ax.scatter(x[:, 0], x[:, 1], c=s, s=4, cmap="viridis")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title("t = %.3f s (frame nearest %.3f s)" % (tf, want))
+        fig.colorbar(sc, ax=ax, label="speed [m/s]")
+        fig.tight_layout()
+        written.append(os.path.join(d, "snapshot_%s.png" % re.sub(r"\W", "_", "%.3f" % want)))
+        fig.savefig(written[-1], dpi=110)
+        plt.close(fig)
+    return written
+
+
+def copy_and_print(written, figures, scene):
+    """Copies the PNGs into `figures` (prefixed with the scene's name) and prints every path."""
+    if figures:
+        os.makedirs(figures, exist_ok=True)
         for w in list(written):
-            copy = os.path.join(args.figures, "%s_%s" % (summary["scene"], os.path.basename(w)))
+            copy = os.path.join(figures, "%s_%s" % (scene, os.path.basename(w)))
             shutil.copyfile(w, copy)
             written.append(copy)
     for w in written:
         print(w)
-    return 0
 
 
 if __name__ == "__main__":
