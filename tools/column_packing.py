@@ -24,17 +24,8 @@ import tomllib
 import h5py
 import numpy as np
 
-
-def length(value, d):
-    """A scene length: a number in m or a string "<x> d" / "<x>d" (d: the reference diameter)."""
-    if isinstance(value, str):
-        text = value.strip()
-        if not text.endswith("d"):
-            raise ValueError(f"unknown length unit in {value!r}")
-        if d is None:
-            raise ValueError(f"{value!r} needs scene.reference_diameter")
-        return float(text[:-1]) * d
-    return float(value)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from plot_timeseries import length_in_metres  # noqa: E402  (a resolved scene's "N d" lengths)
 
 
 def column_series(run, x_max, margin, below_top):
@@ -52,10 +43,10 @@ def column_series(run, x_max, margin, below_top):
     runout = scene["runout"]
     if (runout.get("flow_axis", "x"), runout.get("up_axis", "y")) != ("x", "y"):
         sys.exit("column_packing: expects runout.flow_axis = \"x\" and up_axis = \"y\" (width along z)")
-    li = length(runout["column_length"], d)
-    lo = [length(v, d) for v in scene["domain"]["lo"]]
-    hi = [length(v, d) for v in scene["domain"]["hi"]]
-    x0 = length(runout.get("origin", lo[0]), d)  # the back wall
+    li = length_in_metres(runout["column_length"], scene)
+    lo = [length_in_metres(v, scene) for v in scene["domain"]["lo"]]
+    hi = [length_in_metres(v, scene) for v in scene["domain"]["hi"]]
+    x0 = length_in_metres(runout.get("origin", lo[0]), scene)  # the back wall
     m = margin * d
     series = []
     for path in frames:
