@@ -44,8 +44,10 @@ def front_from_frame(path, ro, domain_lo, domain_hi, threshold):
     k = np.clip(np.floor((x[:, 0] - lo) / b).astype(int), 0, nb - 1)
     vol = np.bincount(k, weights=4.0 / 3.0 * np.pi * r ** 3, minlength=nb)
     thick = vol / (b * width * ro["packing"])
+    half = int(ro.get("median_bins", 1)) // 2  # runs before median_bins existed walked the raw bins
+    filt = np.array([np.median(thick[max(0, c - half):c + half + 1]) for c in range(nb)])
     i = int(np.argmax(thick))
-    while i < nb and thick[i] >= threshold:
+    while i < nb and filt[i] >= threshold:
         i += 1
     return (lo + i * b - ro["origin_m"]) / ro["column_length_m"]
 

@@ -276,6 +276,8 @@ Scene build(SceneReader& reader, const std::string& file) {
     rs.bin = ro.length("bin", d_mean, Range::positive());
     rs.packing = ro.real("packing", 0.6, Range::left_open(0, 0.75));
     rs.threshold = ro.length("threshold", 0.5 * d_mean, Range::positive());
+    rs.median_bins = static_cast<int>(ro.integer("median_bins", 5, Range::closed(1, 101)));
+    if (rs.median_bins % 2 == 0) ro.fail("median_bins", "must be odd (a window centred on each bin)");
     rs.origin = ro.length("origin", sc.lo[static_cast<std::size_t>(rs.flow_axis)]);
     rs.column_length = ro.length("column_length", std::nullopt, Range::positive());
     rs.column_height = ro.length("column_height", std::nullopt, Range::positive());

@@ -115,6 +115,7 @@ struct RunoutSpec {
   double bin = 0;        // [m]
   double packing = 0.6;  // packing fraction of the deposit, to turn volume into thickness
   double threshold = 0;  // [m] thinnest deposit that still counts as the front
+  int median_bins = 5;   // the front walks the thickness median-filtered over this many bins (1: raw)
   double origin = 0;     // [m] where runout is measured from (the back wall)
   double column_length = 0, column_height = 0;  // L_i, H_i [m]
   double stop_when_still = 0;  // [s] stop once front and height have not moved for this long (0: off)

@@ -1038,7 +1038,7 @@ Diagnostics DemSystem<ExecSpace>::diagnostics() {
 
 template <class ExecSpace>
 DepositProfile DemSystem<ExecSpace>::deposit_profile(int flow_axis, int up_axis, double bin, double packing,
-                                                     double threshold) {
+                                                     double threshold, int median_bins) {
   DepositProfile out;
   out.bin = bin;
   out.front = box_.lo[flow_axis];
@@ -1073,9 +1073,23 @@ DepositProfile DemSystem<ExecSpace>::deposit_profile(int flow_axis, int up_axis,
   }
   // The deposit is contiguous: walk downstream from its thickest bin while it stays
   // at least `threshold` thick; grains that rolled away (even into a pile against a
-  // far wall) lie beyond a gap and do not count.
+  // far wall) lie beyond a gap and do not count. The walk reads the median over
+  // `median_bins` bins centred on each (the window cut at the domain's ends).
+  const int half = std::max(0, median_bins / 2);
+  std::vector<double> window;
+  auto filtered = [&](int c) {
+    if (half == 0) return out.thickness[static_cast<std::size_t>(c)];
+    window.clear();
+    for (int q = std::max(0, c - half); q <= std::min(nbins - 1, c + half); ++q)
+      window.push_back(out.thickness[static_cast<std::size_t>(q)]);
+    const auto mid = window.begin() + static_cast<std::ptrdiff_t>(window.size() / 2);
+    std::nth_element(window.begin(), mid, window.end());
+    if (window.size() % 2 == 1) return *mid;
+    const double upper = *mid;  // an even window (cut at an end): the mean of the middle two
+    return 0.5 * (upper + *std::max_element(window.begin(), mid));
+  };
   int k = thickest;
-  while (k < nbins && out.thickness[static_cast<std::size_t>(k)] >= threshold) ++k;
+  while (k < nbins && filtered(k) >= threshold) ++k;
   out.front = lo + k * bin;
   return out;
 }

@@ -100,8 +100,13 @@ class DemSystem {
   /// of each bin over (bin x domain width across) divided by `packing` (the
   /// deposit's packing fraction); the front is the far edge of the contiguous run
   /// of bins at least `threshold` thick that starts at the thickest bin and goes
-  /// downstream (+flow_axis). `up_axis` is the vertical axis.
-  DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold);
+  /// downstream (+flow_axis). `up_axis` is the vertical axis. With `median_bins` > 1 (odd)
+  /// the walk reads the thickness median-filtered over that many bins: a thin edge of
+  /// scattered grains then no longer moves the front by several bins from one sample to the
+  /// next when one bin dips below the threshold, and a sharp edge stays where it is (a median
+  /// filter keeps steps; a moving average would push them outward).
+  DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold,
+                                 int median_bins = 1);
   HostParticles to_host();
   /// Per-grain contact stress moment S_i = sum over grain i's contacts (grains and walls) of
   /// b (x) F, b from the centre to the contact point (the middle of the overlap), F the force

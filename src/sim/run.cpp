@@ -400,7 +400,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     const dem::Diagnostics d = system.diagnostics();
     if (coupled && !probes.empty()) probes.record(system.time(), coupled->sample(probes.points()));
     if (coupled && !scene.particles.fixed) coupled->sample_lubrication();
-    if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold);
+    if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold, ro.median_bins);
     dem::HydroDiagnostics hd;
     if (fluid) hd = system.hydro_diagnostics();
     csv << csv_row(system.time(), system.steps(), d, system.rebuilds(), ro.enabled ? &deposit : nullptr,
@@ -551,17 +551,26 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       }
       // What a run that may end before t_end (so before its ETA) is waiting for.
       {
-        char note[160] = "";
+        char note[256] = "";
         if (prep.enabled) {
           std::snprintf(note, sizeof note, "[%s: KE %.2g J, at rest below %.2g J]",
                         prep_phase == 0 ? "pour and settle" : "trimmed, settling again", last.kinetic(),
                         prep.rest_kinetic_energy);
-        } else if (ts.stop_kinetic_energy > 0) {
-          std::snprintf(note, sizeof note, "[KE %.2g J, stops below %.2g J after t = %.3g s]", last.kinetic(),
-                        ts.stop_kinetic_energy, ts.stop_check_after);
-        } else if (ro.enabled && ro.stop_when_still > 0) {
-          std::snprintf(note, sizeof note, "[front %.4g m, stops when still after t = %.3g s]", deposit.front,
-                        ro.still_after);
+        } else {
+          // Either stop rule may end the run: say where each stands.
+          int used = 0;
+          if (ts.stop_kinetic_energy > 0)
+            used = std::snprintf(note, sizeof note, "[KE %.2g J, stops below %.2g J after t = %.3g s]",
+                                 last.kinetic(), ts.stop_kinetic_energy, ts.stop_check_after);
+          if (ro.enabled && ro.stop_when_still > 0 && used >= 0 && static_cast<std::size_t>(used) < sizeof note) {
+            const bool watching = still_since >= 0 && system.time() >= ro.still_after;
+            if (watching)
+              std::snprintf(note + used, sizeof note - used, "%s[front %.4g m, still for %.3g of %.3g s]",
+                            used > 0 ? " " : "", deposit.front, system.time() - still_since, ro.stop_when_still);
+            else
+              std::snprintf(note + used, sizeof note - used, "%s[front %.4g m, stops when still after t = %.3g s]",
+                            used > 0 ? " " : "", deposit.front, ro.still_after);
+          }
         }
         progress.note(note);
       }
@@ -673,10 +682,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["runout_Lf_over_Li"] = (front - ro.origin) / ro.column_length;
     j["height_Hf_over_Hi"] = deposit.height / ro.column_height;
     j["t_stop_s"] = system.time();
-    j["runout"] = {{"bin_m", ro.bin}, {"packing", ro.packing}, {"threshold_m", ro.threshold},
+    j["runout"] = {{"bin_m", ro.bin}, {"packing", ro.packing}, {"threshold_m", ro.threshold}, {"median_bins", ro.median_bins},
                    {"origin_m", ro.origin}, {"column_length_m", ro.column_length},
                    {"column_height_m", ro.column_height},
-                   {"definition", "front: far edge of the last bin whose deposit is at least threshold thick"}};
+                   {"definition", "front: far edge of the contiguous run of bins, from the thickest downstream, whose median-filtered deposit thickness is at least threshold"}};
   }
   if (prep.enabled) {
     j["preparation"] = preparation_json(system.to_host(), scene, prep_phase, t_trim, trimmed, frames);

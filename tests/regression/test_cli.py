@@ -359,6 +359,10 @@ def _malformed_cases():
         ("spin_limit_with_rolling_spring",
          insert_after(b, "friction = 0.4", 'rolling_model = "spring"\nrolling_spin_limit = 0.25'),
          "contact.rolling_spin_limit", "rolling_spin_limit", ["constant"]),
+        ("even_median_bins",
+         append(b, '[runout]\nflow_axis = "x"\nup_axis = "y"\ncolumn_length = "3 d"\ncolumn_height = "3 d"\n'
+                   'median_bins = 4'),
+         "runout.median_bins", "median_bins", ["odd"]),
         # TOML syntax errors: the message names the line, there is no key.
         ("toml_syntax_error", replace_line(b, "count", "count = = 20"), None, "count", ["TOML"]),
         ("toml_unterminated_string", replace_line(b, "name", 'name = "cli_tiny'), None, "name",

@@ -255,6 +255,37 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
   EXPECT_GE(d.thickness[49], 0.002);  // the far pile is thick, but beyond a gap
 }
 
+TEST(Deposit, MedianFilterBridgesAOneBinGapAndKeepsASharpEdge) {
+  shoal::test::SceneText t;
+  t.domain_hi = "[0.2, 0.05, 0.02]";
+  t.diameter = 0.004;
+  t.youngs_modulus = 1e6;
+  // The block of the test above (bins 0-14, 3 layers), then a one-layer tail in bins 15 and
+  // 17-19: bin 16 is empty, as a thin edge of scattered grains leaves a bin now and then.
+  shoal::dem::HostParticles block, tailed;
+  for (int i = 0; i < 15; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 5; ++k) shoal::test::add_grain(block, 0.002 + 0.004 * i, 0.002 + 0.004 * j, 0.002 + 0.004 * k, 0.002);
+  tailed = block;
+  for (int i : {15, 17, 18, 19})
+    for (int k = 0; k < 5; ++k) shoal::test::add_grain(tailed, 0.002 + 0.004 * i, 0.002, 0.002 + 0.004 * k, 0.002);
+  const double packing = M_PI / 6;
+  {
+    System sys(t.scene(), block);
+    // A sharp edge stays where it is under the median (a 5-bin mean would put it 2 bins out).
+    EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 1).front, 0.060, 1e-12);
+    EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
+  }
+  System sys(t.scene(), tailed);
+  const auto raw = sys.deposit_profile(0, 1, 0.004, packing, 0.002, 1);
+  const auto med = sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5);
+  EXPECT_NEAR(raw.thickness[15], 0.004, 1e-12);  // one layer: above the threshold
+  EXPECT_EQ(raw.thickness[16], 0.0);
+  EXPECT_NEAR(raw.front, 0.064, 1e-12);  // the raw walk stops at the gap
+  EXPECT_NEAR(med.front, 0.080, 1e-12);  // the median walks over it to the tail's end
+  EXPECT_EQ(med.thickness, raw.thickness);  // the profile itself is not filtered
+}
+
 namespace {
 /// One grain (R = 2 mm) on a frictional floor (mu = 0.5), rolling resistance mu_r = 0.3 of
 /// the given model, under gravity tilted by atan(slope) (x periodic: an endless incline).
