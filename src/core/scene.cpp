@@ -283,6 +283,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     rs.column_height = ro.length("column_height", std::nullopt, Range::positive());
     rs.stop_when_still = ro.real("stop_when_still", 0.0, Range::non_negative());
     rs.still_after = ro.real("still_after", 0.0, Range::non_negative());
+    rs.still_front_tolerance = ro.length("still_front_tolerance", 2.0 * rs.bin, Range::positive());
   }
 
   }

@@ -120,6 +120,7 @@ struct RunoutSpec {
   double column_length = 0, column_height = 0;  // L_i, H_i [m]
   double stop_when_still = 0;  // [s] stop once front and height have not moved for this long (0: off)
   double still_after = 0;      // [s] ... but not before this time
+  double still_front_tolerance = 0;  // [m] how far the front may move and still count as still (default 2 bins)
 };
 
 /// [fluid]: the volume-averaged Navier-Stokes solver on a Cartesian grid over the domain

@@ -325,6 +325,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   dem::DemSystem<ExecSpace> system(scene, initial);
   std::size_t seeded_springs = 0;
   if (springs.size() > 0) seeded_springs = system.seed_contact_springs(springs);
+  springs = io::ContactTable{};  // seeded: the host copy is not needed for the rest of the run
   // CFD-DEM: the fluid steps first, the grains follow in DEM substeps with its fields frozen.
   std::unique_ptr<coupling::CoupledSystem<ExecSpace>> coupled;
   if (scene.coupling.enabled) coupled = std::make_unique<coupling::CoupledSystem<ExecSpace>>(scene, system);
@@ -453,7 +454,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   std::string failure;  // why the run stopped early on bad numbers (empty: it did not)
   // Preparation: settle -> trim -> settle again -> stop ("prepared").
   const auto& prep = scene.preparation;
-  // Runout at rest: front within two bins and height within 1% for stop_when_still seconds
+  // Runout at rest: front within still_front_tolerance (default two bins) and height within 1% for stop_when_still seconds
   // (robust to the few grains that roll on without rolling resistance).
   double still_since = -1, still_front = 0, still_height = 0;
   int prep_phase = 0;
@@ -527,7 +528,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
         stopped_by = "kinetic_energy";
       }
       if (ro.enabled && ro.stop_when_still > 0 && system.time() >= ro.still_after) {
-        const bool moved = std::fabs(deposit.front - still_front) > 2.0 * ro.bin ||
+        const bool moved = std::fabs(deposit.front - still_front) > ro.still_front_tolerance ||
                            std::fabs(deposit.height - still_height) > 0.01 * ro.column_height;
         if (still_since < 0 || moved) {
           still_since = system.time();
@@ -683,6 +684,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     j["height_Hf_over_Hi"] = deposit.height / ro.column_height;
     j["t_stop_s"] = system.time();
     j["runout"] = {{"bin_m", ro.bin}, {"packing", ro.packing}, {"threshold_m", ro.threshold}, {"median_bins", ro.median_bins},
+                   {"still_front_tolerance_m", ro.still_front_tolerance},
                    {"origin_m", ro.origin}, {"column_length_m", ro.column_length},
                    {"column_height_m", ro.column_height},
                    {"definition", "front: far edge of the contiguous run of bins, from the thickest downstream, whose median-filtered deposit thickness is at least threshold"}};
