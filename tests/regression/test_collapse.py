@@ -379,8 +379,11 @@ class ColumnCollapse(unittest.TestCase):
         # seed 5 from dense 2.30 / loose 1.90 into 2.10 / 2.20). Measured 2026-12-15, seeds
         # 5-8: dense 2.1, 2.5, 2.7, 2.6 (mean 2.48); loose 2.2, 2.0, 2.3, 2.2 (mean 2.18); on
         # 2026-12-12 (the earlier rounding) dense 2.38, loose 2.08 -- shoal's loose column compacts when the preparation aids are removed and runs out
-        # LESS (also on the 20 d column: 2.15 vs 2.60, docs/validation.md). Kept strict on
-        # purpose: it fails until that is understood, rather than being weakened.
+        # LESS (also on the 20 d column: 2.15 vs 2.60, and at the study's size: 2.61 vs 2.88,
+        # docs/validation.md). With a rolling spring (mu_r 0.1 or 0.3) in both collapses the
+        # loose column keeps more of its height but still runs out less (seeds 5-8, means
+        # 1.68 vs 1.83 and 1.50 vs 1.55, 2026-12-16). Kept strict on purpose: it fails until
+        # a physical protocol reproduces the study's ordering, rather than being weakened.
         dense, loose = self.seed_runouts["dense"], self.seed_runouts["loose"]
         self.assertEqual(len(dense), len(EXTRA_SEEDS) + 1)
         self.assertGreaterEqual(sum(loose) / len(loose), sum(dense) / len(dense))
