@@ -14,8 +14,9 @@
 #   - an unfinished stage with a checkpoint: cases/column_collapse/state/<stage>.tar.xz with
 #     the checkpoint and the run's small files (timeseries, probe and log tables, the resolved
 #     scene, the frame indices), not its particle or field frames;
-#   - a finished stage's bundle is removed (its figures belong in docs/, its numbers in
-#     docs/validation.md).
+#   - a finished stage: cases/column_collapse/state/<stage>.tar.xz with its small files and
+#     its summary.json, no checkpoint and no frames (a new checkout's lane then skips it; its
+#     figures belong in docs/, its numbers in docs/validation.md).
 # tools/full_geometry.sh picks both up where results/<stage>/ holds no run.
 set -euo pipefail
 [ -d cases/column_collapse ] || { echo "full_geometry_state: run from the repository root" >&2; exit 2; }
@@ -56,9 +57,15 @@ case "${1:-}" in
             fi ;;
           non_finite) echo "full_geometry_state: $stage went non-finite: not saved" >&2 ;;
           *)
-            if [ -f "$state/$stage.tar.xz" ]; then
-              rm -f "$state/$stage.tar.xz"
-              echo "full_geometry_state: $stage finished ($how): its bundle removed"
+            # Finished: keep its small files with its summary (no checkpoint, no frames), so that
+            # a new checkout's lane skips the stage ("finished earlier") instead of running it
+            # again, and the wet-vs-dry charts still find the dry runs' timeseries.
+            if [ -f "$dir/summary.json" ]; then
+              files=$(cd "$dir" && ls | grep -v -E '\.(h5|png)$' | grep -v -E '^checkpoint\.bin$')
+              # shellcheck disable=SC2086
+              tar -cJf "$state/$stage.tar.xz.tmp" -C "$dir" $files
+              mv "$state/$stage.tar.xz.tmp" "$state/$stage.tar.xz"
+              echo "full_geometry_state: $stage finished ($how) -> $state/$stage.tar.xz ($(du -h "$state/$stage.tar.xz" | cut -f1), no checkpoint)"
             fi ;;
         esac
       done
