@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""The study's four-case comparison (issue 7): dry/wet x dense/loose, as a Markdown table.
+
+usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure]
+
+Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
+last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
+study's values and Rondon et al. (2011) (FORMULAS.md). With --early-pressure the wet rows also
+give the mean excess pore pressure at the probe `base` over the first 0.1 s after the gate
+opened (summary.json's probes, or probes.csv while the run goes on). A missing run is a row of
+dashes. The front chart of the same runs: tools/plot_fronts.py.
+"""
+import argparse
+import csv
+import json
+import os
+import re
+
+STUDY = {("dry", "dense"): 3.69, ("dry", "loose"): 4.01, ("wet", "dense"): 2.92, ("wet", "loose"): 3.21}
+# Rondon et al. (2011) as quoted by the study (FORMULAS.md): immersed phi 0.60 -> 2.05,
+# phi 0.55 -> 3.08, dry phi 0.60 -> 2.6.
+RONDON = {("dry", "dense"): "2.6 (φ 0.60)", ("dry", "loose"): "—",
+          ("wet", "dense"): "2.05 (φ 0.60)", ("wet", "loose"): "3.08 (φ 0.55)"}
+
+
+def last_row(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return rows[-1] if rows else None
+
+
+def gate_time(run):
+    try:
+        text = open(os.path.join(run, "scene.resolved.toml")).read()
+    except OSError:
+        return 0.0
+    m = re.findall(r"open_time\s*=\s*([0-9.eE+-]+)", text)
+    return min(float(x) for x in m) if m else 0.0
+
+
+def resolved_lengths(run):
+    """(origin, L_i, H_i) in metres from summary.json's runout block or the resolved scene."""
+    text = open(os.path.join(run, "scene.resolved.toml")).read()
+    d = re.search(r"^reference_diameter\s*=\s*([0-9.eE+-]+)", text, re.M)
+    d = float(d.group(1)) if d else None
+
+    def length(key):
+        m = re.search(r"^%s\s*=\s*(.+)$" % key, text, re.M)
+        v = m.group(1).strip().strip("'\"")
+        if v.endswith("d"):
+            return float(v[:-1]) * d
+        return float(v)
+    origin = 0.0
+    if re.search(r"^origin\s*=", text, re.M):
+        origin = length("origin")
+    return origin, length("column_length"), length("column_height")
+
+
+def early_base_pressure(run, summary):
+    if summary and "probes" in summary and "base" in summary["probes"]:
+        return summary["probes"]["base"].get("excess_pressure_early_mean_Pa"), True
+    path = os.path.join(run, "probes.csv")
+    if not os.path.exists(path):
+        return None, False
+    t0 = gate_time(run)
+    vals, complete = [], False
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            t = float(r["time_s"])
+            if t0 <= t <= t0 + 0.1:
+                vals.append(float(r["base_excess_pressure_Pa"]))
+            if t > t0 + 0.1:
+                complete = True
+    return (sum(vals) / len(vals) if vals else None), complete
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", default="results")
+    ap.add_argument("--prefix", default="")
+    ap.add_argument("--early-pressure", action="store_true")
+    a = ap.parse_args()
+    head = "| case | shoal L_f/L_i | shoal H_f/H_i | state | study L_f/L_i | Rondon et al. (2011) |"
+    if a.early_pressure:
+        head += " base excess pressure, first 0.1 s [Pa] |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for env in ("dry", "wet"):
+        for kind in ("dense", "loose"):
+            run = os.path.join(a.results, "%s%s_%s" % (a.prefix, env, kind))
+            summary = None
+            if os.path.exists(os.path.join(run, "summary.json")):
+                summary = json.load(open(os.path.join(run, "summary.json")))
+            lf = hf = state = None
+            if summary and summary.get("stopped_by") not in (None, "interrupted", "non_finite"):
+                lf, hf = summary.get("runout_Lf_over_Li"), summary.get("height_Hf_over_Hi")
+                state = "%s at t = %.3f s" % (summary["stopped_by"], summary.get("t_stop_s", float("nan")))
+            elif os.path.exists(os.path.join(run, "timeseries.csv")):
+                row = last_row(os.path.join(run, "timeseries.csv"))
+                if row:
+                    origin, li, hi = resolved_lengths(run)
+                    lf = (float(row["front_position_m"]) - origin) / li
+                    hf = float(row["deposit_height_m"]) / hi
+                    state = "unfinished, t = %.3f s" % float(row["time_s"])
+            fmt = lambda v: "—" if v is None else "%.2f" % v  # noqa: E731
+            line = "| %s %s | %s | %s | %s | %.2f | %s |" % (env, kind, fmt(lf), fmt(hf), state or "no run",
+                                                           STUDY[(env, kind)], RONDON[(env, kind)])
+            if a.early_pressure:
+                if env == "wet":
+                    p, complete = early_base_pressure(run, summary)
+                    line += " %s |" % ("—" if p is None else "%+.1f%s" % (p, "" if complete else " (window not complete)"))
+                else:
+                    line += " — |"
+            print(line)
+
+
+if __name__ == "__main__":
+    main()
