@@ -39,11 +39,35 @@ if(SHOAL_SANITIZE)
   add_link_options(-fsanitize=${SHOAL_SANITIZE})
 endif()
 
-# Version and commit baked in at configure time; summary.json reports both.
+# Version and commit baked in at configure time (re-run when HEAD moves); summary.json reports both.
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE SHOAL_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT SHOAL_GIT_COMMIT)
   set(SHOAL_GIT_COMMIT "unknown")
+else()
+  # Re-run this configure step when HEAD moves (a commit, a checkout), so that a build made
+  # after a commit reports that commit, not the one the build folder was configured at.
+  execute_process(COMMAND git rev-parse --git-path HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                  OUTPUT_VARIABLE _shoal_head OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  execute_process(COMMAND git symbolic-ref -q HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                  OUTPUT_VARIABLE _shoal_ref OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  set(_shoal_git_files ${_shoal_head})
+  if(_shoal_ref)
+    execute_process(COMMAND git rev-parse --git-path ${_shoal_ref} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                    OUTPUT_VARIABLE _shoal_ref_file OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    list(APPEND _shoal_git_files ${_shoal_ref_file})
+  endif()
+  execute_process(COMMAND git rev-parse --git-path packed-refs WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                  OUTPUT_VARIABLE _shoal_packed OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  list(APPEND _shoal_git_files ${_shoal_packed})
+  foreach(_f IN LISTS _shoal_git_files)
+    if(NOT IS_ABSOLUTE "${_f}")
+      set(_f "${CMAKE_SOURCE_DIR}/${_f}")
+    endif()
+    if(EXISTS "${_f}")
+      set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_f}")
+    endif()
+  endforeach()
 endif()
 configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.hpp @ONLY)
 

@@ -3,9 +3,13 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <locale>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -130,6 +134,38 @@ void write_text_file_atomic(const std::string& path, const std::string& content)
     throw;
   }
   fsync_directory_best_effort(directory_of(path));
+}
+
+std::size_t trim_csv_rows_after(const std::string& path, double t_max) {
+  std::ifstream in(path);
+  if (!in) {
+    if (::access(path.c_str(), F_OK) != 0) return 0;  // nothing logged yet
+    throw std::runtime_error("shoal::io: cannot read '" + path + "'");
+  }
+  std::string line, kept;
+  std::size_t dropped = 0, columns = 0;
+  bool header = true;
+  const auto commas = [](const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), ',')); };
+  while (std::getline(in, line)) {
+    if (header) {
+      kept += line + "\n";
+      columns = commas(line);
+      header = false;
+      continue;
+    }
+    std::istringstream field(line.substr(0, line.find(',')));
+    field.imbue(std::locale::classic());
+    double t = 0;
+    if (commas(line) != columns || !(field >> t) || t > t_max) {
+      ++dropped;  // a later row, or a torn last line of a killed run (short of columns)
+      continue;
+    }
+    kept += line + "\n";
+  }
+  if (in.bad()) throw std::runtime_error("shoal::io: cannot read '" + path + "'");
+  in.close();
+  if (dropped > 0) write_text_file_atomic(path, kept);
+  return dropped;
 }
 
 }  // namespace shoal::io

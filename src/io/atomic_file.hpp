@@ -3,6 +3,7 @@
 // a restart) sees either the complete old file or the complete new one, never a torn write.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace shoal::io {
@@ -29,5 +30,13 @@ void commit_file(const std::string& tmp_path, const std::string& final_path);
 /// failure the temporary file is removed and @p path is untouched.
 /// @throws std::runtime_error("shoal::io: ...") naming @p path.
 void write_text_file_atomic(const std::string& path, const std::string& content);
+
+/// @brief Drops the rows of the CSV table at @p path whose first column (a time) is above
+/// @p t_max, keeping its header line; atomically, and only if something is dropped. A run
+/// restarted from a checkpoint older than its last logged row (a kill without the exit
+/// checkpoint: the frame checkpoint before it is used) would otherwise log that stretch twice.
+/// A missing file is left missing. @returns the number of rows dropped.
+/// @throws std::runtime_error("shoal::io: ...") naming @p path if it cannot be read or written.
+std::size_t trim_csv_rows_after(const std::string& path, double t_max);
 
 }  // namespace shoal::io

@@ -335,6 +335,15 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
       throw std::runtime_error("shoal: the checkpoint " + options.restart + " was not written by this kind of scene");
     system.restore_state(checkpoint);
     if (coupled) coupled->restore_state(checkpoint);
+    // The tables go on from the checkpoint's time: rows logged after it (a run killed without
+    // its exit checkpoint restarts from the last frame's) are dropped, not logged twice.
+    const double t_ckpt = system.time() + 0.5 * scene.time.dt;
+    for (const char* table : {"timeseries.csv", "probes.csv", "cg_probes.csv", "triaxial.csv"}) {
+      const std::size_t dropped = io::trim_csv_rows_after((out / table).string(), t_ckpt);
+      if (dropped > 0 && !options.quiet)
+        std::fprintf(stderr, "[shoal] restart: %zu rows of %s after t = %.6g s dropped (logged after the checkpoint)\n",
+                     dropped, table, system.time());
+    }
   }
   io::XdmfGridSeries fields_xdmf((out / "fields.xmf").string());
   int field_frames = 0;

@@ -778,7 +778,16 @@ class RunEdgeCasesTest(TempDirTest):
             rows_before = len(f.readlines())
         with open(os.path.join(part, "summary.json")) as f:
             steps_before = json.load(f)["steps"]
-        p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "-q", "--threads", "2")
+        # As if the first part had logged on past its checkpoint (a kill without the exit
+        # checkpoint restarts from an older one): the restart must drop those rows, not repeat
+        # that stretch of time.
+        for table in ("timeseries.csv", "probes.csv"):
+            with open(os.path.join(part, table)) as f:
+                last = f.readlines()[-1]
+            with open(os.path.join(part, table), "a") as f:
+                f.write("0.07" + last[last.index(","):])
+                f.write("0.08,1")  # a torn line
+        p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "--threads", "2")
         self.assertEqual(p.returncode, 0, describe(p))
         with open(os.path.join(part, "summary.json")) as f:
             summary = json.load(f)
@@ -791,6 +800,14 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertAlmostEqual(summary["simulated_time_s"], 0.1, places=9)
         with open(os.path.join(part, "timeseries.csv")) as f:
             self.assertGreater(len(f.readlines()), rows_before)
+        for table in ("timeseries.csv", "probes.csv"):
+            times = {}
+            for run_dir in (straight, part):
+                with open(os.path.join(run_dir, table)) as f:
+                    times[run_dir] = [float(line.split(",")[0]) for line in f.readlines()[1:]]
+            self.assertEqual(len(times[part]), len(times[straight]), table)
+            self.assertLess(max(abs(a - b) for a, b in zip(times[part], times[straight])), 1e-12, table)
+            self.assertIn("rows of %s after t = " % table, p.stderr, describe(p))
         self.assertEqual([os.path.basename(f) for f in frame_files(part)],
                          [os.path.basename(f) for f in frame_files(straight)])
         self.assertEqual(xmf_referenced_files(os.path.join(part, "particles.xmf")),

@@ -379,6 +379,19 @@ TEST_F(IoTest, TextFileIsReplacedAtomically) {
   EXPECT_EQ(std::vector<std::string>{"notes.txt"}, directory_listing());
 }
 
+TEST_F(IoTest, CsvRowsAfterARestartTimeAreDropped) {
+  const std::string file = path("timeseries.csv");
+  // Logged to t = 0.03, but the checkpoint the run restarts from is at t = 0.02; the last
+  // line was torn when the run was killed.
+  write_text_file_atomic(file, "time_s,step,ke\n0,0,1\n0.01,10,2\n0.02,20,3\n0.03,30,4\n0.0");
+  EXPECT_EQ(2u, trim_csv_rows_after(file, 0.02 + 5e-4));
+  EXPECT_EQ("time_s,step,ke\n0,0,1\n0.01,10,2\n0.02,20,3\n", read_text(file));
+  EXPECT_EQ(0u, trim_csv_rows_after(file, 1.0));  // nothing later: the file is left as it is
+  EXPECT_EQ("time_s,step,ke\n0,0,1\n0.01,10,2\n0.02,20,3\n", read_text(file));
+  EXPECT_EQ(0u, trim_csv_rows_after(path("never_written.csv"), 0.0));
+  EXPECT_FALSE(fs::exists(path("never_written.csv")));
+}
+
 TEST_F(IoTest, CommitFailureNamesBothPaths) {
   const std::string tmp = path(".missing.tmp");
   const std::string final_path = path("final.h5");
