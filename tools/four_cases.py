@@ -58,7 +58,8 @@ def resolved_lengths(run):
 
 def early_base_pressure(run, summary):
     if summary and "probes" in summary and "base" in summary["probes"]:
-        return summary["probes"]["base"].get("excess_pressure_early_mean_Pa"), True
+        complete = summary.get("t_stop_s", summary.get("simulated_time_s", 0.0)) >= gate_time(run) + 0.1
+        return summary["probes"]["base"].get("excess_pressure_early_mean_Pa"), complete
     path = os.path.join(run, "probes.csv")
     if not os.path.exists(path):
         return None, False

@@ -21,7 +21,8 @@
 # from it instead of preparing again, unless results/prepare_<kind>/ already holds a run or
 # FRESH_PREPARATION=1 is set; where cases/column_collapse/state/<stage>.tar.xz holds an
 # unfinished run (its checkpoint and small files, no particle frames) and results/<stage>/
-# holds none, the stage continues from it.
+# holds none, the stage continues from it; a bundle of a finished run (its small files and
+# summary.json, no checkpoint) is unpacked so that the stage counts as finished.
 #
 # Logs: results/<stage>.log. Cost on the 2-vCPU development VM: one preparation
 # ~2-3 h, one collapse ~2.5-4 h on one core (docs/validation.md, "Full geometry").
@@ -57,7 +58,7 @@ seed_packing() {  # seed_packing KIND: results/prepare_KIND/ from the committed 
   echo "[full_geometry] prepare_$kind: using the committed packing $stored"
 }
 
-restore_state() {  # restore_state STAGE: results/STAGE/ from a committed unfinished run
+restore_state() {  # restore_state STAGE: results/STAGE/ from a committed run (unfinished, or finished)
   local stage=$1 bundle="cases/column_collapse/state/$1.tar.xz"
   [ -f "$bundle" ] || return 0
   { [ -e "results/$stage/checkpoint.bin" ] || [ -e "results/$stage/summary.json" ]; } && return 0

@@ -49,7 +49,7 @@ case "${1:-}" in
           stored_packing) ;;
           "" | interrupted)
             if [ -f "$dir/checkpoint.bin" ]; then
-              files=$(cd "$dir" && ls | grep -v -E '\.h5$' | grep -v -E '^(summary\.json)$')
+              files=$(cd "$dir" && ls | grep -v -E '\.(h5|png)$' | grep -v -E '^(summary\.json)$')
               # shellcheck disable=SC2086
               tar -cJf "$state/$stage.tar.xz.tmp" -C "$dir" $files
               mv "$state/$stage.tar.xz.tmp" "$state/$stage.tar.xz"

@@ -377,7 +377,8 @@ class ColumnCollapse(unittest.TestCase):
         # 5-8: one seed is a coin toss -- the runout of one tiny column moves by +-0.2 L_i
         # with its seed or with round-off (a change in the integrator's rounding alone turned
         # seed 5 from dense 2.30 / loose 1.90 into 2.10 / 2.20). Measured 2026-12-15, seeds
-        # 5-8: dense 2.1, 2.5, 2.7, 2.6 (mean 2.48); loose 2.2, 2.0, 2.3, 2.2 (mean 2.18); on
+        # 5-8: dense 2.1, 2.5, 2.7, 2.6 (mean 2.48); loose 2.2, 2.0, 2.3, 2.2 (mean 2.18); with the
+        # 5-bin median front (2026-12-16) dense 2.3, 2.7, 2.5, 2.3 (2.45), loose 2.2, 2.4, 2.1, 2.2 (2.23); on
         # 2026-12-12 (the earlier rounding) dense 2.38, loose 2.08 -- shoal's loose column compacts when the preparation aids are removed and runs out
         # LESS (also on the 20 d column: 2.15 vs 2.60, and at the study's size: 2.61 vs 2.88,
         # docs/validation.md). With a rolling spring (mu_r 0.1 or 0.3) in both collapses the

@@ -248,6 +248,8 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
   const auto d = sys.deposit_profile(0, 1, 0.004, packing, 0.002);
   EXPECT_NEAR(d.front, 0.060, 1e-12);
   EXPECT_NEAR(d.height, 0.012, 1e-12);
+  // The same with the scenes' default 5-bin median: the lone grain and the far pile stay out.
+  EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
   // Bins inside the block: 5 grains across a 20 mm wide domain, 3 high.
   EXPECT_NEAR(d.thickness[3], 3 * 0.004 * 5 * 0.004 / 0.02, 1e-12);
   EXPECT_LT(d.thickness[37], 0.002);  // the lone grain's bin stays thinner than the threshold
