@@ -16,6 +16,8 @@ import json
 import os
 import re
 
+from plot_fronts import gate_time  # the first gate's open_time (tools/ is on sys.path)
+
 STUDY = {("dry", "dense"): 3.69, ("dry", "loose"): 4.01, ("wet", "dense"): 2.92, ("wet", "loose"): 3.21}
 # Rondon et al. (2011) as quoted by the study (FORMULAS.md): immersed phi 0.60 -> 2.05,
 # phi 0.55 -> 3.08, dry phi 0.60 -> 2.6.
@@ -27,15 +29,6 @@ def last_row(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
     return rows[-1] if rows else None
-
-
-def gate_time(run):
-    try:
-        text = open(os.path.join(run, "scene.resolved.toml")).read()
-    except OSError:
-        return 0.0
-    m = re.findall(r"open_time\s*=\s*([0-9.eE+-]+)", text)
-    return min(float(x) for x in m) if m else 0.0
 
 
 def resolved_lengths(run):
