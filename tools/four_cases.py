@@ -14,9 +14,10 @@ import argparse
 import csv
 import json
 import os
-import re
+import tomllib
 
 from plot_fronts import gate_time  # the first gate's open_time (tools/ is on sys.path)
+from plot_timeseries import length_in_metres  # a resolved scene's "N d" lengths
 
 STUDY = {("dry", "dense"): 3.69, ("dry", "loose"): 4.01, ("wet", "dense"): 2.92, ("wet", "loose"): 3.21}
 # Rondon et al. (2011) as quoted by the study (FORMULAS.md): immersed phi 0.60 -> 2.05,
@@ -32,21 +33,12 @@ def last_row(path):
 
 
 def resolved_lengths(run):
-    """(origin, L_i, H_i) in metres from summary.json's runout block or the resolved scene."""
-    text = open(os.path.join(run, "scene.resolved.toml")).read()
-    d = re.search(r"^reference_diameter\s*=\s*([0-9.eE+-]+)", text, re.M)
-    d = float(d.group(1)) if d else None
-
-    def length(key):
-        m = re.search(r"^%s\s*=\s*(.+)$" % key, text, re.M)
-        v = m.group(1).strip().strip("'\"")
-        if v.endswith("d"):
-            return float(v[:-1]) * d
-        return float(v)
-    origin = 0.0
-    if re.search(r"^origin\s*=", text, re.M):
-        origin = length("origin")
-    return origin, length("column_length"), length("column_height")
+    """(origin, L_i, H_i) in metres from the run's resolved scene."""
+    with open(os.path.join(run, "scene.resolved.toml"), "rb") as f:
+        scene = tomllib.load(f)
+    ro = scene["runout"]
+    origin = length_in_metres(ro.get("origin", scene["domain"]["lo"][0]), scene)
+    return origin, length_in_metres(ro["column_length"], scene), length_in_metres(ro["column_height"], scene)
 
 
 def early_base_pressure(run, summary):
