@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The study's four-case comparison (issue 7): dry/wet x dense/loose, as a Markdown table.
 
-usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure]
+usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure] [--probe-windows]
 
 Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
 last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
@@ -65,6 +65,8 @@ def main():
     ap.add_argument("--results", default="results")
     ap.add_argument("--prefix", default="")
     ap.add_argument("--early-pressure", action="store_true")
+    ap.add_argument("--probe-windows", action="store_true",
+                    help="also the wet runs' excess pressure per probe in 0.1 s windows: mean [min, max]")
     a = ap.parse_args()
     head = "| case | shoal L_f/L_i | shoal H_f/H_i | state | study L_f/L_i | Rondon et al. (2011) |"
     if a.early_pressure:
@@ -98,6 +100,32 @@ def main():
                 else:
                     line += " — |"
             print(line)
+
+    if a.probe_windows:
+        for kind in ("dense", "loose"):
+            probe_windows(os.path.join(a.results, "%swet_%s" % (a.prefix, kind)))
+
+
+def probe_windows(run, width=0.1):
+    """Excess pressure at each probe of RUN/probes.csv in windows of `width` s from 0.05 s on."""
+    path = os.path.join(run, "probes.csv")
+    if not os.path.exists(path):
+        return
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    probes = [c[:-len("_excess_pressure_Pa")] for c in rows[0] if c.endswith("_excess_pressure_Pa")]
+    t_last = float(rows[-1]["time_s"])
+    starts = [0.05] + [0.1 + width * k for k in range(int((t_last - 0.1) / width) + 1)]
+    print("\n%s (to t = %.3f s), excess pressure [Pa], mean [min, max]:" % (run, t_last))
+    print("| probe | " + " | ".join("%.2f-%.2f s" % (t0, t0 + (0.05 if t0 < 0.1 else width)) for t0 in starts) + " |")
+    print("|" + "---|" * (len(starts) + 1))
+    for name in probes:
+        cells = []
+        for t0 in starts:
+            t1 = t0 + (0.05 if t0 < 0.1 else width)
+            v = [float(r[name + "_excess_pressure_Pa"]) for r in rows if t0 <= float(r["time_s"]) < t1]
+            cells.append("%+.1f [%+.1f, %+.1f]" % (sum(v) / len(v), min(v), max(v)) if v else "—")
+        print("| %s | %s |" % (name, " | ".join(cells)))
 
 
 if __name__ == "__main__":
