@@ -15,6 +15,7 @@ Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
 """
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -366,6 +367,41 @@ class ColumnCollapse(unittest.TestCase):
             self.assertLessEqual(c["runout_Lf_over_Li"], LF_BAND[1], kind)
             self.assertGreaterEqual(c["height_Hf_over_Hi"], HF_BAND[0], kind)
             self.assertLessEqual(c["height_Hf_over_Hi"], HF_BAND[1], kind)
+
+    def test_strain_tool(self):
+        # tools/plot_strain.py (the shear and volume maps of docs/validation.md): exact on
+        # affine maps, then on the two collapses.
+        sys.path.insert(0, os.path.join(SOURCE_DIR, "tools"))
+        import plot_strain
+        rng = np.random.default_rng(1)
+        X = rng.uniform(0.0, 1.0, (400, 2))
+        patch = (X[:, 0] > 0.5).astype(int)
+        x = X.copy()
+        g = 0.3
+        x[patch == 0, 0] += g * X[patch == 0, 1]  # simple shear
+        x[patch == 1] *= 1.1  # isotropic stretch
+        gamma, vol = plot_strain.patch_strain(X, x + 0.7, patch, 2)
+        self.assertAlmostEqual(gamma[0], g * math.sqrt(1 + g * g / 4), places=10)  # sqrt(2 E_dev:E_dev)
+        self.assertAlmostEqual(vol[0], 0.0, places=10)
+        self.assertAlmostEqual(gamma[1], 0.0, places=10)
+        self.assertAlmostEqual(vol[1], 1.1 ** 2 - 1, places=10)
+        few = plot_strain.patch_strain(X[:3], x[:3], np.zeros(3, dtype=int), 1)
+        self.assertTrue(np.isnan(few[0][0]))  # too few grains for a fit: no value
+        stats = {}
+        for kind in PROTOCOLS:
+            res = plot_strain.analyse(self.coll[kind]["_dir"], [0.3], "2 d")
+            fr = res["frames"][0]
+            pg, pv = fr["patch_gamma"], fr["patch_vol"]
+            ok = np.isfinite(pg)
+            stats[kind] = (np.mean(pg[ok] < 0.1), np.max(pg[ok]), np.median(pv[ok & (pg <= 1.0)]))
+            print("test_collapse: strain 0.3 s after the gate, %s: patches with gamma < 0.1 %.2f, max gamma %.2f, "
+                  "median det F - 1 (gamma <= 1) %+.3f" % ((kind,) + stats[kind]), file=sys.stderr)
+            self.assertGreater(stats[kind][1], 1.0, kind)  # the column failed: its face sheared apart
+        # The loose column compacts on release far more than the dense one (measured
+        # 2026-12-16, seed 5: median det F - 1 of the coherent patches -0.12 loose, -0.055
+        # dense; their packing fractions 0.38-0.40 and 0.53 before the gate).
+        self.assertLess(stats["loose"][2], -0.05)
+        self.assertLess(stats["loose"][2], stats["dense"][2])
 
     # Known discrepancy with the study, tracked rather than hidden: marked as an expected
     # failure so the suite stays green, and an *unexpected success* (loose >= dense once the
