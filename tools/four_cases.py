@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """The study's four-case comparison (issue 7): dry/wet x dense/loose, as a Markdown table.
 
-usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure] [--probe-windows]
+usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure] [--lubrication]
+                                            [--probe-windows]
 
 Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
 last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
 study's values and Rondon et al. (2011) (FORMULAS.md). With --early-pressure the wet rows also
 give the mean excess pore pressure at the probe `base` over the first 0.1 s after the gate
-opened (summary.json's probes, or probes.csv while the run goes on). A missing run is a row of
+opened (summary.json's probes, or probes.csv while the run goes on); with --lubrication, the
+max and 95th percentile of log10 X of the Carrara et al. criterion (summary.json's
+`lubrication`, over the run so far). A missing run is a row of
 dashes. The front chart of the same runs: tools/plot_fronts.py.
 """
 import argparse
@@ -65,12 +68,15 @@ def main():
     ap.add_argument("--results", default="results")
     ap.add_argument("--prefix", default="")
     ap.add_argument("--early-pressure", action="store_true")
+    ap.add_argument("--lubrication", action="store_true", help="also max / p95 of log10 X (wet runs)")
     ap.add_argument("--probe-windows", action="store_true",
                     help="also the wet runs' excess pressure per probe in 0.1 s windows: mean [min, max]")
     a = ap.parse_args()
     head = "| case | shoal L_f/L_i | shoal H_f/H_i | state | study L_f/L_i | Rondon et al. (2011) |"
     if a.early_pressure:
         head += " base excess pressure, first 0.1 s [Pa] |"
+    if a.lubrication:
+        head += " lubrication log10 X, max / p95 |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for env in ("dry", "wet"):
@@ -99,6 +105,9 @@ def main():
                     line += " %s |" % ("—" if p is None else "%+.1f%s" % (p, "" if complete else " (window not complete)"))
                 else:
                     line += " — |"
+            if a.lubrication:
+                lub = (summary or {}).get("lubrication") if env == "wet" else None
+                line += " %s |" % ("%+.2f / %+.2f" % (lub["max_log10_X"], lub["p95_log10_X"]) if lub else "—")
             print(line)
 
     if a.probe_windows:
