@@ -8,8 +8,9 @@ Writes into RESULTS_DIR:
                        opening marked
   fields_<t>.png       side views (x-y, the middle z slice) at the frames nearest each time:
                        fluid excess pressure and viscous dissipation psi (fields_*.h5), and,
-                       with [coarse_grain], the effective normal stress sigma'_n and the
-                       normalised pore pressure (cg_*.h5)
+                       with [coarse_grain] (or after `shoal analyze RESULTS_DIR`, whose
+                       RESULTS_DIR/analysis/cg_*.h5 are read too), the effective normal
+                       stress sigma'_n and the normalised pore pressure (cg_*.h5)
 With --figures DIR, also copies them to DIR/<scene name>_<file>.
 """
 import argparse
@@ -83,7 +84,7 @@ def main():
         if f:
             panels += [(f, "pressure_excess", "fluid excess pressure [Pa]", "RdBu_r"),
                        (f, "viscous_dissipation", "viscous dissipation psi [W/m3]", "magma")]
-        c = nearest(d, "cg", t)
+        c = nearest(d, "cg", t) or nearest(os.path.join(d, "analysis"), "cg", t)  # or `shoal analyze`'s
         if c:
             panels += [(c, "effective_normal_stress", "sigma'_n [Pa] (RVE)", "viridis"),
                        (c, "normalised_pore_pressure", "p_excess / sigma'_n (RVE)", "RdBu_r")]
@@ -92,7 +93,12 @@ def main():
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 1.9 * len(panels)), squeeze=False)
         for ax, (path, name, title, cmap) in zip(axes[:, 0], panels):
             a, extent, tf = slice_of(path, name)
-            if cmap == "RdBu_r":
+            if name == "normalised_pore_pressure":
+                # p_excess / sigma'_n runs away where the grains carry almost nothing; 1 is
+                # liquefaction, so the scale stops at 2
+                im = ax.imshow(np.clip(a, -2, 2), origin="lower", extent=extent, cmap=cmap, vmin=-2, vmax=2,
+                               aspect="equal")
+            elif cmap == "RdBu_r":
                 m = np.nanmax(np.abs(a)) if np.isfinite(a).any() else 1
                 im = ax.imshow(a, origin="lower", extent=extent, cmap=cmap, vmin=-m, vmax=m, aspect="equal")
             else:
