@@ -2,7 +2,7 @@
 """The study's four-case comparison (issue 7): dry/wet x dense/loose, as a Markdown table.
 
 usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure] [--lubrication]
-                                            [--probe-windows]
+                                            [--probe-windows [--far-field]]
 
 Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
 last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
@@ -10,7 +10,13 @@ study's values and Rondon et al. (2011) (FORMULAS.md). With --early-pressure the
 give the mean excess pore pressure at the probe `base` over the first 0.1 s after the gate
 opened (summary.json's probes, or probes.csv while the run goes on); with --lubrication, the
 max and 95th percentile of log10 X of the Carrara et al. criterion (summary.json's
-`lubrication`, over the run so far). A missing run is a row of
+`lubrication`, over the run so far); --probe-windows prints each wet run's probes in 0.1 s
+windows, and --far-field also relative to the far field: shoal's excess pressure in the
+closed, all-wall box is fixed by its domain mean (zero), so every probe carries the same
+offset -- the pressure at the top of the far end of the tank (the top cell row's last three
+cells, from the fields_*.h5 frames, linear in time between them, not across the gate's opening:
+the first frame after it holds back to the opening) is the reference a free surface far from the slide would
+set. A missing run is a row of
 dashes. The front chart of the same runs: tools/plot_fronts.py.
 """
 import argparse
@@ -71,6 +77,8 @@ def main():
     ap.add_argument("--lubrication", action="store_true", help="also max / p95 of log10 X (wet runs)")
     ap.add_argument("--probe-windows", action="store_true",
                     help="also the wet runs' excess pressure per probe in 0.1 s windows: mean [min, max]")
+    ap.add_argument("--far-field", action="store_true",
+                    help="with --probe-windows: also the probes minus the far-field top pressure")
     a = ap.parse_args()
     head = "| case | shoal L_f/L_i | shoal H_f/H_i | state | study L_f/L_i | Rondon et al. (2011) |"
     if a.early_pressure:
@@ -112,11 +120,49 @@ def main():
 
     if a.probe_windows:
         for kind in ("dense", "loose"):
-            probe_windows(os.path.join(a.results, "%swet_%s" % (a.prefix, kind)))
+            run = os.path.join(a.results, "%swet_%s" % (a.prefix, kind))
+            probe_windows(run)
+            if a.far_field:
+                probe_windows(run, reference=far_field(run))
 
 
-def probe_windows(run, width=0.1):
-    """Excess pressure at each probe of RUN/probes.csv in windows of `width` s from 0.05 s on."""
+def far_field(run):
+    """t -> excess pressure at the top of the far end of the box (see the module's doc)."""
+    import glob
+
+    import h5py
+    import numpy as np
+
+    frames = []
+    for path in sorted(glob.glob(os.path.join(run, "fields_*.h5"))):
+        with h5py.File(path, "r") as h:
+            names = []
+            h.visititems(lambda n, o: names.append(n) if n.endswith("pressure_excess") else None)
+            p = np.asarray(h[names[0]])  # (z, y, x) cells
+            frames.append((float(h.attrs["time"]), float(p[:, -1, -3:].mean())))
+    frames.sort()
+    t_gate = gate_time(run)
+    ts = [t for t, _ in frames]
+    vs = [v for _, v in frames]
+    after = [k for k, t in enumerate(ts) if t > t_gate]
+
+    def ref(t):
+        if not frames:
+            return 0.0
+        if t < t_gate:  # the frames before the gate only
+            before = [k for k, tk in enumerate(ts) if tk <= t_gate] or [0]
+            return float(np.interp(t, [ts[k] for k in before], [vs[k] for k in before]))
+        if after and t <= ts[after[0]]:
+            return vs[after[0]]
+        return float(np.interp(t, ts, vs))
+
+    ref.label = "minus the far-field top pressure (%d frames)" % len(frames)
+    return ref
+
+
+def probe_windows(run, width=0.1, reference=None):
+    """Excess pressure at each probe of RUN/probes.csv in windows of `width` s from 0.05 s on
+    (minus reference(t) when given)."""
     path = os.path.join(run, "probes.csv")
     if not os.path.exists(path):
         return
@@ -125,14 +171,16 @@ def probe_windows(run, width=0.1):
     probes = [c[:-len("_excess_pressure_Pa")] for c in rows[0] if c.endswith("_excess_pressure_Pa")]
     t_last = float(rows[-1]["time_s"])
     starts = [0.05] + [0.1 + width * k for k in range(int((t_last - 0.1) / width) + 1)]
-    print("\n%s (to t = %.3f s), excess pressure [Pa], mean [min, max]:" % (run, t_last))
+    print("\n%s (to t = %.3f s), excess pressure%s [Pa], mean [min, max]:" % (
+        run, t_last, " " + reference.label if reference else ""))
     print("| probe | " + " | ".join("%.2f-%.2f s" % (t0, t0 + (0.05 if t0 < 0.1 else width)) for t0 in starts) + " |")
     print("|" + "---|" * (len(starts) + 1))
     for name in probes:
         cells = []
         for t0 in starts:
             t1 = t0 + (0.05 if t0 < 0.1 else width)
-            v = [float(r[name + "_excess_pressure_Pa"]) for r in rows if t0 <= float(r["time_s"]) < t1]
+            v = [float(r[name + "_excess_pressure_Pa"]) - (reference(float(r["time_s"])) if reference else 0.0)
+                 for r in rows if t0 <= float(r["time_s"]) < t1]
             cells.append("%+.1f [%+.1f, %+.1f]" % (sum(v) / len(v), min(v), max(v)) if v else "—")
         print("| %s | %s |" % (name, " | ".join(cells)))
 
