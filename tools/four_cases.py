@@ -16,7 +16,8 @@ closed, all-wall box is fixed by its domain mean (zero), so every probe carries 
 offset -- the pressure at the top of the far end of the tank (the top cell row's last three
 cells, from the fields_*.h5 frames, linear in time between them, not across the gate's opening:
 the first frame after it holds back to the opening) is the reference a free surface far from the slide would
-set. A missing run is a row of
+set; a scene with a probe named `far` there gives it at every probe sample instead. A
+missing run is a row of
 dashes. The front chart of the same runs: tools/plot_fronts.py.
 """
 import argparse
@@ -127,12 +128,22 @@ def main():
 
 
 def far_field(run):
-    """t -> excess pressure at the top of the far end of the box (see the module's doc)."""
+    """(t, probes.csv row) -> excess pressure at the top of the far end of the box: the scene's
+    probe `far` where it has one, else from the field frames (see the module's doc)."""
     import glob
 
     import h5py
     import numpy as np
 
+    path = os.path.join(run, "probes.csv")
+    if os.path.exists(path):
+        with open(path) as f:
+            if "far_excess_pressure_Pa" in f.readline().split(","):
+                def probe(t, row):
+                    return float(row["far_excess_pressure_Pa"])
+
+                probe.label = "minus the probe `far`"
+                return probe
     frames = []
     for path in sorted(glob.glob(os.path.join(run, "fields_*.h5"))):
         with h5py.File(path, "r") as h:
@@ -146,7 +157,7 @@ def far_field(run):
     vs = [v for _, v in frames]
     after = [k for k, t in enumerate(ts) if t > t_gate]
 
-    def ref(t):
+    def ref(t, row=None):
         if not frames:
             return 0.0
         if t < t_gate:  # the frames before the gate only
@@ -176,10 +187,12 @@ def probe_windows(run, width=0.1, reference=None):
     print("| probe | " + " | ".join("%.2f-%.2f s" % (t0, t0 + (0.05 if t0 < 0.1 else width)) for t0 in starts) + " |")
     print("|" + "---|" * (len(starts) + 1))
     for name in probes:
+        if reference and name == "far" and reference.label.endswith("`far`"):
+            continue
         cells = []
         for t0 in starts:
             t1 = t0 + (0.05 if t0 < 0.1 else width)
-            v = [float(r[name + "_excess_pressure_Pa"]) - (reference(float(r["time_s"])) if reference else 0.0)
+            v = [float(r[name + "_excess_pressure_Pa"]) - (reference(float(r["time_s"]), r) if reference else 0.0)
                  for r in rows if t0 <= float(r["time_s"]) < t1]
             cells.append("%+.1f [%+.1f, %+.1f]" % (sum(v) / len(v), min(v), max(v)) if v else "—")
         print("| %s | %s |" % (name, " | ".join(cells)))
