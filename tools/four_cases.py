@@ -2,7 +2,7 @@
 """The study's four-case comparison (issue 7): dry/wet x dense/loose, as a Markdown table.
 
 usage: /usr/bin/python3 tools/four_cases.py [--results results] [--prefix ""] [--early-pressure] [--lubrication]
-                                            [--probe-windows [--far-field]]
+                                            [--probe-windows [--far-field]] [--liquefaction]
 
 Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
 last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
@@ -16,8 +16,11 @@ closed, all-wall box is fixed by its domain mean (zero), so every probe carries 
 offset -- the pressure at the top of the far end of the tank (the top cell row's last three
 cells, from the fields_*.h5 frames, linear in time between them, not across the gate's opening:
 the first frame after it holds back to the opening) is the reference a free surface far from the slide would
-set; a scene with a probe named `far` there gives it at every probe sample instead. A
-missing run is a row of
+set; a scene with a probe named `far` there gives it at every probe sample instead.
+--liquefaction: per coarse-grained frame of each wet run (RUN/cg_*.h5, or RUN/analysis/ after
+`shoal analyze RUN`), the share of the grain-filled RVEs (packing fraction > 0.3) whose excess
+pore pressure is at least their effective normal stress (p_excess / sigma'_n >= 1: the grains
+there carry no more load than the water). A missing run is a row of
 dashes. The front chart of the same runs: tools/plot_fronts.py.
 """
 import argparse
@@ -78,6 +81,8 @@ def main():
     ap.add_argument("--lubrication", action="store_true", help="also max / p95 of log10 X (wet runs)")
     ap.add_argument("--probe-windows", action="store_true",
                     help="also the wet runs' excess pressure per probe in 0.1 s windows: mean [min, max]")
+    ap.add_argument("--liquefaction", action="store_true",
+                    help="share of the RVEs with p_excess >= sigma'_n per frame (wet runs, cg_*.h5)")
     ap.add_argument("--far-field", action="store_true",
                     help="with --probe-windows: also the probes minus the far-field top pressure")
     a = ap.parse_args()
@@ -125,6 +130,35 @@ def main():
             probe_windows(run)
             if a.far_field:
                 probe_windows(run, reference=far_field(run))
+    if a.liquefaction:
+        for kind in ("dense", "loose"):
+            liquefaction(os.path.join(a.results, "%swet_%s" % (a.prefix, kind)))
+
+
+def liquefaction(run):
+    """Share of grain-filled RVEs with p_excess / sigma'_n >= 1 per coarse-grained frame."""
+    import glob
+
+    import h5py
+    import numpy as np
+
+    paths = sorted(glob.glob(os.path.join(run, "cg_*.h5"))) or sorted(glob.glob(os.path.join(run, "analysis", "cg_*.h5")))
+    if not paths:
+        return
+    t_gate = gate_time(run)
+    cells = []
+    for path in paths:
+        with h5py.File(path, "r") as h:
+            t = float(h.attrs["time"])
+            phi = np.asarray(h["packing_fraction"])
+            ratio = np.asarray(h["normalised_pore_pressure"])
+        filled = (phi > 0.3) & np.isfinite(ratio)
+        if filled.any():
+            cells.append((t - t_gate, 100.0 * np.mean(ratio[filled] >= 1.0)))
+    print("\n%s: share of the RVEs with p_excess >= sigma'_n [%%], by time after the gate [s]:" % run)
+    print("| " + " | ".join("%+.2f" % t for t, _ in cells) + " |")
+    print("|" + "---|" * len(cells))
+    print("| " + " | ".join("%.0f" % v for _, v in cells) + " |")
 
 
 def far_field(run):
