@@ -20,7 +20,9 @@ set; a scene with a probe named `far` there gives it at every probe sample inste
 --liquefaction: per coarse-grained frame of each wet run (RUN/cg_*.h5, or RUN/analysis/ after
 `shoal analyze RUN`), the share of the grain-filled RVEs (packing fraction > 0.3) whose excess
 pore pressure is at least their effective normal stress (p_excess / sigma'_n >= 1: the grains
-there carry no more load than the water). A missing run is a row of
+there carry no more load than the water; the excess pressure as written, with the domain-mean
+gauge of --far-field, a few Pa against the ~100 Pa that liquefy a loose column). A missing run
+is a row of
 dashes. The front chart of the same runs: tools/plot_fronts.py.
 """
 import argparse
@@ -128,7 +130,7 @@ def main():
         for kind in ("dense", "loose"):
             run = os.path.join(a.results, "%swet_%s" % (a.prefix, kind))
             probe_windows(run)
-            if a.far_field:
+            if a.far_field and os.path.exists(os.path.join(run, "probes.csv")):
                 probe_windows(run, reference=far_field(run))
     if a.liquefaction:
         for kind in ("dense", "loose"):
@@ -151,10 +153,13 @@ def liquefaction(run):
         with h5py.File(path, "r") as h:
             t = float(h.attrs["time"])
             phi = np.asarray(h["packing_fraction"])
-            ratio = np.asarray(h["normalised_pore_pressure"])
-        filled = (phi > 0.3) & np.isfinite(ratio)
+            excess = np.asarray(h["excess_pore_pressure"])
+            sigma = np.asarray(h["effective_normal_stress"])
+        # (not normalised_pore_pressure: it is left undefined where sigma'_n = 0, the most
+        # liquefied RVEs)
+        filled = (phi > 0.3) & np.isfinite(excess) & np.isfinite(sigma)
         if filled.any():
-            cells.append((t - t_gate, 100.0 * np.mean(ratio[filled] >= 1.0)))
+            cells.append((t - t_gate, 100.0 * np.mean(excess[filled] >= sigma[filled])))
     print("\n%s: share of the RVEs with p_excess >= sigma'_n [%%], by time after the gate [s]:" % run)
     print("| " + " | ".join("%+.2f" % t for t, _ in cells) + " |")
     print("|" + "---|" * len(cells))

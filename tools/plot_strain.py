@@ -5,7 +5,7 @@ usage: /usr/bin/python3 tools/plot_strain.py RESULTS_DIR [RESULTS_DIR ...] [--af
                                               [--patch "3 d"] [--out FIGURE] [--print]
 
 The reference state is the last particle frame at or before the gate's opening time (the
-column at rest); the grains are grouped into material patches by their reference position
+column at rest; the first frame if none is that early); the grains are grouped into material patches by their reference position
 (squares of side --patch in the flow-vertical plane, through the whole depth of the slab).
 For each frame nearest gate + each --after time, every patch's deformation gradient F (2-D,
 flow and vertical axes) is the least-squares fit x = F X + c over its grains (matched by id),
@@ -72,7 +72,7 @@ def patch_strain(X, x, patch_of, npatch, min_grains=6):
             A[:, a, b] = np.bincount(patch_of, dX[:, a] * dX[:, b], npatch)
             B[:, a, b] = np.bincount(patch_of, dx[:, a] * dX[:, b], npatch)
     det_a = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-    ok &= det_a > 1e-30
+    ok &= det_a > 1e-6 * (0.5 * (A[:, 0, 0] + A[:, 1, 1])) ** 2  # not (nearly) collinear
     det_a = np.where(ok, det_a, 1.0)
     inv = np.empty_like(A)
     inv[:, 0, 0] = A[:, 1, 1] / det_a
@@ -96,7 +96,10 @@ def analyse(run, after, patch_spec):
     ro = scene.get("runout", {})
     flow = AXES[ro.get("flow_axis", "x")]
     up = vertical_axis(scene)
-    patch = length_in_metres(patch_spec, scene)
+    try:
+        patch = float(patch_spec)
+    except ValueError:
+        patch = length_in_metres(patch_spec, scene)
     t_gate = gate_time(run)
     fr = frames(run)
     if not fr:
@@ -152,12 +155,13 @@ def main(argv=None):
                     label = "shear strain γ"
                 else:
                     # A patch sheared past gamma = 1 has come apart (its grains spread along the
-                    # flow) and its det F no longer measures a volume change: drawn grey.
+                    # flow) and its det F no longer measures a volume change: drawn grey, as
+                    # are patches without a fit (fewer than 6 grains, or nearly collinear).
                     coherent = fr["gamma"] <= 1.0
                     ax.scatter(x[~coherent, 0] / L, x[~coherent, 1] / H, c="0.8", s=0.15, rasterized=True)
                     sc = ax.scatter(x[coherent, 0] / L, x[coherent, 1] / H, c=fr["vol"][coherent], s=0.15,
                                     cmap="coolwarm", vmin=-0.25, vmax=0.25, rasterized=True)
-                    label = "det F − 1 (grey: γ > 1)"
+                    label = "det F − 1 (grey: γ > 1 or no fit)"
                 ax.set_aspect(H / L)
                 ax.set_xlim(0, max(4.2, x[:, 0].max() / L))
                 ax.set_ylim(0, 1.05)
