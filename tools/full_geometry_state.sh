@@ -15,7 +15,8 @@
 #     the checkpoint and the run's small files (timeseries, probe and log tables, the resolved
 #     scene), not its particle or field frames nor their .xmf indices (a restart writes those
 #     again from the frames on disk);
-#   - a finished stage: cases/column_collapse/state/<stage>.tar.xz with its small files and
+#   - a finished stage: cases/column_collapse/state/<stage>.tar.xz with its small files (not
+#     `shoal analyze`'s analysis/ folder) and
 #     its summary.json, no checkpoint and no frames (a new checkout's lane then skips it; its
 #     figures belong in docs/, its numbers in docs/validation.md).
 # tools/full_geometry.sh picks both up where results/<stage>/ holds no run.
@@ -50,7 +51,7 @@ case "${1:-}" in
           stored_packing) ;;
           "" | interrupted)
             if [ -f "$dir/checkpoint.bin" ]; then
-              files=$(cd "$dir" && ls | grep -v -E '\.(h5|png|xmf)$' | grep -v -E '^(summary\.json)$')
+              files=$(cd "$dir" && ls | grep -v -x analysis | grep -v -E '\.(h5|png|xmf)$' | grep -v -E '^(summary\.json)$')
               # shellcheck disable=SC2086
               tar -cJf "$state/$stage.tar.xz.tmp" -C "$dir" $files
               mv "$state/$stage.tar.xz.tmp" "$state/$stage.tar.xz"
@@ -62,7 +63,7 @@ case "${1:-}" in
             # a new checkout's lane skips the stage ("finished earlier") instead of running it
             # again, and the wet-vs-dry charts still find the dry runs' timeseries.
             if [ -f "$dir/summary.json" ]; then
-              files=$(cd "$dir" && ls | grep -v -E '\.(h5|png|xmf)$' | grep -v -E '^checkpoint\.bin$')
+              files=$(cd "$dir" && ls | grep -v -x analysis | grep -v -E '\.(h5|png|xmf)$' | grep -v -E '^checkpoint\.bin$')
               # shellcheck disable=SC2086
               tar -cJf "$state/$stage.tar.xz.tmp" -C "$dir" $files
               mv "$state/$stage.tar.xz.tmp" "$state/$stage.tar.xz"
