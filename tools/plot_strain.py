@@ -20,7 +20,6 @@ a loose one show directly. Rows: each run at each time; columns: shear, volume.
 mean and median det F - 1 of the patches with gamma <= 1, to stdout.
 """
 import argparse
-import glob
 import os
 import sys
 
@@ -32,18 +31,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from plot_collapse import frames  # noqa: E402  (time, path) of every particle frame
 from plot_fronts import gate_time  # noqa: E402
 from plot_timeseries import length_in_metres, read_resolved_scene, vertical_axis  # noqa: E402
 
 AXES = {"x": 0, "y": 1, "z": 2}
-
-
-def frames(run):
-    out = []
-    for path in sorted(glob.glob(os.path.join(run, "particles_*.h5"))):
-        with h5py.File(path, "r") as h:
-            out.append((float(h.attrs["time"]), path))
-    return out
 
 
 def read(path):
