@@ -42,9 +42,8 @@ def read(path):
     with h5py.File(path, "r") as h:
         ids = np.asarray(h["id"][:])
         pos = np.asarray(h["position"][:])
-        rad = np.asarray(h["radius"][:])
     order = np.argsort(ids)
-    return ids[order], pos[order], rad[order]
+    return ids[order], pos[order]
 
 
 def patch_strain(X, x, patch_of, npatch, min_grains=6):
@@ -98,7 +97,7 @@ def analyse(run, after, patch_spec):
         raise SystemExit("plot_strain: no particle frames in %s" % run)
     before = [f for f in fr if f[0] <= t_gate + 1e-9]
     ref_t, ref_path = before[-1] if before else fr[0]
-    ids0, pos0, rad = read(ref_path)
+    ids0, pos0 = read(ref_path)
     X = pos0[:, [flow, up]]
     lo = X.min(0)
     cell = np.floor((X - lo) / patch).astype(int)
@@ -108,14 +107,14 @@ def analyse(run, after, patch_spec):
     out = []
     for dt in after:
         t, path = min(fr, key=lambda f: abs(f[0] - (t_gate + dt)))
-        ids, pos, _ = read(path)
+        ids, pos = read(path)
         keep = np.isin(ids0, ids)
         sel = np.searchsorted(ids, ids0[keep])
         x = pos[sel][:, [flow, up]]
         g, v = patch_strain(X[keep], x, patch_of[keep], npatch)
         out.append({"after": t - t_gate, "x": x, "gamma": g[patch_of[keep]], "vol": v[patch_of[keep]],
-                    "patch_gamma": g, "patch_vol": v, "radius": rad[keep]})
-    return {"run": run, "scene": scene, "ref_t": ref_t, "t_gate": t_gate, "patch": patch, "frames": out,
+                    "patch_gamma": g, "patch_vol": v})
+    return {"run": run, "scene": scene, "ref_t": ref_t, "patch": patch, "frames": out,
             "length": length_in_metres(ro.get("column_length", 0.0), scene),
             "height": length_in_metres(ro.get("column_height", 0.0), scene)}
 
