@@ -1,10 +1,10 @@
 // Hertz–Mindlin grain–grain contacts evaluated W at a time (host SIMD).
 //
 // Each pair's law is one dependent chain: |d|, then sqrt(R* delta), then sqrt(m* S_n), then
-// the Coulomb cap's root and division. The host contact row gathers the touching pairs of a
-// grain's row into W lanes without branching on each entry (the gather, not the law, was
-// where the scalar row lost its time: docs/performance.md, 2026-12-16) and evaluates the W
-// of them side by side, in SIMD registers on CPUs. The law is exactly that of
+// the Coulomb cap's root and division. The host contact rows gather the touching pairs of a
+// run of rows into W lanes without branching on each entry (the branch, not the law, was
+// where the scalar row lost its time: docs/performance.md, 2026-12-16) and evaluate the W
+// of them side by side, in SIMD registers on CPUs (W = host_lanes there). The law is exactly that of
 // pair_force + evaluate_contact (contact_law.hpp) for the Hertz–Mindlin model without
 // rolling resistance, written without branches (both sides of each test computed, one
 // selected), term for term in the same order; test ContactLanes.MatchTheScalarLaw.
@@ -13,6 +13,10 @@
 #include "contact_law.hpp"
 
 namespace shoal::contact {
+
+/// Pairs per lane set of the host contact rows: one 512-bit register of doubles (AVX-512), two
+/// of 256 bits (AVX2); measured against 4 and 16 on the 10^5 bed (docs/performance.md).
+inline constexpr int host_lanes = 8;
 
 template <int W>
 struct ContactLanes {

@@ -139,77 +139,135 @@ struct ContactSweep {
            law.model == contact::Model::hertz_mindlin && law.rolling_friction == 0;
   }
 
-  /// row<false> with the touching pairs gathered into lanes of four and evaluated together:
-  /// the same springs, flags, forces and order of sums. The gather has no data-dependent
-  /// branch (every entry is written into the next free lane, which advances only when the
-  /// pair touches): the apart-or-touching test of each entry, a coin toss in a dense
-  /// packing, no longer mispredicts and holds back the loads of the entries after it.
+  /// Rows [begin, end): their reactions to `partner(j, result)`, each row's own sum to
+  /// `commit(i, force, torque)`. With lanes, the lanes run on across the rows.
+  template <class Partner, class Commit>
+  KOKKOS_INLINE_FUNCTION void rows(int begin, int end, Partner& partner, Commit&& commit) const {
+    if (lanes) {
+      rows_lanes(begin, end, partner, commit);
+      return;
+    }
+    for (int i = begin; i < end; ++i) {
+      Vec3 fi{}, ti{};
+      (*this)(i, fi, ti, partner);
+      commit(i, fi, ti);
+    }
+  }
+
+  /// Rows per work item of a contact pass: enough for the lanes to fill across rows (host),
+  /// one otherwise.
+  int rows_per_item() const { return lanes ? 64 : 1; }
+
+  /// row<false> with the touching pairs gathered into lanes and evaluated together: the
+  /// same springs, flags, forces and order of sums. The gather has no data-dependent branch
+  /// (every entry is written into the next free lane, which advances only when the pair
+  /// touches): the apart-or-touching test of each entry, a coin toss in a dense packing, no
+  /// longer mispredicts and holds back the loads of the entries after it.
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void row_lanes(int i, Vec3& fi, Vec3& ti, Partner& partner) const {
+    rows_lanes(i, i + 1, partner, [&](int, const Vec3& f, const Vec3& t) {
+      fi += f;
+      ti += t;
+    });
+  }
+
+  /// The rows [begin, end) in lanes that run on across rows: a lane set is evaluated when
+  /// full, whichever rows its pairs came from (a dense packing has ~2.3 touching pairs per
+  /// half-list row, so lanes filled row by row ran half empty). `commit(i, f, t)` receives
+  /// row i's summed force and torque once its last pair is evaluated, before any pair of a
+  /// later row reaches `partner`: every sum sees the additions in the order of the rows,
+  /// as row by row. Rows without a touching pair are not committed (their sum is zero).
+  template <class Partner, class Commit>
+  KOKKOS_INLINE_FUNCTION void rows_lanes(int begin, int end, Partner& partner, Commit&& commit) const {
 #if !defined(__CUDA_ARCH__) && !defined(__HIP_DEVICE_COMPILE__)
-    constexpr int W = 4;
+    constexpr int W = contact::host_lanes;
     contact::ContactLanes<W> c;
-    int kk[W], jj[W];
+    int kk[W], jj[W], ii[W];
     int m = 0;
-    const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
-    const double ri = p.radius(i), mi = p.mass(i);
+    int open = -1;  // the row whose sum is being gathered
+    Vec3 fo{}, to{};
     auto flush = [&](int count) {
       for (int l = 0; l < W; ++l) {
-        const int j = jj[l < count ? l : 0];  // idle lanes repeat lane 0 (results unused)
+        const int s = l < count ? l : 0;  // idle lanes repeat lane 0 (results unused)
+        const int j = jj[s], i = ii[s];
         if (l >= count) {
           c.dx[l] = c.dx[0]; c.dy[l] = c.dy[0]; c.dz[l] = c.dz[0]; c.dist2[l] = c.dist2[0];
           c.rj[l] = c.rj[0]; c.sx[l] = c.sx[0]; c.sy[l] = c.sy[0]; c.sz[l] = c.sz[0];
+          c.ri[l] = c.ri[0]; c.mi[l] = c.mi[0];
         }
-        const Vec3 vj = load(p.v, j), wj = load(p.w, j);
-        const Vec3 u = ri * wi + c.rj[l] * wj;
-        c.ri[l] = ri; c.mi[l] = mi; c.mj[l] = p.mass(j);
+        const Vec3 vi = load(p.v, i), wi = load(p.w, i), vj = load(p.v, j), wj = load(p.w, j);
+        const Vec3 u = c.ri[l] * wi + c.rj[l] * wj;
+        c.mj[l] = p.mass(j);
         c.vx[l] = vi.x - vj.x; c.vy[l] = vi.y - vj.y; c.vz[l] = vi.z - vj.z;
         c.ux[l] = u.x; c.uy[l] = u.y; c.uz[l] = u.z;
       }
       c.evaluate(law, dt);
       for (int l = 0; l < count; ++l) {
+        if (ii[l] != open) {
+          if (open >= 0) commit(open, fo, to);
+          open = ii[l];
+          fo = Vec3{};
+          to = Vec3{};
+        }
         PairResult r;
         r.force_i = {c.fx[l], c.fy[l], c.fz[l]};
         r.torque_i = {c.tix[l], c.tiy[l], c.tiz[l]};
         r.torque_j = {c.tjx[l], c.tjy[l], c.tjz[l]};
         r.normal = {c.nx[l], c.ny[l], c.nz[l]};
         r.delta = c.delta[l];
-        fi += r.force_i;
-        ti += r.torque_i;
+        fo += r.force_i;
+        to += r.torque_i;
         partner(jj[l], r);
         if (update_history) store(hist, kk[l], Vec3{c.sx[l], c.sy[l], c.sz[l]});
       }
     };
-    const int end = offsets(i + 1);
-    for (int k = offsets(i); k < end; ++k) {
-      const int code = nbr(k);
-      const int j = neighbor_index(code);
-      const Vec3 d = box.separation(xi, load(p.x, j));
-      const double dist2 = norm2(d);
-      const double rj = p.radius(j);
-      const double reach = ri + rj;
-      const bool touching = (dist2 < reach * reach) & (dist2 > 0);
-      const bool was = neighbor_touching(code);
-      // Apart: only the geometry was read and the spring is dropped; touching: the spring
-      // from the list (zero when the pair was apart before). An apart entry's lane is
-      // overwritten by the next entry.
-      if (update_history) nbr(k) = touching ? ~j : j;
-      const float h0 = hist(k, 0), h1 = hist(k, 1), h2 = hist(k, 2);
-      c.dx[m] = d.x; c.dy[m] = d.y; c.dz[m] = d.z; c.dist2[m] = dist2; c.rj[m] = rj;
-      c.sx[m] = was ? double(h0) : 0.0;
-      c.sy[m] = was ? double(h1) : 0.0;
-      c.sz[m] = was ? double(h2) : 0.0;
-      kk[m] = k;
-      jj[m] = j;
-      m += touching;
-      if (m == W) {
-        flush(W);
-        m = 0;
+    for (int i = begin; i < end; ++i) {
+      const Vec3 xi = load(p.x, i);
+      const double ri = p.radius(i), mi = p.mass(i);
+      const int stop = offsets(i + 1);
+      for (int k = offsets(i); k < stop; ++k) {
+        const int code = nbr(k);
+        const int j = neighbor_index(code);
+        // The partner's rows the flush reads and writes, requested now (a pair waits in
+        // its lane for up to W touching pairs): their loads missed the cache in profiles.
+        __builtin_prefetch(&p.v(j, 0));
+        __builtin_prefetch(&p.w(j, 0));
+        __builtin_prefetch(&p.f(j, 0), 1);
+        __builtin_prefetch(&p.t(j, 0), 1);
+        const Vec3 d = box.separation(xi, load(p.x, j));
+        const double dist2 = norm2(d);
+        const double rj = p.radius(j);
+        const double reach = ri + rj;
+        const bool touching = (dist2 < reach * reach) & (dist2 > 0);
+        const bool was = neighbor_touching(code);
+        // Apart: only the geometry was read and the spring is dropped; touching: the spring
+        // from the list (zero when the pair was apart before). An apart entry's lane is
+        // overwritten by the next entry.
+        if (update_history) nbr(k) = touching ? ~j : j;
+        const float h0 = hist(k, 0), h1 = hist(k, 1), h2 = hist(k, 2);
+        c.dx[m] = d.x; c.dy[m] = d.y; c.dz[m] = d.z; c.dist2[m] = dist2; c.rj[m] = rj;
+        c.ri[m] = ri; c.mi[m] = mi;
+        c.sx[m] = was ? double(h0) : 0.0;
+        c.sy[m] = was ? double(h1) : 0.0;
+        c.sz[m] = was ? double(h2) : 0.0;
+        kk[m] = k;
+        jj[m] = j;
+        ii[m] = i;
+        m += touching;
+        if (m == W) {
+          flush(W);
+          m = 0;
+        }
       }
     }
     if (m > 0) flush(m);
+    if (open >= 0) commit(open, fo, to);
 #else
-    row<false>(i, fi, ti, partner);
+    for (int i = begin; i < end; ++i) {
+      Vec3 fi{}, ti{};
+      row<false>(i, fi, ti, partner);
+      commit(i, fi, ti);
+    }
 #endif
   }
 
@@ -656,6 +714,9 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
                                    list_.rolling_history, list_.rolling};
   sweep.lanes = contact_lanes_ && ContactSweep<memory_space>::template lanes_apply<ExecSpace>(grain_law_);
   contact_lanes_used_ = sweep.lanes;
+  // Work items of the unphased passes: runs of rows_per_item() rows.
+  const int per_item = sweep.rows_per_item();
+  const int items = (n + per_item - 1) / per_item;
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in
@@ -680,15 +741,15 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
           Kokkos::RangePolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>(space_, 0, count),
           KOKKOS_LAMBDA(int m) {
             const int s = 2 * m + colour;
-            for (int i = slab_start(s); i < slab_start(s + 1); ++i) {
-              Vec3 fi{}, ti{};
-              sweep(i, fi, ti, [&](int j, const PairResult& r) {
-                p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;
-                p.t(j, 0) += r.torque_j.x; p.t(j, 1) += r.torque_j.y; p.t(j, 2) += r.torque_j.z;
-              });
+            auto reaction = [&](int j, const PairResult& r) {
+              p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;
+              p.t(j, 0) += r.torque_j.x; p.t(j, 1) += r.torque_j.y; p.t(j, 2) += r.torque_j.z;
+            };
+            auto own = [&](int i, const Vec3& fi, const Vec3& ti) {
               p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
               p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
-            }
+            };
+            sweep.rows(slab_start(s), slab_start(s + 1), reaction, own);
           });
     }
   } else if (list_.half) {
@@ -705,27 +766,31 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
     auto f_scatter = scatter_f_;
     auto t_scatter = scatter_t_;
     Kokkos::parallel_for(
-        "shoal::dem::contacts_half", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+        "shoal::dem::contacts_half", Kokkos::RangePolicy<ExecSpace>(space_, 0, items), KOKKOS_LAMBDA(int item) {
           auto fa = f_scatter.access();
           auto ta = t_scatter.access();
-          Vec3 fi{}, ti{};
-          sweep(i, fi, ti, [&](int j, const PairResult& r) {
+          auto reaction = [&](int j, const PairResult& r) {
             fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
             ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
-          });
-          fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
-          ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
+          };
+          sweep.rows(item * per_item, item * per_item + per_item < n ? item * per_item + per_item : n, reaction,
+                     [&](int i, const Vec3& fi, const Vec3& ti) {
+                       fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
+                       ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
+                     });
         });
     Kokkos::Experimental::contribute(p.f, f_scatter);
     Kokkos::Experimental::contribute(p.t, t_scatter);
   } else {
     // Full list: every grain sums its own contacts; no atomics.
     Kokkos::parallel_for(
-        "shoal::dem::contacts_full", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-          Vec3 fi{}, ti{};
-          sweep(i, fi, ti, [](int, const PairResult&) {});
-          p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
-          p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+        "shoal::dem::contacts_full", Kokkos::RangePolicy<ExecSpace>(space_, 0, items), KOKKOS_LAMBDA(int item) {
+          auto nothing = [](int, const PairResult&) {};
+          sweep.rows(item * per_item, item * per_item + per_item < n ? item * per_item + per_item : n, nothing,
+                     [&](int i, const Vec3& fi, const Vec3& ti) {
+                       p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
+                       p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+                     });
         });
   }
 }

@@ -167,9 +167,9 @@ class DemSystem {
   void cull_walls(bool cull) { cull_walls_ = cull; }
   /// Host backends, Hertz-Mindlin without rolling resistance (mu_r = 0, also with the rolling
   /// spring model, e.g. after a specimen's rolling aids came off): evaluate a row's contacts
-  /// four at a time (SIMD lanes, the default); false: one at a time. The same law either way.
+  /// eight at a time (SIMD lanes across rows, the default); false: one at a time. The same law either way.
   void contact_lanes(bool on) { contact_lanes_ = on; }
-  /// Whether the last force evaluation took the four-lane row.
+  /// Whether the last force evaluation took the lanes.
   bool contact_lanes_used() const { return contact_lanes_used_; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }

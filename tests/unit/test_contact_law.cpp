@@ -201,7 +201,7 @@ TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
 // empty, approaching and separating pairs (the normal force clipped at zero), with and without
 // the dashpot's attraction. Round-off only (the two forms may contract into FMAs differently).
 TEST(ContactLanes, MatchTheScalarLaw) {
-  constexpr int W = 4;
+  constexpr int W = shoal::contact::host_lanes;  // the width of the host rows
   std::uint64_t state = 12345;
   auto uniform = [&state](double lo, double hi) {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;

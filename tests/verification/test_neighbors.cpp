@@ -322,7 +322,7 @@ TEST(DemSystem, ContactLanesChangeNothing) {
 TEST(DemSystem, ContactLanesTakeOverWhenRollingAidsComeOff) {
   // The rolling spring model with preparation aids (mu_r = 0.5 until t = 100 dt, then the
   // scene's mu_r = 0, as wet_loose.toml): while the aids hold, the scalar row with rolling
-  // springs; after them the spring carries no torque and the four-lane row applies. Against
+  // springs; after them the spring carries no torque and the lanes apply. Against
   // the scalar row throughout: identical while the aids hold, round-off after (as
   // ContactLanesChangeNothing).
   shoal::test::SceneText t = dense_cloud_scene(0.05);
