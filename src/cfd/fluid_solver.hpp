@@ -128,12 +128,15 @@ class FluidSolver {
   void save_state(io::Checkpoint& c) const;
   void restore_state(const io::Checkpoint& c);
 
- private:
-  void momentum_rhs(int axis, const Field& eps, const Field& out) const;
+  // Steps of step(), public only because CUDA forbids extended device lambdas in private
+  // member functions; not for callers.
   PoissonResult project(double dt_stage, double dt_step, double drag_weight);
   /// drag_weight c: the stage's implicit drag, denominators eps_face + c dt beta / rho (0: none).
   void update_pressure_coefficients(double dt = 0, double drag_weight = 0);
   void fill_ghosts(const Field& f, int component) const;  // component 3: scalar (eps)
+
+ private:
+  void momentum_rhs(int axis, const Field& eps, const Field& out) const;
   void active_range(int axis, std::array<int, 3>& lo, std::array<int, 3>& hi) const;
 
   ExecSpace space_;

@@ -88,7 +88,8 @@ class PoissonSolver {
   const PoissonSettings& settings() const { return settings_; }
   PoissonSettings& settings() { return settings_; }
 
- private:
+  // The solver's steps, public only because CUDA forbids extended device lambdas in private
+  // member functions; not for callers.
   /// V-cycle from level l down; returns dot_with . x of level l when dot_with is set.
   double vcycle(int l, const Field& dot_with = Field(), bool first_sweep_done = false);
   /// Red-black sweeps; with dot_with set, returns dot_with . x after the last pass.
@@ -116,6 +117,7 @@ class PoissonSolver {
   /// whether update_direction_product applies: the V-cycle's last pass is an exact red pass
   bool az_from_residual() const;
 
+ private:
   ExecSpace space_;
   std::array<double, 3> h_;
   std::array<bool, 3> periodic_;

@@ -293,6 +293,16 @@ void CoupledSystem<ExecSpace>::step(std::int64_t steps_left) {
   dem_.step();
 }
 
+namespace {
+/// One grid axis as sample() interpolates along it (a namespace-scope type: CUDA device
+/// lambdas may not capture function-local types).
+struct SampleAxis {
+  double lo, h;
+  int n;
+  bool periodic;
+};
+}  // namespace
+
 template <class ExecSpace>
 std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std::array<double, 3>>& points) const {
   const int np = static_cast<int>(points.size());
@@ -307,11 +317,7 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
     for (int a = 0; a < 3; ++a) hw(i, a) = points[std::size_t(i)][std::size_t(a)];
   Kokkos::deep_copy(space_, where, hw);
   const cfd::Grid& g = fluid_->grid();
-  struct Axis {
-    double lo, h;
-    int n;
-    bool periodic;
-  };
+  using Axis = SampleAxis;
   const Axis ax[3] = {{g.lo[0], g.h[0], g.n[0], g.periodic(0)},
                       {g.lo[1], g.h[1], g.n[1], g.periodic(1)},
                       {g.lo[2], g.h[2], g.n[2], g.periodic(2)}};

@@ -228,6 +228,8 @@ class DemSystem {
   auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
   void remember_build_positions();
+  void mark_near_walls();
+  void update_plate();
 
  private:
   /// Re-rows every per-grain array: row k takes the old row old_of_new(k) (a
@@ -257,7 +259,6 @@ class DemSystem {
   bool cull_walls_ = true;
   bool contact_lanes_ = true;
   bool contact_lanes_used_ = false;
-  void mark_near_walls();
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;
   Hydrodynamics hydro_;
@@ -266,7 +267,6 @@ class DemSystem {
   Kokkos::View<double[3], memory_space> backing_force_{"shoal::dem::plate_backing_force"};
   bool grouped_ = false;
   Plate plate_;
-  void update_plate();
   using vector_scatter = Kokkos::Experimental::ScatterView<
       double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
   vector_scatter scatter_f_, scatter_t_;

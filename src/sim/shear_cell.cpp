@@ -19,6 +19,34 @@ analysis::CgSettings slab_settings(const core::Scene& scene) {
                                          : std::max(1, int(std::lround((scene.hi[g] - scene.lo[g]) / (2 * d))));
   return s;
 }
+
+// The constructor's reductions, outside it: CUDA forbids extended device lambdas in
+// constructors.
+
+/// Lowest and highest grain surface along axis g, and the sum of the diameters.
+template <class ExecSpace, class Particles>
+void layer_extent(const Particles& p, int g, double& lo, double& hi, double& dsum) {
+  const auto x = p.x;
+  const auto r = p.radius;
+  Kokkos::parallel_reduce(
+      "shoal::sim::shear_cell_extent", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
+      KOKKOS_LAMBDA(int i, double& a, double& b, double& c) {
+        if (x(i, g) - r(i) < a) a = x(i, g) - r(i);
+        if (x(i, g) + r(i) > b) b = x(i, g) + r(i);
+        c += 2 * r(i);
+      },
+      Kokkos::Min<double>(lo), Kokkos::Max<double>(hi), dsum);
+}
+
+/// Mass of the plate's grains (group 2).
+template <class ExecSpace, class Particles, class Groups>
+double plate_grain_mass(const Particles& p, const Groups& group) {
+  double mass = 0;
+  Kokkos::parallel_reduce(
+      "shoal::sim::plate_mass", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
+      KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
+  return mass;
+}
 }  // namespace
 
 template <class ExecSpace>
@@ -31,17 +59,8 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
   const int f = spec_.flow_axis, v = 3 - f - g;
   area_ = (scene.hi[std::size_t(f)] - scene.lo[std::size_t(f)]) * (scene.hi[std::size_t(v)] - scene.lo[std::size_t(v)]);
   auto& p = dem.particles();
-  const auto x = p.x;
-  const auto r = p.radius;
   double lo = 1e300, hi = -1e300, dsum = 0;
-  Kokkos::parallel_reduce(
-      "shoal::sim::shear_cell_extent", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
-      KOKKOS_LAMBDA(int i, double& a, double& b, double& c) {
-        if (x(i, g) - r(i) < a) a = x(i, g) - r(i);
-        if (x(i, g) + r(i) > b) b = x(i, g) + r(i);
-        c += 2 * r(i);
-      },
-      Kokkos::Min<double>(lo), Kokkos::Max<double>(hi), dsum);
+  layer_extent<ExecSpace>(p, g, lo, hi, dsum);
   mean_diameter_ = p.n ? dsum / double(p.n) : 0.0;
   if (!restart) {
     wall_grains_ = dem.assign_groups(g, lo + spec_.wall_thickness, hi - spec_.wall_thickness);
@@ -53,12 +72,7 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
   plate.axis = g;
   plate.pressure = spec_.pressure;
   plate.area = area_;
-  const auto group = dem.groups();
-  double mass = 0;
-  Kokkos::parallel_reduce(
-      "shoal::sim::plate_mass", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
-      KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
-  plate.mass = mass * spec_.plate_mass_factor;
+  plate.mass = plate_grain_mass<ExecSpace>(p, dem.groups()) * spec_.plate_mass_factor;
   affine_ = spec_.affine_fluid_viscosity > 0;
   if (affine_) {
     // Zero drag and fluid velocity until the drive starts (set_affine_fluid): the compression

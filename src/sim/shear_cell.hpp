@@ -28,13 +28,15 @@ class ShearCell {
   void save(io::Checkpoint& c) const;
   void restore(const io::Checkpoint& c);
 
- private:
+  // Public only because CUDA forbids extended device lambdas in private member functions.
   /// Gap between the walls: mean plate-grain minus mean fixed-grain coordinate [m]; sets the
   /// lower and upper edges of the sheared core.
   double gap(dem::DemSystem<ExecSpace>& dem, double& bottom_top, double& plate_bottom);
   /// Affine liquid: the fluid velocity at each grain, speed_ (y - bottom)/(top - bottom) along
   /// the flow axis between the walls' grain surfaces (0 below, speed_ above).
   void set_affine_fluid(dem::DemSystem<ExecSpace>& dem, double bottom, double top);
+
+ private:
   bool affine_ = false, affine_set_ = false;
   core::ShearCellSpec spec_;
   double density_ = 0, viscosity_ = 0, mean_diameter_ = 0, area_ = 0;
