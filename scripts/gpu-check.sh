@@ -5,6 +5,7 @@
 # suite and the throughput benchmarks. Everything it prints goes to
 # ${OUT:-/tmp/shoal-gpu}/gpu-check.log as well.
 #   bash scripts/gpu-check.sh [ARCH]        ARCH: a Kokkos_ARCH_* name, default AMPERE80
+# SHOAL_GPU_TARGETS: the CMake targets to build (default all; CI builds `shoal` only).
 set -uo pipefail
 arch=${1:-AMPERE80}
 out=${OUT:-/tmp/shoal-gpu}
@@ -13,6 +14,8 @@ exec > >(tee "$out/gpu-check.log") 2>&1
 top=$(cd "$(dirname "$0")/.." && pwd)
 work=${SHOAL_GPU_WORK:-/tmp/shoal-gpu-work}
 prefix=$work/kokkos-cuda
+# shoal's CUDA build in the tree (git-ignored): the Kokkos build in $work serves every checkout.
+build=$top/build-cuda
 mkdir -p "$work/src"
 nvidia-smi -L 2>/dev/null || echo "(no nvidia-smi: compile-only check)"
 nvcc --version | tail -1
@@ -39,12 +42,13 @@ if [ ! -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] && [ ! -f "$prefix/lib
   cmake --build "$work/b-kokkos" -j "$(nproc)" || exit 11
   cmake --install "$work/b-kokkos" > /dev/null || exit 12
 fi
-cmake -S "$top" -B "$work/build-cuda" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$prefix/bin/nvcc_wrapper" \
+cmake -S "$top" -B "$build" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$prefix/bin/nvcc_wrapper" \
   -DSHOAL_NATIVE=OFF -DSHOAL_ENABLE_PERF=OFF -DCMAKE_BUILD_TYPE=Release || exit 20
-cmake --build "$work/build-cuda" -j "$(nproc)" || exit 21
-"$work/build-cuda/shoal" info
+# shellcheck disable=SC2086
+cmake --build "$build" -j "$(nproc)" --target ${SHOAL_GPU_TARGETS:-all} || exit 21
+"$build/shoal" info
 if nvidia-smi -L > /dev/null 2>&1; then
-  (cd "$work/build-cuda" && ctest --output-on-failure -j 4) || echo "ctest failed"
-  bash "$top/perf/run_benchmarks.sh" "$work/build-cuda" 1e4 1e5 1e6
+  (cd "$build" && ctest --output-on-failure -j 4) || echo "ctest failed"
+  bash "$top/perf/run_benchmarks.sh" "$build" 1e4 1e5 1e6
   cp "$top/perf/results/dem_throughput.csv" "$out/" 2>/dev/null
 fi
