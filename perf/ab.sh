@@ -6,17 +6,19 @@
 # SCENE (default perf/scenes/dense_bed_1e5.toml), ARGS (more `shoal run` arguments, e.g.
 # "--set time.t_end=0.0025 --set output.interval=0") and OMP_NUM_THREADS (default 2) apply.
 set -euo pipefail
-cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: perf/ab.sh ROUNDS SHOAL_A [SHOAL_B ...]" >&2; exit 2; }
 rounds=$1
 shift
+bins=()
+for b in "$@"; do bins+=("$(realpath "$b")"); done  # before the cd: paths relative to the caller
+cd "$(dirname "$0")/.."
 scene=${SCENE:-perf/scenes/dense_bed_1e5.toml}
 py=/usr/bin/python3; [ -x "$py" ] || py=python3
 out=$(mktemp -d /tmp/shoal-ab.XXXXXX)
 trap 'rm -rf "$out"' EXIT
 for _ in $(seq "$rounds"); do
   line=""
-  for b in "$@"; do
+  for b in "${bins[@]}"; do
     OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} "$b" run "$scene" --out "$out/run" -q ${ARGS:-} > /dev/null
     line="$line $("$py" -c "import json,sys; print('%.3f' % (json.load(open(sys.argv[1]))['particle_steps_per_second'] / 1e6))" "$out/run/summary.json")"
   done

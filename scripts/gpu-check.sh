@@ -5,7 +5,8 @@
 # suite and the throughput benchmarks. Everything it prints goes to
 # ${OUT:-/tmp/shoal-gpu}/gpu-check.log as well.
 #   bash scripts/gpu-check.sh [ARCH]        ARCH: a Kokkos_ARCH_* name, default AMPERE80
-# SHOAL_GPU_TARGETS: the CMake targets to build (default all; CI builds `shoal` only).
+# SHOAL_GPU_TARGETS: build only these CMake targets and stop there, a compile check (CI:
+# `shoal`); unset: everything, then the tests and benchmarks where a GPU is found.
 set -uo pipefail
 arch=${1:-AMPERE80}
 out=${OUT:-/tmp/shoal-gpu}
@@ -47,8 +48,12 @@ cmake -S "$top" -B "$build" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$prefi
 # shellcheck disable=SC2086
 cmake --build "$build" -j "$(nproc)" --target ${SHOAL_GPU_TARGETS:-all} || exit 21
 "$build/shoal" info
-if nvidia-smi -L > /dev/null 2>&1; then
-  (cd "$build" && ctest --output-on-failure -j 4) || echo "ctest failed"
-  bash "$top/perf/run_benchmarks.sh" "$build" 1e4 1e5 1e6
+if [ -n "${SHOAL_GPU_TARGETS:-}" ]; then
+  echo "[gpu-check] built ${SHOAL_GPU_TARGETS} only (SHOAL_GPU_TARGETS): no tests, no benchmarks"
+elif nvidia-smi -L > /dev/null 2>&1; then
+  rc=0
+  (cd "$build" && ctest --output-on-failure -j 4) || { echo "ctest failed"; rc=30; }
+  bash "$top/perf/run_benchmarks.sh" "$build" 1e4 1e5 1e6 || rc=31
   cp "$top/perf/results/dem_throughput.csv" "$out/" 2>/dev/null
+  exit $rc
 fi

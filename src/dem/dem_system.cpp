@@ -115,9 +115,11 @@ struct ContactSweep {
   bool update_history;  // false: evaluate forces, leave flags and springs as they are
   Kokkos::View<float* [3], MemorySpace> roll{};  // rolling springs (rolling = true)
   bool rolling = false;
-  // Host, Hertz-Mindlin without rolling resistance: a row's touching pairs evaluated four at
-  // a time (contact::ContactLanes, SIMD); the same law as the scalar row.
+  // Host, Hertz-Mindlin without rolling resistance: touching pairs evaluated
+  // contact::host_lanes at a time (contact::ContactLanes, SIMD); the same law as the scalar row.
   bool lanes = false;
+  // Whether the partner receives reactions (half list): its force rows are prefetched then.
+  bool reactions = true;
 
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
@@ -128,14 +130,15 @@ struct ContactSweep {
     else row<false>(i, fi, ti, partner);
   }
 
-  /// Whether row_lanes applies to `law` on `ExecSpace`: Hertz-Mindlin without rolling
+  /// Whether the lanes apply to `law` on `ExecSpace`: host execution (not merely host-accessible
+  /// memory, as with CUDA UVM) and Hertz-Mindlin without rolling
   /// resistance. With the rolling spring model and mu_r = 0 (a specimen's rolling aids came
   /// off) the spring carries no torque, so the lanes apply too; they leave the rolling springs
   /// of the list as they are (the scalar row would zero them), unused while mu_r = 0 (aids
   /// come off once, so mu_r does not rise again in a run).
   template <class ExecSpace>
   static bool lanes_apply(const contact::PairLaw& law) {
-    return Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename ExecSpace::memory_space>::accessible &&
+    return Kokkos::SpaceAccessibility<ExecSpace, Kokkos::HostSpace>::accessible &&
            law.model == contact::Model::hertz_mindlin && law.rolling_friction == 0;
   }
 
@@ -175,8 +178,9 @@ struct ContactSweep {
   /// full, whichever rows its pairs came from (a dense packing has ~2.3 touching pairs per
   /// half-list row, so lanes filled row by row ran half empty). `commit(i, f, t)` receives
   /// row i's summed force and torque once its last pair is evaluated, before any pair of a
-  /// later row reaches `partner`: every sum sees the additions in the order of the rows,
-  /// as row by row. Rows without a touching pair are not committed (their sum is zero).
+  /// later row reaches `partner`: within one work item every sum sees the additions in the
+  /// order of the rows, as row by row. Rows without a touching pair are not committed (their
+  /// sum is zero; only a force of exactly -0.0 would have become +0.0).
   template <class Partner, class Commit>
   KOKKOS_INLINE_FUNCTION void rows_lanes(int begin, int end, Partner& partner, Commit&& commit) const {
 #if !defined(__CUDA_ARCH__) && !defined(__HIP_DEVICE_COMPILE__)
@@ -232,8 +236,10 @@ struct ContactSweep {
         // its lane for up to W touching pairs): their loads missed the cache in profiles.
         __builtin_prefetch(&p.v(j, 0));
         __builtin_prefetch(&p.w(j, 0));
-        __builtin_prefetch(&p.f(j, 0), 1);
-        __builtin_prefetch(&p.t(j, 0), 1);
+        if (reactions) {
+          __builtin_prefetch(&p.f(j, 0), 1);
+          __builtin_prefetch(&p.t(j, 0), 1);
+        }
         const Vec3 d = box.separation(xi, load(p.x, j));
         const double dist2 = norm2(d);
         const double rj = p.radius(j);
@@ -714,6 +720,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
                                    list_.rolling_history, list_.rolling};
   sweep.lanes = contact_lanes_ && ContactSweep<memory_space>::template lanes_apply<ExecSpace>(grain_law_);
   contact_lanes_used_ = sweep.lanes;
+  sweep.reactions = list_.half;
   // Work items of the unphased passes: runs of rows_per_item() rows.
   const int per_item = sweep.rows_per_item();
   const int items = (n + per_item - 1) / per_item;

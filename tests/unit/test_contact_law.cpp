@@ -196,7 +196,7 @@ TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
   EXPECT_EQ(shoal::norm(theta), 0.0);
 }
 
-// contact::ContactLanes (the sweep's four-at-a-time Hertz-Mindlin form, branch-free) against
+// contact::ContactLanes (the sweep's host_lanes-at-a-time Hertz-Mindlin form, branch-free) against
 // evaluate_contact pair by pair: random overlapping pairs, springs that stick, slide or are
 // empty, approaching and separating pairs (the normal force clipped at zero), with and without
 // the dashpot's attraction. Round-off only (the two forms may contract into FMAs differently).

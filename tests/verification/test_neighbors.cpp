@@ -285,12 +285,13 @@ TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
 }
 
 TEST(DemSystem, ContactLanesChangeNothing) {
-  // The host contact row's four-at-a-time evaluation (contact::ContactLanes, the default for
-  // Hertz-Mindlin without rolling resistance) against the scalar row: a dense frictional
-  // cloud falling onto the floor through rebuilds and reorders. The same law and order of
-  // sums; the two forms may contract into FMAs differently, so round-off is allowed, grown
-  // by 400 steps of a chaotic packing, and nothing more (measured with g++ 12: half the values
-  // differ in their last bits, max |dx| 5e-15 m, max |dv| 2e-12 m/s).
+  // The host contact rows' evaluation in lanes (contact::ContactLanes, host_lanes pairs at a
+  // time across rows, the default for Hertz-Mindlin without rolling resistance) against the
+  // scalar row: a dense frictional cloud falling onto the floor through rebuilds and reorders.
+  // The same law and order of sums; the two forms may contract into FMAs differently, so
+  // round-off is allowed, grown by 400 steps of a chaotic packing, and nothing more (measured
+  // with g++ 12, lanes of four and of eight alike: half the values differ in their last bits,
+  // max |dx| 5e-15 m, max |dv| 2e-12 m/s).
   const shoal::test::SceneText t = dense_cloud_scene(0.05);
   const auto h = random_grains(1500, 0.05, 0.002, 5);
   System lanes(t.scene(), h), scalar(t.scene(), h);
