@@ -317,11 +317,10 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
     for (int a = 0; a < 3; ++a) hw(i, a) = points[std::size_t(i)][std::size_t(a)];
   Kokkos::deep_copy(space_, where, hw);
   const cfd::Grid& g = fluid_->grid();
-  using Axis = SampleAxis;
-  const Axis ax[3] = {{g.lo[0], g.h[0], g.n[0], g.periodic(0)},
+  const SampleAxis ax[3] = {{g.lo[0], g.h[0], g.n[0], g.periodic(0)},
                       {g.lo[1], g.h[1], g.n[1], g.periodic(1)},
                       {g.lo[2], g.h[2], g.n[2], g.periodic(2)}};
-  const Axis a0 = ax[0], a1 = ax[1], a2 = ax[2];
+  const SampleAxis a0 = ax[0], a1 = ax[1], a2 = ax[2];
   const auto pr = fluid_->dynamic_pressure(), eps = fluid_->volume_fraction();
   const auto u = fluid_->velocity(0), v = fluid_->velocity(1), w = fluid_->velocity(2);
   const auto beta = coupler_->drag_per_volume(), bv0 = coupler_->drag_velocity(0), bv1 = coupler_->drag_velocity(1),
@@ -332,7 +331,7 @@ std::vector<ProbeSample> CoupledSystem<ExecSpace>::sample(const std::vector<std:
         int lo[3], hi[3];
         double t[3];
         for (int d = 0; d < 3; ++d) {
-          const Axis a = d == 0 ? a0 : (d == 1 ? a1 : a2);
+          const SampleAxis a = d == 0 ? a0 : (d == 1 ? a1 : a2);
           const double s = (where(p, d) - a.lo) / a.h - 0.5;
           int i0 = static_cast<int>(floor(s));
           double f = s - i0;

@@ -104,6 +104,16 @@ KOKKOS_FORCEINLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
 /// The contacts of grain i over its list row: sums the force and torque on i,
 /// hands each contact to `partner(j, result)` (the half list adds the reaction
 /// to j there), and keeps the touch flags and springs of the row.
+/// A contact row's own sum added to its grain's force and torque (slab phases, full list).
+template <class Particles>
+struct AddToGrain {
+  Particles p;
+  KOKKOS_INLINE_FUNCTION void operator()(int i, const Vec3& fi, const Vec3& ti) const {
+    p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
+    p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+  }
+};
+
 template <class MemorySpace>
 struct ContactSweep {
   ParticleSet<MemorySpace> p;
@@ -121,12 +131,12 @@ struct ContactSweep {
   // Whether the partner receives reactions (half list): its force rows are prefetched then.
   bool reactions = true;
 
+  /// One row with the scalar law (`lanes` does not apply here: see rows()).
   template <class Partner>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Vec3& fi, Vec3& ti, Partner&& partner) const {
     // The rolling springs' test hoisted out of the row: without them the contact law's spring
     // branch folds away (measured 8% of the step when tested per contact).
-    if (lanes) row_lanes(i, fi, ti, partner);
-    else if (rolling) row<true>(i, fi, ti, partner);
+    if (rolling) row<true>(i, fi, ti, partner);
     else row<false>(i, fi, ti, partner);
   }
 
@@ -161,20 +171,19 @@ struct ContactSweep {
   /// one otherwise.
   int rows_per_item() const { return lanes ? 64 : 1; }
 
-  /// row<false> with the touching pairs gathered into lanes and evaluated together: the
-  /// same springs, flags, forces and order of sums. The gather has no data-dependent branch
-  /// (every entry is written into the next free lane, which advances only when the pair
-  /// touches): the apart-or-touching test of each entry, a coin toss in a dense packing, no
-  /// longer mispredicts and holds back the loads of the entries after it.
-  template <class Partner>
-  KOKKOS_INLINE_FUNCTION void row_lanes(int i, Vec3& fi, Vec3& ti, Partner& partner) const {
-    rows_lanes(i, i + 1, partner, [&](int, const Vec3& f, const Vec3& t) {
-      fi += f;
-      ti += t;
-    });
+  /// rows() for work item `item` of rows_per_item() rows among n.
+  template <class Partner, class Commit>
+  KOKKOS_INLINE_FUNCTION void rows_of_item(int item, int per_item, int n, Partner& partner, Commit&& commit) const {
+    const int begin = item * per_item;
+    rows(begin, begin + per_item < n ? begin + per_item : n, partner, commit);
   }
 
-  /// The rows [begin, end) in lanes that run on across rows: a lane set is evaluated when
+  /// row<false> for the rows [begin, end) with the touching pairs gathered into lanes and
+  /// evaluated together: the same springs, flags, forces and order of sums. The gather has no
+  /// data-dependent branch (every entry is written into the next free lane, which advances
+  /// only when the pair touches): the apart-or-touching test of each entry, a coin toss in a
+  /// dense packing, no longer mispredicts and holds back the loads of the entries after it.
+  /// The lanes run on across rows: a lane set is evaluated when
   /// full, whichever rows its pairs came from (a dense packing has ~2.3 touching pairs per
   /// half-list row, so lanes filled row by row ran half empty). `commit(i, f, t)` receives
   /// row i's summed force and torque once its last pair is evaluated, before any pair of a
@@ -724,6 +733,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
   // Work items of the unphased passes: runs of rows_per_item() rows.
   const int per_item = sweep.rows_per_item();
   const int items = (n + per_item - 1) / per_item;
+  const AddToGrain<decltype(p)> own{p};
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in
@@ -752,10 +762,6 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
               p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;
               p.t(j, 0) += r.torque_j.x; p.t(j, 1) += r.torque_j.y; p.t(j, 2) += r.torque_j.z;
             };
-            auto own = [&](int i, const Vec3& fi, const Vec3& ti) {
-              p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
-              p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
-            };
             sweep.rows(slab_start(s), slab_start(s + 1), reaction, own);
           });
     }
@@ -780,11 +786,10 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
             fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
             ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
           };
-          sweep.rows(item * per_item, item * per_item + per_item < n ? item * per_item + per_item : n, reaction,
-                     [&](int i, const Vec3& fi, const Vec3& ti) {
-                       fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
-                       ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
-                     });
+          sweep.rows_of_item(item, per_item, n, reaction, [&](int i, const Vec3& fi, const Vec3& ti) {
+            fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
+            ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
+          });
         });
     Kokkos::Experimental::contribute(p.f, f_scatter);
     Kokkos::Experimental::contribute(p.t, t_scatter);
@@ -793,11 +798,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
     Kokkos::parallel_for(
         "shoal::dem::contacts_full", Kokkos::RangePolicy<ExecSpace>(space_, 0, items), KOKKOS_LAMBDA(int item) {
           auto nothing = [](int, const PairResult&) {};
-          sweep.rows(item * per_item, item * per_item + per_item < n ? item * per_item + per_item : n, nothing,
-                     [&](int i, const Vec3& fi, const Vec3& ti) {
-                       p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
-                       p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
-                     });
+          sweep.rows_of_item(item, per_item, n, nothing, own);
         });
   }
 }
