@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
       if (const char* e = std::getenv("SHOAL_MG_COARSE_SWEEPS")) solver.settings().coarse_sweeps = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_SMOOTH")) solver.settings().pre_smooth = solver.settings().post_smooth = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_COARSE_SMOOTH")) solver.settings().coarse_smooth = std::atoi(e);
+      if (const char* e = std::getenv("SHOAL_MG_SMALL_GROWTH")) solver.settings().small_level_growth = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_CARRIED")) solver.settings().carried_product = std::atoi(e) != 0;
       if (const char* e = std::getenv("SHOAL_MG_FUSED")) solver.settings().fused_transfers = std::atoi(e) != 0;
       Solver::Field x("x", n, n, n), rhs("rhs", n, n, n), rhs0("rhs0", n, n, n);

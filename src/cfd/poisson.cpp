@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "cfd/blas1.hpp"
 #include "cfd/cell_loop.hpp"
@@ -42,6 +43,7 @@ struct Stencil {
   /// Gauss-Seidel (SOR) update of one cell. first: x is all zero (only b counts);
   /// second: x is zero on this colour (the old value is 0). A cell with no
   /// coupling (diagonal 0) is left alone (set to 0 from a zero guess).
+  template <bool KInterior = false>
   KOKKOS_FORCEINLINE_FUNCTION void gauss_seidel(const Field& x, const Field& b, int i, int j, int k, double omega,
                                                 bool first, bool second) const {
     const double d = diag(i, j, k);
@@ -53,8 +55,21 @@ struct Stencil {
       x(i, j, k) = omega * b(i, j, k) / d;
     } else {
       const double old = second ? 0.0 : x(i, j, k);
-      x(i, j, k) = old + omega * ((b(i, j, k) + neighbours(x, i, j, k)) / d - old);
+      x(i, j, k) = old + omega * ((b(i, j, k) + neighbours<KInterior>(x, i, j, k)) / d - old);
     }
+  }
+
+  /// f(k, interior) for k = k0, k0 + 2, ... < n2, where interior (a std::integral_constant)
+  /// says 0 < k < n2 - 1: the row's two end cells apart, its interior without k tests.
+  template <class F>
+  KOKKOS_FORCEINLINE_FUNCTION void strided_row(int k0, const F& f) const {
+    int k = k0;
+    if (k == 0 && n2 > 0) {
+      f(0, std::false_type{});
+      k = 2;
+    }
+    for (; k < n2 - 1; k += 2) f(k, std::true_type{});
+    if (k == n2 - 1) f(k, std::false_type{});
   }
 };
 
@@ -410,6 +425,28 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
       if (dot_with.data() && s == sweeps - 1 && pass == 1) {
         // The last pass also returns dot_with . x over every cell: a cell pair
         // (2 kk, 2 kk + 1) holds one cell of each colour, the other one already final.
+        if constexpr (runs_on_host<ExecSpace>()) {
+          // One (i, j) row per work item: the row's pass, then its dot as a contiguous
+          // (vectorised) loop over the row just written, still in cache.
+          const int n1 = L.n[1];
+          dot = 0;
+          Kokkos::parallel_reduce(
+              "shoal::cfd::poisson::gauss_seidel_dot_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
+              [=](const int row, double& acc) {
+                const int i = row / n1, j = row - (row / n1) * n1;
+                st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+                  st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, false, false);
+                });
+                double line = 0;
+#ifdef _OPENMP
+#pragma omp simd reduction(+ : line)
+#endif
+                for (int k = 0; k < n2; ++k) line += dot_with(i, j, k) * x(i, j, k);
+                acc += line;
+              },
+              dot);
+          continue;
+        }
         dot = reduce_cells(
             "shoal::cfd::poisson::gauss_seidel_dot", space_, L.n[0], L.n[1], half2,
             KOKKOS_LAMBDA(const int i, const int j, const int kk, double& acc) {
@@ -425,6 +462,20 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
       // the second only neighbours of the first colour: x need not be cleared first.
       const bool first = zero_guess && s == 0 && pass == 0;
       const bool second = zero_guess && s == 0 && pass == 1;
+      if constexpr (runs_on_host<ExecSpace>()) {
+        // One (i, j) row per work item, the colour's cells as a strided loop (the same
+        // row loop as the dot pass above: perf/poisson's unit sweep is this pass).
+        const int n1 = L.n[1];
+        for_rows(
+            "shoal::cfd::poisson::gauss_seidel_rows", space_, L.n[0] * n1, long(L.n[0]) * n1 * half2,
+            [=](const int row) {
+              const int i = row / n1, j = row - (row / n1) * n1;
+              st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+                st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, first, second);
+              });
+            });
+        continue;
+      }
       for_cells(
           "shoal::cfd::poisson::gauss_seidel", space_, L.n[0], L.n[1], half2,
           KOKKOS_LAMBDA(const int i, const int j, const int kk) {
@@ -655,8 +706,14 @@ double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with, bool first
   }
   // Sweeps per side: the finest level's own, the coarser ones' (cheap: an eighth of the
   // cells per level) as many as coarse_smooth asks when the finest level smooths at all.
-  const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? settings_.coarse_smooth : 0);
-  const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? settings_.coarse_smooth : 0);
+  // Variable V-cycle: a level of fewer than small_level_cells cells smooths small_level_growth
+  // times as often as the next finer one (their sweeps cost little: see PoissonSettings).
+  int csl = settings_.coarse_smooth;
+  for (int m = 1; m <= l; ++m)
+    if (long(levels_[m].n[0]) * levels_[m].n[1] * levels_[m].n[2] < settings_.small_level_cells)
+      csl *= settings_.small_level_growth;
+  const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? csl : 0);
+  const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? csl : 0);
   if (pre > 0) {
     if (first_sweep_done) smooth(l, L.x, L.b, pre - 1, true, false);
     else smooth(l, L.x, L.b, pre, true, true);

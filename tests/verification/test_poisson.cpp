@@ -247,6 +247,26 @@ TEST(Poisson, MultigridIterationsDoNotGrowWithTheGrid) {
   EXPECT_LE(last, first + 2) << "iteration count grows with the grid";
 }
 
+TEST(Poisson, VariableVCycleReducesTheResidualFasterThanThePlainV) {
+  // Levels of fewer than small_level_cells cells smoothing twice as often per level
+  // (PoissonSettings::small_level_growth) make the coarse correction closer to exact:
+  // after the same number of iterations the residual must be clearly smaller.
+  Problem pb = variable_walls(32);
+  pb.coefficient = [](double x, double y, double z) {
+    return 0.7 + 0.3 * std::sin(2 * kPi * x) * std::cos(3 * kPi * y) * std::sin(kPi * z + 0.3);
+  };
+  shoal::cfd::PoissonSettings plain, grown;
+  plain.tolerance = grown.tolerance = 1e-15;
+  plain.max_iterations = grown.max_iterations = 7;
+  plain.small_level_growth = 1;
+  const Outcome a = run(pb, plain), b = run(pb, grown);
+  std::printf("  32^3 after 7 iterations: plain V %.3e, variable V %.3e\n", a.solve.relative_residual,
+              b.solve.relative_residual);
+  EXPECT_EQ(a.solve.iterations, 7);
+  EXPECT_EQ(b.solve.iterations, 7);
+  EXPECT_LT(b.solve.relative_residual, 0.9 * a.solve.relative_residual);
+}
+
 TEST(Poisson, JacobiCgNeedsFarMoreIterationsThanMultigrid) {
   shoal::cfd::PoissonSettings jacobi;
   jacobi.multigrid = false;
