@@ -289,6 +289,27 @@ double PoissonSolver<ExecSpace>::update_residual_and_sweep(double alpha, const F
   double rr = 0;
   for (int color = 0; color < 2; ++color) {
     const bool first = color == 0;
+    if (runs_on_host<ExecSpace>() && settings_.fused_transfers) {
+      // One (i, j) row per work item, the colour as a strided loop (as in smooth()).
+      const int n1 = L.n[1];
+      double part = 0;
+      Kokkos::parallel_reduce(
+          "shoal::cfd::poisson::update_residual_sweep_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
+          [=](const int row, double& acc) {
+            const int i = row / n1, j = row - (row / n1) * n1;
+            double line = 0;
+            st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+              const double v = r(i, j, k) - alpha * q(i, j, k);
+              r(i, j, k) = v;
+              line += v * v;
+              st.template gauss_seidel<decltype(interior)::value>(z, r, i, j, k, omega, first, !first);
+            });
+            acc += line;
+          },
+          part);
+      rr += part;
+      continue;
+    }
     rr += reduce_cells(
         "shoal::cfd::poisson::update_residual_sweep", space_, L.n[0], L.n[1], half2,
         KOKKOS_LAMBDA(const int i, const int j, const int kk, double& acc) {
