@@ -727,11 +727,12 @@ double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with, bool first
   }
   // Sweeps per side: the finest level's own, the coarser ones' (cheap: an eighth of the
   // cells per level) as many as coarse_smooth asks when the finest level smooths at all.
-  // Variable V-cycle: a level of fewer than small_level_cells cells smooths small_level_growth
-  // times as often as the next finer one (their sweeps cost little: see PoissonSettings).
+  // Variable V-cycle: a small level (see PoissonSettings::small_level_growth) smooths
+  // small_level_growth times as often as the next finer one.
+  const auto cells_of = [&](int m) { return long(levels_[m].n[0]) * levels_[m].n[1] * levels_[m].n[2]; };
   int csl = settings_.coarse_smooth;
   for (int m = 1; m <= l; ++m)
-    if (long(levels_[m].n[0]) * levels_[m].n[1] * levels_[m].n[2] < settings_.small_level_cells)
+    if (cells_of(m) < settings_.small_level_cells && cells_of(m) * settings_.small_level_ratio <= cells_of(0))
       csl *= settings_.small_level_growth;
   const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? csl : 0);
   const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? csl : 0);

@@ -27,12 +27,15 @@ struct PoissonSettings {
   int max_iterations = 200;
   int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side on the finest level
   int coarse_smooth = 2;                // ... and on every coarser level (an eighth of the cells each)
-  // ... times small_level_growth per level of fewer than small_level_cells cells (a variable
-  // V-cycle): such levels cost little (a 32^3 grid's 8^3 level is 1/64 of its cells, and on
-  // host backends it runs on one thread without launches), and the nearly exact coarse
-  // correction saves an iteration (perf/poisson: 10 -> 9 at 32^3 and 64^3 to 1e-8).
+  // ... times small_level_growth per small level (a variable V-cycle), small meaning fewer
+  // than small_level_cells cells and at most 1/small_level_ratio of the finest level's:
+  // such levels cost little (a 32^3 grid's 8^3 level; on host backends it runs on one
+  // thread without launches), and the nearly exact coarse correction saves an iteration
+  // (perf/poisson: 10 -> 9 at 32^3 and 64^3 to 1e-8). On a grid of a few thousand cells
+  // the levels just below the finest are not small (growing them there cost 15-20%).
   int small_level_growth = 2;
   long small_level_cells = 2048;
+  long small_level_ratio = 64;
   int coarse_sweeps = 8;
   double relaxation = 1.0;  // SOR factor of the red-black sweeps (symmetric either way)
   bool multigrid = true;  // false: Jacobi-preconditioned CG (for comparison)
