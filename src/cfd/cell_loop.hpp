@@ -57,6 +57,24 @@ void for_rows(const char* name, const ExecSpace& space, int rows, long cells, co
   Kokkos::parallel_for(name, Kokkos::RangePolicy<ExecSpace>(space, 0, rows), f);
 }
 
+/// Host backends: sum over the (i, j) rows of an n0 x n1 x n2 block of f(i, j, line),
+/// the row adding into `line` (kernels that walk their rows' k themselves).
+template <class ExecSpace, class F>
+double reduce_rows(const char* name, const ExecSpace& space, int n0, int n1, const F& f) {
+  static_assert(runs_on_host<ExecSpace>(), "reduce_rows is for host backends");
+  double sum = 0;
+  Kokkos::parallel_reduce(
+      name, Kokkos::RangePolicy<ExecSpace>(space, 0, n0 * n1),
+      [=](const int row, double& acc) {
+        const int i = row / n1, j = row - (row / n1) * n1;
+        double line = 0;
+        f(i, j, line);
+        acc += line;
+      },
+      sum);
+  return sum;
+}
+
 /// Sum over every cell of f(i, j, k, acc).
 template <class ExecSpace, class F>
 double reduce_cells(const char* name, const ExecSpace& space, int n0, int n1, int n2, const F& f) {

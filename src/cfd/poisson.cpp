@@ -221,12 +221,9 @@ double PoissonSolver<ExecSpace>::apply_dot(const Field& x, const Field& y) const
   if constexpr (runs_on_host<ExecSpace>()) {
     // One (i, j) row per work item; the row's interior without k-boundary tests, as a
     // SIMD loop (the reduction's order differs from the device path's: round-off).
-    const int n1 = L.n[1], n2 = L.n[2];
-    double sum = 0;
-    Kokkos::parallel_reduce(
-        "shoal::cfd::poisson::apply_dot_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
-        [=](const int row, double& acc) {
-          const int i = row / n1, j = row - (row / n1) * n1;
+    const int n2 = L.n[2];
+    return reduce_rows(
+        "shoal::cfd::poisson::apply_dot_rows", space_, L.n[0], L.n[1], [=](const int i, const int j, double& row) {
           double line = 0;
           auto edge = [&](int k) {
             const double v = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
@@ -243,10 +240,8 @@ double PoissonSolver<ExecSpace>::apply_dot(const Field& x, const Field& y) const
             line += v * x(i, j, k);
           }
           if (n2 > 1) edge(n2 - 1);
-          acc += line;
-        },
-        sum);
-    return sum;
+          row += line;
+        });
   }
   return reduce_cells(
       "shoal::cfd::poisson::apply_dot", space_, L.n[0], L.n[1], L.n[2],
@@ -289,26 +284,21 @@ double PoissonSolver<ExecSpace>::update_residual_and_sweep(double alpha, const F
   double rr = 0;
   for (int color = 0; color < 2; ++color) {
     const bool first = color == 0;
-    if (runs_on_host<ExecSpace>() && settings_.fused_transfers) {
-      // One (i, j) row per work item, the colour as a strided loop (as in smooth()).
-      const int n1 = L.n[1];
-      double part = 0;
-      Kokkos::parallel_reduce(
-          "shoal::cfd::poisson::update_residual_sweep_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
-          [=](const int row, double& acc) {
-            const int i = row / n1, j = row - (row / n1) * n1;
-            double line = 0;
-            st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
-              const double v = r(i, j, k) - alpha * q(i, j, k);
-              r(i, j, k) = v;
-              line += v * v;
-              st.template gauss_seidel<decltype(interior)::value>(z, r, i, j, k, omega, first, !first);
+    if constexpr (runs_on_host<ExecSpace>()) {
+      if (settings_.fused_transfers) {
+        // One (i, j) row per work item, the colour as a strided loop (as in smooth()).
+        rr += reduce_rows(
+            "shoal::cfd::poisson::update_residual_sweep_rows", space_, L.n[0], L.n[1],
+            [=](const int i, const int j, double& line) {
+              st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+                const double v = r(i, j, k) - alpha * q(i, j, k);
+                r(i, j, k) = v;
+                line += v * v;
+                st.template gauss_seidel<decltype(interior)::value>(z, r, i, j, k, omega, first, !first);
+              });
             });
-            acc += line;
-          },
-          part);
-      rr += part;
-      continue;
+        continue;
+      }
     }
     rr += reduce_cells(
         "shoal::cfd::poisson::update_residual_sweep", space_, L.n[0], L.n[1], half2,
@@ -358,13 +348,9 @@ double PoissonSolver<ExecSpace>::update_direction_product(double alpha, double b
   // per-cell generic path (what a GPU runs) with fused_transfers = false, for the tests.
   if constexpr (runs_on_host<ExecSpace>()) {
     if (settings_.fused_transfers) {
-      const int n1 = L.n[1];
-      double sum = 0;
-      Kokkos::parallel_reduce(
-          "shoal::cfd::poisson::update_direction_product_rows",
-          Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
-          [=](const int row, double& acc) {
-            const int i = row / n1, j = row - (row / n1) * n1;
+      return reduce_rows(
+          "shoal::cfd::poisson::update_direction_product_rows", space_, L.n[0], L.n[1],
+          [=](const int i, const int j, double& row) {
             if (first) {
               for (int k = 0; k < n2; ++k) p(i, j, k) = z(i, j, k);
             } else {
@@ -391,10 +377,8 @@ double PoissonSolver<ExecSpace>::update_direction_product(double alpha, double b
               q(i, j, k) = v;
               line += v * p(i, j, k);
             }
-            acc += line;
-          },
-          sum);
-      return sum;
+            row += line;
+          });
     }
   }
   return reduce_cells(
@@ -449,12 +433,9 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
         if constexpr (runs_on_host<ExecSpace>()) {
           // One (i, j) row per work item: the row's pass, then its dot as a contiguous
           // (vectorised) loop over the row just written, still in cache.
-          const int n1 = L.n[1];
-          dot = 0;
-          Kokkos::parallel_reduce(
-              "shoal::cfd::poisson::gauss_seidel_dot_rows", Kokkos::RangePolicy<ExecSpace>(space_, 0, L.n[0] * n1),
-              [=](const int row, double& acc) {
-                const int i = row / n1, j = row - (row / n1) * n1;
+          dot = reduce_rows(
+              "shoal::cfd::poisson::gauss_seidel_dot_rows", space_, L.n[0], L.n[1],
+              [=](const int i, const int j, double& row) {
                 st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
                   st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, false, false);
                 });
@@ -463,9 +444,8 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
 #pragma omp simd reduction(+ : line)
 #endif
                 for (int k = 0; k < n2; ++k) line += dot_with(i, j, k) * x(i, j, k);
-                acc += line;
-              },
-              dot);
+                row += line;
+              });
           continue;
         }
         dot = reduce_cells(
