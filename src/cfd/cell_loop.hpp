@@ -57,12 +57,24 @@ void for_rows(const char* name, const ExecSpace& space, int rows, long cells, co
   Kokkos::parallel_for(name, Kokkos::RangePolicy<ExecSpace>(space, 0, rows), f);
 }
 
-/// Host backends: sum over the (i, j) rows of an n0 x n1 x n2 block of f(i, j, line),
-/// the row adding into `line` (kernels that walk their rows' k themselves).
+/// Host backends: sum over the (i, j) rows of an n0 x n1 block of f(i, j, line), the row
+/// adding into `line` (kernels that walk their rows' k themselves); `cells`: the cells the
+/// pass touches (under inline_cells it runs on the calling thread, as for_rows does).
 template <class ExecSpace, class F>
-double reduce_rows(const char* name, const ExecSpace& space, int n0, int n1, const F& f) {
+double reduce_rows(const char* name, const ExecSpace& space, int n0, int n1, long cells, const F& f) {
   static_assert(runs_on_host<ExecSpace>(), "reduce_rows is for host backends");
   double sum = 0;
+  if (n0 <= 0 || n1 <= 0) return sum;
+  if (cells < inline_cells) {
+    space.fence();
+    for (int i = 0; i < n0; ++i)
+      for (int j = 0; j < n1; ++j) {
+        double line = 0;
+        f(i, j, line);
+        sum += line;
+      }
+    return sum;
+  }
   Kokkos::parallel_reduce(
       name, Kokkos::RangePolicy<ExecSpace>(space, 0, n0 * n1),
       [=](const int row, double& acc) {

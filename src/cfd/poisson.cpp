@@ -1,5 +1,6 @@
 #include "cfd/poisson.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -61,8 +62,9 @@ struct Stencil {
 
   /// f(k, interior) for k = k0, k0 + 2, ... < n2, where interior (a std::integral_constant)
   /// says 0 < k < n2 - 1: the row's two end cells apart, its interior without k tests.
+  /// (host backends only: f is a host lambda)
   template <class F>
-  KOKKOS_FORCEINLINE_FUNCTION void strided_row(int k0, const F& f) const {
+  inline void strided_row(int k0, const F& f) const {
     int k = k0;
     if (k == 0 && n2 > 0) {
       f(0, std::false_type{});
@@ -223,7 +225,7 @@ double PoissonSolver<ExecSpace>::apply_dot(const Field& x, const Field& y) const
     // SIMD loop (the reduction's order differs from the device path's: round-off).
     const int n2 = L.n[2];
     return reduce_rows(
-        "shoal::cfd::poisson::apply_dot_rows", space_, L.n[0], L.n[1], [=](const int i, const int j, double& row) {
+        "shoal::cfd::poisson::apply_dot_rows", space_, L.n[0], L.n[1], long(L.n[0]) * L.n[1] * n2, [=](const int i, const int j, double& row) {
           double line = 0;
           auto edge = [&](int k) {
             const double v = st.diag(i, j, k) * x(i, j, k) - st.neighbours(x, i, j, k);
@@ -288,7 +290,7 @@ double PoissonSolver<ExecSpace>::update_residual_and_sweep(double alpha, const F
       if (settings_.fused_transfers) {
         // One (i, j) row per work item, the colour as a strided loop (as in smooth()).
         rr += reduce_rows(
-            "shoal::cfd::poisson::update_residual_sweep_rows", space_, L.n[0], L.n[1],
+            "shoal::cfd::poisson::update_residual_sweep_rows", space_, L.n[0], L.n[1], long(L.n[0]) * L.n[1] * half2,
             [=](const int i, const int j, double& line) {
               st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
                 const double v = r(i, j, k) - alpha * q(i, j, k);
@@ -349,7 +351,7 @@ double PoissonSolver<ExecSpace>::update_direction_product(double alpha, double b
   if constexpr (runs_on_host<ExecSpace>()) {
     if (settings_.fused_transfers) {
       return reduce_rows(
-          "shoal::cfd::poisson::update_direction_product_rows", space_, L.n[0], L.n[1],
+          "shoal::cfd::poisson::update_direction_product_rows", space_, L.n[0], L.n[1], long(L.n[0]) * L.n[1] * n2,
           [=](const int i, const int j, double& row) {
             if (first) {
               for (int k = 0; k < n2; ++k) p(i, j, k) = z(i, j, k);
@@ -428,26 +430,28 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
     for (int pass = 0; pass < 2; ++pass) {
       const int color = (red_first ? pass : 1 - pass);
       if (dot_with.data() && s == sweeps - 1 && pass == 1) {
-        // The last pass also returns dot_with . x over every cell: a cell pair
-        // (2 kk, 2 kk + 1) holds one cell of each colour, the other one already final.
+        // The last pass also returns dot_with . x over every cell.
         if constexpr (runs_on_host<ExecSpace>()) {
           // One (i, j) row per work item: the row's pass, then its dot as a contiguous
           // (vectorised) loop over the row just written, still in cache.
-          dot = reduce_rows(
-              "shoal::cfd::poisson::gauss_seidel_dot_rows", space_, L.n[0], L.n[1],
-              [=](const int i, const int j, double& row) {
-                st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
-                  st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, false, false);
-                });
-                double line = 0;
+          if (settings_.fused_transfers) {
+            dot = reduce_rows(
+                "shoal::cfd::poisson::gauss_seidel_dot_rows", space_, L.n[0], L.n[1], long(L.n[0]) * L.n[1] * half2,
+                [=](const int i, const int j, double& row) {
+                  st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+                    st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, false, false);
+                  });
+                  double line = 0;
 #ifdef _OPENMP
 #pragma omp simd reduction(+ : line)
 #endif
-                for (int k = 0; k < n2; ++k) line += dot_with(i, j, k) * x(i, j, k);
-                row += line;
-              });
-          continue;
+                  for (int k = 0; k < n2; ++k) line += dot_with(i, j, k) * x(i, j, k);
+                  row += line;
+                });
+            continue;
+          }
         }
+        // A cell pair (2 kk, 2 kk + 1) holds one cell of each colour, the other one already final.
         dot = reduce_cells(
             "shoal::cfd::poisson::gauss_seidel_dot", space_, L.n[0], L.n[1], half2,
             KOKKOS_LAMBDA(const int i, const int j, const int kk, double& acc) {
@@ -464,18 +468,20 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
       const bool first = zero_guess && s == 0 && pass == 0;
       const bool second = zero_guess && s == 0 && pass == 1;
       if constexpr (runs_on_host<ExecSpace>()) {
-        // One (i, j) row per work item, the colour's cells as a strided loop (the same
-        // row loop as the dot pass above: perf/poisson's unit sweep is this pass).
-        const int n1 = L.n[1];
-        for_rows(
-            "shoal::cfd::poisson::gauss_seidel_rows", space_, L.n[0] * n1, long(L.n[0]) * n1 * half2,
-            [=](const int row) {
-              const int i = row / n1, j = row - (row / n1) * n1;
-              st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
-                st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, first, second);
+        if (settings_.fused_transfers) {
+          // One (i, j) row per work item, the colour's cells as a strided loop (the same
+          // row loop as the dot pass above: perf/poisson's unit sweep is this pass).
+          const int n1 = L.n[1];
+          for_rows(
+              "shoal::cfd::poisson::gauss_seidel_rows", space_, L.n[0] * n1, long(L.n[0]) * n1 * half2,
+              [=](const int row) {
+                const int i = row / n1, j = row - (row / n1) * n1;
+                st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
+                  st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, first, second);
+                });
               });
-            });
-        continue;
+          continue;
+        }
       }
       for_cells(
           "shoal::cfd::poisson::gauss_seidel", space_, L.n[0], L.n[1], half2,
@@ -710,10 +716,13 @@ double PoissonSolver<ExecSpace>::vcycle(int l, const Field& dot_with, bool first
   // Variable V-cycle: a small level (see PoissonSettings::small_level_growth) smooths
   // small_level_growth times as often as the next finer one.
   const auto cells_of = [&](int m) { return long(levels_[m].n[0]) * levels_[m].n[1] * levels_[m].n[2]; };
+  // Capped like the coarsest level's sweeps: a few per cell across the level.
+  const int growth = std::max(1, settings_.small_level_growth);
+  const int cap = std::max(settings_.coarse_smooth, 4 * std::max(L.n[0], std::max(L.n[1], L.n[2])));
   int csl = settings_.coarse_smooth;
   for (int m = 1; m <= l; ++m)
     if (cells_of(m) < settings_.small_level_cells && cells_of(m) * settings_.small_level_ratio <= cells_of(0))
-      csl *= settings_.small_level_growth;
+      csl = std::min(cap, csl * growth);
   const int pre = l == 0 ? settings_.pre_smooth : (settings_.pre_smooth > 0 ? csl : 0);
   const int post = l == 0 ? settings_.post_smooth : (settings_.post_smooth > 0 ? csl : 0);
   if (pre > 0) {

@@ -39,8 +39,9 @@ struct PoissonSettings {
   int coarse_sweeps = 8;
   double relaxation = 1.0;  // SOR factor of the red-black sweeps (symmetric either way)
   bool multigrid = true;  // false: Jacobi-preconditioned CG (for comparison)
-  // Host backends: residual and restriction along k fused in one pass over (i, j) rows.
-  // false: the device path (residual, then restriction) everywhere; same operator.
+  // Host backends: residual and restriction along k fused in one pass over (i, j) rows, and
+  // the red-black passes and row reductions as (i, j) row loops.
+  // false: the device path (per-cell kernels) everywhere; same operator.
   bool fused_transfers = true;
   // q = A p carried along with the direction update from the V-cycle's exact last red
   // pass (stencil on the black cells only); false: a full matrix-vector product per iteration.

@@ -248,8 +248,9 @@ TEST(Poisson, MultigridIterationsDoNotGrowWithTheGrid) {
 }
 
 TEST(Poisson, VariableVCycleReducesTheResidualFasterThanThePlainV) {
-  // Levels of fewer than small_level_cells cells smoothing twice as often per level
-  // (PoissonSettings::small_level_growth) make the coarse correction closer to exact:
+  // Levels of fewer than small_level_cells cells and at most 1/small_level_ratio of the
+  // finest level's smoothing twice as often per level (PoissonSettings::small_level_growth;
+  // at 32^3 the 8^3 and 4^3 levels) make the coarse correction closer to exact:
   // after the same number of iterations the residual must be clearly smaller.
   Problem pb = variable_walls(32);
   pb.coefficient = [](double x, double y, double z) {
