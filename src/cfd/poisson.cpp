@@ -73,6 +73,14 @@ struct Stencil {
     for (; k < n2 - 1; k += 2) f(k, std::true_type{});
     if (k == n2 - 1) f(k, std::false_type{});
   }
+
+  /// gauss_seidel on the cells of one colour in row (i, j), as strided_row (host backends).
+  inline void gauss_seidel_row(const Field& x, const Field& b, int i, int j, int color, double omega, bool first,
+                               bool second) const {
+    strided_row((i + j + color) & 1, [&](int k, auto interior) {
+      gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, first, second);
+    });
+  }
 };
 
 template <class Level, class Field>
@@ -438,9 +446,7 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
             dot = reduce_rows(
                 "shoal::cfd::poisson::gauss_seidel_dot_rows", space_, L.n[0], L.n[1], long(L.n[0]) * L.n[1] * half2,
                 [=](const int i, const int j, double& row) {
-                  st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
-                    st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, false, false);
-                  });
+                  st.gauss_seidel_row(x, b, i, j, color, omega, false, false);
                   double line = 0;
 #ifdef _OPENMP
 #pragma omp simd reduction(+ : line)
@@ -476,9 +482,7 @@ double PoissonSolver<ExecSpace>::smooth(int l, const Field& x, const Field& b, i
               "shoal::cfd::poisson::gauss_seidel_rows", space_, L.n[0] * n1, long(L.n[0]) * n1 * half2,
               [=](const int row) {
                 const int i = row / n1, j = row - (row / n1) * n1;
-                st.strided_row((i + j + color) & 1, [&](int k, auto interior) {
-                  st.template gauss_seidel<decltype(interior)::value>(x, b, i, j, k, omega, first, second);
-                });
+                st.gauss_seidel_row(x, b, i, j, color, omega, first, second);
               });
           continue;
         }

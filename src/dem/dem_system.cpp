@@ -101,19 +101,26 @@ KOKKOS_FORCEINLINE_FUNCTION void store(const View& v, int i, const Vec3& x) {
   v(i, 2) = static_cast<float>(x.z);
 }
 
-/// The contacts of grain i over its list row: sums the force and torque on i,
-/// hands each contact to `partner(j, result)` (the half list adds the reaction
-/// to j there), and keeps the touch flags and springs of the row.
-/// A contact row's own sum added to its grain's force and torque (slab phases, full list).
-template <class Particles>
+/// Where a contact pass adds its sums: force and torque rows f, t (the grains' views, or
+/// references to a ScatterView's accesses, which do not copy). operator(): a row's own sum to its grain; react: a half-list
+/// pair's reaction to the partner j.
+template <class Forces, class Torques>
 struct AddToGrain {
-  Particles p;
+  Forces f;
+  Torques t;
   KOKKOS_INLINE_FUNCTION void operator()(int i, const Vec3& fi, const Vec3& ti) const {
-    p.f(i, 0) += fi.x; p.f(i, 1) += fi.y; p.f(i, 2) += fi.z;
-    p.t(i, 0) += ti.x; p.t(i, 1) += ti.y; p.t(i, 2) += ti.z;
+    f(i, 0) += fi.x; f(i, 1) += fi.y; f(i, 2) += fi.z;
+    t(i, 0) += ti.x; t(i, 1) += ti.y; t(i, 2) += ti.z;
+  }
+  KOKKOS_INLINE_FUNCTION void react(int j, const PairResult& r) const {
+    f(j, 0) -= r.force_i.x; f(j, 1) -= r.force_i.y; f(j, 2) -= r.force_i.z;
+    t(j, 0) += r.torque_j.x; t(j, 1) += r.torque_j.y; t(j, 2) += r.torque_j.z;
   }
 };
 
+/// The contacts of grain i over its list row: sums the force and torque on i,
+/// hands each contact to `partner(j, result)` (the half list adds the reaction
+/// to j there), and keeps the touch flags and springs of the row.
 template <class MemorySpace>
 struct ContactSweep {
   ParticleSet<MemorySpace> p;
@@ -733,7 +740,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
   // Work items of the unphased passes: runs of rows_per_item() rows.
   const int per_item = sweep.rows_per_item();
   const int items = (n + per_item - 1) / per_item;
-  const AddToGrain<decltype(p)> own{p};
+  const AddToGrain<decltype(p.f), decltype(p.t)> own{p.f, p.t};
   // Host half list: slabs of grains along one axis (see NeighborList::slabs) write only
   // their own grains and their neighbour slabs' edges, so slabs of one parity run at
   // once: two phases, no atomics and no per-thread force copies. Needs the grains in
@@ -758,10 +765,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
           Kokkos::RangePolicy<ExecSpace, Kokkos::Schedule<Kokkos::Dynamic>>(space_, 0, count),
           KOKKOS_LAMBDA(int m) {
             const int s = 2 * m + colour;
-            auto reaction = [&](int j, const PairResult& r) {
-              p.f(j, 0) -= r.force_i.x; p.f(j, 1) -= r.force_i.y; p.f(j, 2) -= r.force_i.z;
-              p.t(j, 0) += r.torque_j.x; p.t(j, 1) += r.torque_j.y; p.t(j, 2) += r.torque_j.z;
-            };
+            auto reaction = [&](int j, const PairResult& r) { own.react(j, r); };
             sweep.rows(slab_start(s), slab_start(s + 1), reaction, own);
           });
     }
@@ -782,14 +786,9 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs, bool walls_done)
         "shoal::dem::contacts_half", Kokkos::RangePolicy<ExecSpace>(space_, 0, items), KOKKOS_LAMBDA(int item) {
           auto fa = f_scatter.access();
           auto ta = t_scatter.access();
-          auto reaction = [&](int j, const PairResult& r) {
-            fa(j, 0) -= r.force_i.x; fa(j, 1) -= r.force_i.y; fa(j, 2) -= r.force_i.z;
-            ta(j, 0) += r.torque_j.x; ta(j, 1) += r.torque_j.y; ta(j, 2) += r.torque_j.z;
-          };
-          sweep.rows_of_item(item, per_item, n, reaction, [&](int i, const Vec3& fi, const Vec3& ti) {
-            fa(i, 0) += fi.x; fa(i, 1) += fi.y; fa(i, 2) += fi.z;
-            ta(i, 0) += ti.x; ta(i, 1) += ti.y; ta(i, 2) += ti.z;
-          });
+          const AddToGrain<decltype(fa)&, decltype(ta)&> sums{fa, ta};
+          auto reaction = [&](int j, const PairResult& r) { sums.react(j, r); };
+          sweep.rows_of_item(item, per_item, n, reaction, sums);
         });
     Kokkos::Experimental::contribute(p.f, f_scatter);
     Kokkos::Experimental::contribute(p.t, t_scatter);
