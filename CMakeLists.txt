@@ -75,7 +75,7 @@ file(GLOB_RECURSE SHOAL_CORE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/dem/*.cpp
      ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp
      ${CMAKE_SOURCE_DIR}/src/cfd/*.cpp ${CMAKE_SOURCE_DIR}/src/coupling/*.cpp
-     ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
+     ${CMAKE_SOURCE_DIR}/src/sim/*.cpp ${CMAKE_SOURCE_DIR}/src/parallel/*.cpp)
 add_library(shoal_core ${SHOAL_CORE_SOURCES})
 # The scene parser is plain host C++ (toml++, no Kokkos). With a CUDA Kokkos the
 # project compiler is nvcc_wrapper, whose front end cannot parse toml++: send
