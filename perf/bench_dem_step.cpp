@@ -1,6 +1,9 @@
-// DEM step throughput on the settled 10^5 bed of perf/scenes/dense_bed_1e5.toml, with the
-// walls and gravity fused into the kick-drift pass (fused/1) or in a pass of their own
-// (fused/0, the default). Same binary, same bed, same threads: the pair isolates the fusion.
+// DEM step throughput on the settled 10^5 bed of perf/scenes/dense_bed_1e5.toml under each
+// force-pass strategy of DemSystem::PassStrategy: the defaults (strategy/0), the host rows one
+// contact at a time instead of in lanes (1), the half list through a ScatterView instead of
+// slab phases (2), every grain against every wall instead of the walls near it (3). Same
+// binary, same bed, same threads: each pair with strategy/0 isolates one choice, the
+// measurement behind its default (docs/performance.md).
 //   OMP_NUM_THREADS=2 build/perf/bench_dem_step --benchmark_repetitions=6
 //       --benchmark_enable_random_interleaving=true   (one command line)
 // (run from the source tree after `bash perf/run_benchmarks.sh build 1e4`, which makes the bed).
@@ -20,7 +23,12 @@ void BM_DemStep(benchmark::State& state) {
   const auto scene = shoal::core::load_scene("perf/scenes/dense_bed_1e5.toml");
   const auto grains = shoal::dem::make_initial_particles(scene);
   System sys(scene, grains);
-  sys.fuse_walls(state.range(0) != 0);
+  System::PassStrategy strategy;
+  strategy.lanes = state.range(0) != 1;
+  strategy.slab_phases = state.range(0) != 2;
+  strategy.cull_walls = state.range(0) != 3;
+  sys.set_strategy(strategy);
+  sys.rebuild(true);  // the rows as the strategy wants them (slab phases: in cell order)
   for (int s = 0; s < 20; ++s) sys.step();  // warm up: first build, caches
   const int steps = 20;
   for (auto _ : state) {
@@ -30,7 +38,7 @@ void BM_DemStep(benchmark::State& state) {
   state.counters["particle_steps_per_s"] = benchmark::Counter(
       double(state.iterations()) * steps * double(sys.size()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_DemStep)->ArgName("fused")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DemStep)->ArgName("strategy")->DenseRange(0, 3)->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 
 int main(int argc, char** argv) {

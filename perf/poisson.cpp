@@ -4,6 +4,11 @@
 // Gauss-Seidel sweep over every cell = 1); both timings are the minimum over
 // alternating rounds. CSV on stdout.
 //   perf_poisson [n ...]        default: 32 64 128 256
+// The solver's settings (cfd::PoissonSettings) are read from the environment, each the
+// benchmark behind its default (docs/performance.md, "Pressure solve"): SHOAL_MG_TOLERANCE,
+// SHOAL_MG_RELAXATION, SHOAL_MG_COARSE_SWEEPS, SHOAL_MG_SMOOTH, SHOAL_MG_COARSE_SMOOTH,
+// SHOAL_MG_SMALL_GROWTH, SHOAL_MG_CARRIED=0/1, SHOAL_MG_FUSED=0/1 (0: the device kernels on
+// the host), SHOAL_MG_JACOBI=1 (Jacobi- instead of multigrid-preconditioned CG).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -52,7 +57,6 @@ int main(int argc, char** argv) {
       solver.update_coefficients();
       solver.settings().tolerance = 1e-8;
       if (const char* e = std::getenv("SHOAL_MG_TOLERANCE")) solver.settings().tolerance = std::atof(e);
-      // Tuning knobs for experiments (defaults: the solver's own).
       if (const char* e = std::getenv("SHOAL_MG_RELAXATION")) solver.settings().relaxation = std::atof(e);
       if (const char* e = std::getenv("SHOAL_MG_COARSE_SWEEPS")) solver.settings().coarse_sweeps = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_SMOOTH")) solver.settings().pre_smooth = solver.settings().post_smooth = std::atoi(e);
@@ -60,6 +64,7 @@ int main(int argc, char** argv) {
       if (const char* e = std::getenv("SHOAL_MG_SMALL_GROWTH")) solver.settings().small_level_growth = std::atoi(e);
       if (const char* e = std::getenv("SHOAL_MG_CARRIED")) solver.settings().carried_product = std::atoi(e) != 0;
       if (const char* e = std::getenv("SHOAL_MG_FUSED")) solver.settings().fused_transfers = std::atoi(e) != 0;
+      if (const char* e = std::getenv("SHOAL_MG_JACOBI")) solver.settings().multigrid = std::atoi(e) == 0;
       Solver::Field x("x", n, n, n), rhs("rhs", n, n, n), rhs0("rhs0", n, n, n);
       auto hr = Kokkos::create_mirror_view(rhs0);
       for (int i = 0; i < n; ++i)

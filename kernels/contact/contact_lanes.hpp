@@ -3,11 +3,11 @@
 // Each pair's law is one dependent chain: |d|, then sqrt(R* delta), then sqrt(m* S_n), then
 // the Coulomb cap's root and division. The host contact rows gather the touching pairs of a
 // run of rows into W lanes without branching on each entry (the branch, not the law, was
-// where the scalar row lost its time: docs/performance.md, 2026-12-16) and evaluate the W
-// of them side by side, in SIMD registers on CPUs (W = host_lanes there). The law is exactly that of
-// pair_force + evaluate_contact (contact_law.hpp) for the Hertz–Mindlin model without
-// rolling resistance, written without branches (both sides of each test computed, one
-// selected), term for term in the same order; test ContactLanes.MatchTheScalarLaw.
+// where the scalar row lost its time: docs/performance.md) and evaluate the W of them side by
+// side, in SIMD registers on CPUs (W = host_lanes there). The law is not a second copy: each
+// lane runs contact_core (contact_law.hpp), the function evaluate_contact runs for one pair,
+// after the Hertz-Mindlin normal elasticity and the pair geometry of pair_force; test
+// ContactLanes.MatchTheScalarLaw.
 #pragma once
 
 #include "contact_law.hpp"
@@ -32,13 +32,12 @@ struct ContactLanes {
   /// Lanes [0, W) must all hold overlapping pairs (dist2 < (ri + rj)^2, dist2 > 0).
   void evaluate(const PairLaw& law, double dt) {
     const double e43 = (4.0 / 3.0) * law.effective_modulus, e2 = 2.0 * law.effective_modulus;
-    const double g8 = 8.0 * law.effective_shear, gamma = law.damping_gamma;
-    const double tdr = law.tangential_damping_ratio, mu = law.friction;
-    const double floor_fn = law.allow_attraction ? -1e308 : 0.0;
+    const double g8 = 8.0 * law.effective_shear;
 #ifdef _OPENMP
 #pragma omp simd
 #endif
     for (int l = 0; l < W; ++l) {
+      // pair_force's geometry (dem/contacts/pair_force.hpp)
       const double dist = shoal::sqrt(dist2[l]);
       const double inv_dist = 1.0 / dist;
       const double n0 = inv_dist * dx[l], n1 = inv_dist * dy[l], n2 = inv_dist * dz[l];
@@ -51,46 +50,11 @@ struct ContactLanes {
       const double w0 = vx[l] + (uy[l] * n2 - uz[l] * n1);
       const double w1 = vy[l] + (uz[l] * n0 - ux[l] * n2);
       const double w2 = vz[l] + (ux[l] * n1 - uy[l] * n0);
+      // PairLaw::normal_elastic and tangential_stiffness of the Hertz-Mindlin model
       const double a = shoal::sqrt(r_eff * dl);
-      const double f_elastic = e43 * a * dl, s_n = e2 * a;
-      const double vn = w0 * n0 + w1 * n1 + w2 * n2;
-      const double c_n = gamma * shoal::sqrt(m_eff * s_n);
-      const double fn_raw = f_elastic + c_n * vn;
-      const double fn = floor_fn < fn_raw ? fn_raw : floor_fn;
-      const double vt0 = w0 - vn * n0, vt1 = w1 - vn * n1, vt2 = w2 - vn * n2;
-      // the spring rotated into the tangent plane with its length kept
-      const double s0 = sx[l], s1 = sy[l], s2 = sz[l];
-      const double s_len2 = s0 * s0 + s1 * s1 + s2 * s2;
-      const double xn = s0 * n0 + s1 * n1 + s2 * n2;
-      const double c2 = xn * xn / (s_len2 > 0 ? s_len2 : 1.0);
-      const double root = 1.0 / shoal::sqrt(c2 < 1.0 ? 1.0 - c2 : 1.0);
-      const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : (c2 < 1.0 ? root : 0.0);
-      double x0 = (s0 - xn * n0) * scale, x1 = (s1 - xn * n1) * scale, x2 = (s2 - xn * n2) * scale;
-      x0 += dt * vt0;
-      x1 += dt * vt1;
-      x2 += dt * vt2;
-      // capped_spring with k_t, c_t and the Coulomb cap mu |F_n|
-      const double k_t = g8 * a, c_t = c_n * tdr;
-      const double cap = mu * (fn < 0 ? -fn : fn);
-      double f0 = -k_t * x0, f1 = -k_t * x1, f2 = -k_t * x2;
-      const double spring_len2 = f0 * f0 + f1 * f1 + f2 * f2;
-      const bool sliding = spring_len2 > cap * cap;
-      const double slide = cap / shoal::sqrt(sliding ? spring_len2 : 1.0);
-      const double d0 = f0 - c_t * vt0, d1 = f1 - c_t * vt1, d2 = f2 - c_t * vt2;
-      const double d_len2 = d0 * d0 + d1 * d1 + d2 * d2;
-      const bool capped = d_len2 > cap * cap;
-      const double cut = cap / shoal::sqrt(capped ? d_len2 : 1.0);
-      const double ks = sliding ? slide : 1.0;
-      x0 *= ks;
-      x1 *= ks;
-      x2 *= ks;
-      const double ds = capped ? cut : 1.0;
-      const double t0 = sliding ? f0 * slide : d0 * ds;
-      const double t1 = sliding ? f1 * slide : d1 * ds;
-      const double t2 = sliding ? f2 * slide : d2 * ds;
-      sx[l] = x0;
-      sy[l] = x1;
-      sz[l] = x2;
+      double fn, t0, t1, t2;
+      contact_core(law, e43 * a * dl, e2 * a, g8 * a, m_eff, n0, n1, n2, w0, w1, w2, sx[l], sy[l], sz[l], dt, fn,
+                   t0, t1, t2);
       fx[l] = t0 - fn * n0;
       fy[l] = t1 - fn * n1;
       fz[l] = t2 - fn * n2;

@@ -93,6 +93,60 @@ struct ContactForce {
   double normal = 0;   ///< normal force (repulsive > 0; < 0 only with allow_attraction)
 };
 
+/// The law every contact shares once its normal elasticity is known: the normal dashpot
+/// c_n = gamma sqrt(m* S_n) and the clip at zero force (unless attraction is allowed), the
+/// tangential spring rotated into the current tangent plane with its length kept and
+/// stretched by dt v_t, and its Coulomb cap mu |F_n| (capped_spring's rule). Written once,
+/// branch-free (both sides of each test computed, one selected), on the components of one
+/// pair: evaluate_contact calls it for one pair, ContactLanes (contact_lanes.hpp) in a SIMD
+/// loop over its lanes.
+///   in:  f_elastic, s_n = dF/d(delta), k_t, m*, the unit normal n (i to j), the contact
+///        point's relative velocity w, the spring s (updated in place)
+///   out: fn (the normal force, repulsive > 0) and the tangential force t on i
+KOKKOS_FORCEINLINE_FUNCTION void contact_core(const PairLaw& law, double f_elastic, double s_n, double k_t,
+                                              double m_eff, double n0, double n1, double n2, double w0,
+                                              double w1, double w2, double& s0, double& s1, double& s2,
+                                              double dt, double& fn, double& t0, double& t1, double& t2) {
+  const double floor_fn = law.allow_attraction ? -1e308 : 0.0;
+  const double vn = w0 * n0 + w1 * n1 + w2 * n2;  // > 0 while approaching
+  const double c_n = law.damping_gamma * shoal::sqrt(m_eff * s_n);
+  // By default no attraction: a damped contact releases when the total force reaches zero.
+  const double fn_raw = f_elastic + c_n * vn;
+  fn = floor_fn < fn_raw ? fn_raw : floor_fn;
+  const double vt0 = w0 - vn * n0, vt1 = w1 - vn * n1, vt2 = w2 - vn * n2;
+  // The spring rotated into the tangent plane keeping its length: scale 1/sqrt(1 - c^2), c the
+  // normal fraction of s, by its series when the turn is small (each step).
+  const double s_len2 = s0 * s0 + s1 * s1 + s2 * s2;
+  const double xn = s0 * n0 + s1 * n1 + s2 * n2;
+  const double c2 = xn * xn / (s_len2 > 0 ? s_len2 : 1.0);
+  const double root = 1.0 / shoal::sqrt(c2 < 1.0 ? 1.0 - c2 : 1.0);
+  const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : (c2 < 1.0 ? root : 0.0);
+  double x0 = (s0 - xn * n0) * scale, x1 = (s1 - xn * n1) * scale, x2 = (s2 - xn * n2) * scale;
+  x0 += dt * vt0;
+  x1 += dt * vt1;
+  x2 += dt * vt2;
+  // capped_spring with k_t, c_t = gamma sqrt(m* k_t) and the Coulomb cap: gross sliding
+  // shortens the spring onto the cap.
+  const double c_t = c_n * law.tangential_damping_ratio;
+  const double cap = law.friction * (fn < 0 ? -fn : fn);
+  const double f0 = -k_t * x0, f1 = -k_t * x1, f2 = -k_t * x2;
+  const double spring_len2 = f0 * f0 + f1 * f1 + f2 * f2;
+  const bool sliding = spring_len2 > cap * cap;
+  const double slide = cap / shoal::sqrt(sliding ? spring_len2 : 1.0);
+  const double d0 = f0 - c_t * vt0, d1 = f1 - c_t * vt1, d2 = f2 - c_t * vt2;
+  const double d_len2 = d0 * d0 + d1 * d1 + d2 * d2;
+  const bool capped = d_len2 > cap * cap;
+  const double cut = cap / shoal::sqrt(capped ? d_len2 : 1.0);
+  const double ks = sliding ? slide : 1.0;
+  const double ds = capped ? cut : 1.0;
+  s0 = x0 * ks;
+  s1 = x1 * ks;
+  s2 = x2 * ks;
+  t0 = sliding ? f0 * slide : d0 * ds;
+  t1 = sliding ? f1 * slide : d1 * ds;
+  t2 = sliding ? f2 * slide : d2 * ds;
+}
+
 /// Force on grain i from a contact with overlap delta > 0.
 ///
 /// n      unit normal from i towards its partner
@@ -112,33 +166,12 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   ContactForce out;
   double f_elastic = 0, s_n = 0;
   law.normal_elastic(delta, r_eff, f_elastic, s_n);
-  const double vn = dot(v_rel, n);  // > 0 while approaching
-  const double c_n = law.damping_gamma * shoal::sqrt(m_eff * s_n);
-  // By default no attraction: a damped contact releases when the total force reaches zero.
-  const double fn_raw = f_elastic + c_n * vn;
-  const double fn = law.allow_attraction ? fn_raw : shoal::max(0.0, fn_raw);
-  out.normal = fn;
-
-  // Tangential spring: keep it in the current tangent plane with its length.
-  const Vec3 vt = v_rel - vn * n;
-  Vec3 xi_t = xi;
-  const double xi_len2 = norm2(xi);
-  if (xi_len2 > 0) {
-    // Rotate into the tangent plane keeping the length: scale 1/sqrt(1 - c^2),
-    // c the normal fraction of xi, by its series when the turn is small (each step).
-    const double xn = dot(xi, n);
-    xi_t = xi - xn * n;
-    const double c2 = xn * xn / xi_len2;
-    const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : (c2 < 1.0 ? 1.0 / shoal::sqrt(1.0 - c2) : 0.0);
-    xi_t *= scale;
-  }
-  xi_t += dt * vt;
-
   const double k_t = law.tangential_stiffness(delta, r_eff);
-  const double c_t = c_n * law.tangential_damping_ratio;  // = gamma sqrt(m* k_t)
-  // Gross sliding: the spring is shortened onto the Coulomb cone mu |F_n|.
-  const Vec3 ft = capped_spring(xi_t, k_t, c_t, vt, law.friction * shoal::fabs(fn));
-  xi = xi_t;
+  double fn = 0;
+  Vec3 ft;
+  contact_core(law, f_elastic, s_n, k_t, m_eff, n.x, n.y, n.z, v_rel.x, v_rel.y, v_rel.z, xi.x, xi.y, xi.z, dt, fn,
+               ft.x, ft.y, ft.z);
+  out.normal = fn;
   out.tangential = ft;
   out.force = ft - fn * n;
 

@@ -6,6 +6,7 @@
 
 #include "io/checkpoint_views.hpp"
 #include "kernels/kokkos_compat.hpp"
+#include "parallel/communicator.hpp"
 
 namespace shoal::cfd {
 
@@ -629,7 +630,7 @@ double FluidSolver<ExecSpace>::continuity_residual(double dt) const {
         if (r > acc) acc = r;
       },
       Kokkos::Max<double>(worst));
-  return worst;
+  return parallel::world().max(worst);
 }
 
 template <class ExecSpace>
@@ -648,6 +649,7 @@ double FluidSolver<ExecSpace>::stable_dt() const {
         if (r > acc) acc = r;
       },
       Kokkos::Max<double>(rate));
+  rate = parallel::world().max(rate);  // the fluid step is every process's
   double dt = settings_.max_dt;
   if (rate > 0) dt = std::min(dt, settings_.cfl / rate);
   const double nu = settings_.viscosity / settings_.density;
@@ -674,7 +676,7 @@ double FluidSolver<ExecSpace>::kinetic_energy() const {
         acc += eps(i, j, k) * (uu + vv + ww);
       },
       sum);
-  return 0.5 * settings_.density * sum * grid_.cell_volume();
+  return 0.5 * settings_.density * parallel::world().sum(sum) * grid_.cell_volume();
 }
 
 template <class ExecSpace>

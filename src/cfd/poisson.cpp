@@ -9,6 +9,7 @@
 #include "cfd/blas1.hpp"
 #include "cfd/cell_loop.hpp"
 #include "kernels/kokkos_compat.hpp"
+#include "parallel/communicator.hpp"
 
 namespace shoal::cfd {
 
@@ -776,7 +777,11 @@ void PoissonSolver<ExecSpace>::remove_mean(const Field& f) const {
   Kokkos::parallel_reduce(
       "shoal::cfd::poisson::mean", Kokkos::RangePolicy<ExecSpace>(space_, 0, flat.extent(0)),
       KOKKOS_LAMBDA(const int i, double& acc) { acc += flat(i); }, sum);
-  const double mean = sum / double(flat.extent(0));
+  // The mean over every process's cells (parallel::world()).
+  const auto& comm = parallel::world();
+  double totals[2] = {sum, double(flat.extent(0))};
+  comm.sum(totals, 2);
+  const double mean = totals[0] / totals[1];
   Kokkos::parallel_for(
       "shoal::cfd::poisson::remove_mean", Kokkos::RangePolicy<ExecSpace>(space_, 0, flat.extent(0)),
       KOKKOS_LAMBDA(const int i) { flat(i) -= mean; });
@@ -788,37 +793,40 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   const std::size_t size = b.size();
   const Flat fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size), fp(p_.data(), size);
   if (singular_) remove_mean(b);
-  const double bnorm = std::sqrt(blas::dot(fb, fb));
+  // Every scalar of the Krylov iteration is a global reduction: each process steps alike.
+  const auto& comm = parallel::world();
+  const double bnorm = std::sqrt(comm.sum(blas::dot(fb, fb)));
   if (!(bnorm > 0)) {
     Kokkos::deep_copy(space_, x, 0.0);
     result.converged = true;
     return result;
   }
   residual(0, x, b, r_, -1);
-  double rnorm = std::sqrt(blas::dot(fr, fr));
+  double rnorm = std::sqrt(comm.sum(blas::dot(fr, fr)));
   result.relative_residual = rnorm / bnorm;
   if (result.relative_residual <= settings_.tolerance) {
     result.converged = true;
     return result;
   }
-  double rz = precondition(r_, z_);
+  double rz = comm.sum(precondition(r_, z_));
   // q = A p: by the full product at the top of each iteration, or (az: see
   // update_direction_product) carried along with the direction update.
   const bool az = az_from_residual();
   double pq = 0;
-  if (az) pq = update_direction_product(0.0, 0.0, true, x, z_, r_, p_, q_);
+  if (az) pq = comm.sum(update_direction_product(0.0, 0.0, true, x, z_, r_, p_, q_));
   else Kokkos::deep_copy(space_, p_, z_);
   for (int it = 1; it <= settings_.max_iterations; ++it) {
     // Vector updates fused with the passes they follow: q = A p with p.q; r.z in the
     // V-cycle's last sweep; x, r and r.r together unless fused as below.
-    if (!az) pq = apply_dot(p_, q_);
+    if (!az) pq = comm.sum(apply_dot(p_, q_));
     if (!(pq > 0)) break;  // breakdown: A p p = 0 means p is in the null space
     const double alpha = rz / pq;
     // With a multigrid preconditioner that pre-smooths, r -= alpha q rides on its first
     // sweep (computed before the convergence test; wasted only on the last iteration)
     // and x += alpha p on the next direction update.
     const bool fuse = settings_.multigrid && settings_.pre_smooth > 0;
-    rnorm = std::sqrt(fuse ? update_residual_and_sweep(alpha, q_, r_, z_) : update_solution(alpha, p_, q_, x, r_));
+    rnorm = std::sqrt(
+        comm.sum(fuse ? update_residual_and_sweep(alpha, q_, r_, z_) : update_solution(alpha, p_, q_, x, r_)));
     result.iterations = it;
     result.relative_residual = rnorm / bnorm;
     if (result.relative_residual <= settings_.tolerance) {
@@ -826,10 +834,10 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
       result.converged = true;
       break;
     }
-    const double rz_new = precondition(r_, z_, fuse);
+    const double rz_new = comm.sum(precondition(r_, z_, fuse));
     const double beta = rz_new / rz;
     rz = rz_new;
-    if (az) pq = update_direction_product(alpha, beta, false, x, z_, r_, p_, q_);
+    if (az) pq = comm.sum(update_direction_product(alpha, beta, false, x, z_, r_, p_, q_));
     else if (fuse) update_direction(alpha, beta, x, z_, p_);
     else blas::axpby(1.0, fz, beta, fp);
   }

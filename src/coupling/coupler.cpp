@@ -79,10 +79,10 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
   const Particles grains = p;
   // 1. The grains' impulses and masses to cells.
   {
-    auto sm = Kokkos::Experimental::create_scatter_view(grain_mass_);
-    auto s0 = Kokkos::Experimental::create_scatter_view(excess_[0]);
-    auto s1 = Kokkos::Experimental::create_scatter_view(excess_[1]);
-    auto s2 = Kokkos::Experimental::create_scatter_view(excess_[2]);
+    auto sm = scatter(0, grain_mass_);
+    auto s0 = scatter(1, excess_[0]);
+    auto s1 = scatter(2, excess_[1]);
+    auto s2 = scatter(3, excess_[2]);
     const VectorView J = impulse;
     Kokkos::parallel_for(
         "shoal::coupling::grain_impulse_to_cells", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)),
@@ -208,10 +208,22 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
 }
 
 template <class ExecSpace>
+typename Coupler<ExecSpace>::FieldScatter Coupler<ExecSpace>::scatter(int slot, const Field& field) {
+  const auto k = static_cast<std::size_t>(slot);
+  if (scatter_targets_[k] != field.data()) {
+    scatters_[k] = Kokkos::Experimental::create_scatter_view(field);  // zero contributions
+    scatter_targets_[k] = field.data();
+  } else {
+    scatters_[k].reset();
+  }
+  return scatters_[k];
+}
+
+template <class ExecSpace>
 double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, double lookahead) {
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   Kokkos::deep_copy(space_, solid_, 0.0);
-  auto scatter = Kokkos::Experimental::create_scatter_view(solid_);
+  auto solid_scatter = scatter(4, solid_);
   const auto x = p.x, v = p.v;
   const auto radius = p.radius;
   const double ahead = lookahead;
@@ -219,11 +231,11 @@ double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, doub
       "shoal::coupling::deposit_volume", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(p.n)), KOKKOS_LAMBDA(int i) {
         const double r = radius(i);
         const double volume = 4.0 / 3.0 * shoal::pi * r * r * r;
-        auto acc = scatter.access();
+        auto acc = solid_scatter.access();
         for_each_cell(q, x(i, 0) + ahead * v(i, 0), x(i, 1) + ahead * v(i, 1), x(i, 2) + ahead * v(i, 2),
                       [&](int I, int J, int K, double wt) { acc(I, J, K) += volume * wt; });
       });
-  Kokkos::Experimental::contribute(solid_, scatter);
+  Kokkos::Experimental::contribute(solid_, solid_scatter);
   const Field solid = solid_, eps = fluid.volume_fraction_next();
   const double inv_volume = 1.0 / grid_.cell_volume(), eps_min = settings_.min_fluid_fraction;
   double total = 0;
@@ -330,10 +342,10 @@ void Coupler<ExecSpace>::deposit_drag(const Particles& p, const ScalarView& drag
   const GridGeometry q = geometry_of(grid_, settings_.kernel_width);
   for (auto* f : {&beta_, &beta_v_[0], &beta_v_[1], &beta_v_[2]}) Kokkos::deep_copy(space_, *f, 0.0);
   if (settings_.two_way) {
-    auto sb = Kokkos::Experimental::create_scatter_view(beta_);
-    auto s0 = Kokkos::Experimental::create_scatter_view(beta_v_[0]);
-    auto s1 = Kokkos::Experimental::create_scatter_view(beta_v_[1]);
-    auto s2 = Kokkos::Experimental::create_scatter_view(beta_v_[2]);
+    auto sb = scatter(5, beta_);
+    auto s0 = scatter(6, beta_v_[0]);
+    auto s1 = scatter(7, beta_v_[1]);
+    auto s2 = scatter(8, beta_v_[2]);
     const auto x = p.x, vp = p.v;
     const double inv_volume = 1.0 / grid_.cell_volume();
     Kokkos::parallel_for(

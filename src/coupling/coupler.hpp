@@ -8,8 +8,10 @@
 #pragma once
 
 #include <Kokkos_Core.hpp>
+#include <Kokkos_ScatterView.hpp>
 
 #include <array>
+#include <utility>
 
 #include "cfd/fluid_solver.hpp"
 #include "dem/particle_set.hpp"
@@ -69,6 +71,14 @@ class Coupler {
   Field solid_, beta_, beta_v_[3];  // cell-centred deposits (n0 x n1 x n2)
   Field excess_[3], grain_mass_;    // conserve_momentum: momentum left over and grain mass per cell
   long clamped_ = 0;
+  // The deposits' ScatterViews, made once per field and reset before each deposit: on CPUs a
+  // duplicated ScatterView allocates a copy of its field per thread, which per fluid step
+  // would be an allocation and a first touch of every copy (slots: see scatter()).
+  using FieldScatter = decltype(Kokkos::Experimental::create_scatter_view(std::declval<Field>()));
+  std::array<FieldScatter, 9> scatters_{};
+  std::array<const double*, 9> scatter_targets_{};
+  /// The ScatterView of `field` in `slot`, reset to zero contributions.
+  FieldScatter scatter(int slot, const Field& field);
 };
 
 }  // namespace shoal::coupling

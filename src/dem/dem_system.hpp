@@ -12,6 +12,7 @@
 
 #include "core/scene.hpp"
 #include "dem/box.hpp"
+#include "dem/contacts/contact_pass.hpp"
 #include "dem/neighbor_list.hpp"
 #include "dem/particle_set.hpp"
 #include "io/checkpoint.hpp"
@@ -50,15 +51,6 @@ struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
 };
 
-/// Where a granular deposit ends, read from the deposit itself rather than
-/// from the furthest grain (a lone bouncing or rolling grain must not count).
-struct DepositProfile {
-  double front = 0;   ///< far edge of the contiguous deposit at least `threshold` thick [m]
-  double height = 0;  ///< highest grain top (y + r along the gravity axis) [m]
-  std::vector<double> thickness;  ///< deposit thickness per bin [m] (solid volume / (bin area * packing))
-  double bin = 0;                 ///< bin width [m], bins start at the domain's lower bound
-};
-
 /// A rigid plate made of grains (group 2, see DemSystem::assign_groups): it moves with
 /// `velocity`; with `servo` its velocity along `axis` follows M dV/dt = F - P A, the force F
 /// the rest of the assembly puts on its grains against an imposed pressure P over area A
@@ -85,10 +77,8 @@ class DemSystem {
   /// Advances one DEM step of scene.time.dt.
   void step();
   /// Evaluates forces at the current state (done once by the constructor);
-  /// advance_springs = false re-evaluates the forces and leaves every spring as it is;
-  /// walls_done: the walls and body forces are already in f and t (kick_drift(true) put them
-  /// there), only the grain contacts are added.
-  void compute_forces(bool advance_springs = true, bool walls_done = false);
+  /// advance_springs = false re-evaluates the forces and leaves every spring as it is.
+  void compute_forces(bool advance_springs = true);
   /// Removes every grain whose centre lies above `height` along `axis` (the
   /// preparation's trim); the springs of surviving pairs are kept. Returns the count removed.
   std::size_t remove_above(int axis, double height);
@@ -96,23 +86,7 @@ class DemSystem {
   void rebuild(bool reorder);
 
   Diagnostics diagnostics();
-  /// Deposit thickness along `flow_axis` in bins of width `bin`: the solid volume
-  /// of each bin over (bin x domain width across) divided by `packing` (the
-  /// deposit's packing fraction); the front is the far edge of the contiguous run
-  /// of bins at least `threshold` thick that starts at the thickest bin and goes
-  /// downstream (+flow_axis). `up_axis` is the vertical axis. With `median_bins` > 1 (odd)
-  /// the walk reads the thickness median-filtered over that many bins: a thin edge of
-  /// scattered grains then no longer moves the front by several bins from one sample to the
-  /// next when one bin dips below the threshold, and a sharp edge stays where it is (a median
-  /// filter keeps steps; a moving average would push them outward).
-  DepositProfile deposit_profile(int flow_axis, int up_axis, double bin, double packing, double threshold,
-                                 int median_bins = 1);
   HostParticles to_host();
-  /// Per-grain contact stress moment S_i = sum over grain i's contacts (grains and walls) of
-  /// b (x) F, b from the centre to the contact point (the middle of the overlap), F the force
-  /// on i; symmetric part as xx, yy, zz, xy, xz, yz [N m], rows as in particles(). The
-  /// Love-Weber stress of a volume V is -(1/V) sum S_i (compression positive).
-  Kokkos::View<double* [6], memory_space> grain_stress();
   /// Grain groups (shear cells): grains with centre below `bottom` along `axis` are held fixed
   /// (group 1), those above `top` form a rigid plate (group 2) that moves with plate().velocity.
   /// Returns the counts {fixed, plate}.
@@ -155,22 +129,26 @@ class DemSystem {
   int reorders() const { return reorders_; }
   bool half_list() const { return list_.half; }
   /// Host half lists: whether the last force pass ran in slab phases (no per-thread
-  /// force copies) rather than through a ScatterView; allow_phased(false) forces the latter.
+  /// force copies) rather than through a ScatterView.
   bool phased_contacts() const { return phased_contacts_; }
-  void allow_phased(bool allow) { allow_phased_ = allow; }
-  /// Walls and body forces in the kick-drift pass, or in a pass of their own before the
-  /// contacts (default): the same numbers (a test says so); the fused pass measured 3.5%
-  /// slower on the 10^5 bed (perf/bench_dem_step, docs/performance.md), so it is opt-in.
-  void fuse_walls(bool fuse) { fuse_walls_ = fuse; }
-  /// The wall pass tests a grain only against the static walls near its list-build position
-  /// and the moving walls (default), or against every wall (false): the same numbers (a test).
-  void cull_walls(bool cull) { cull_walls_ = cull; }
-  /// Host backends, Hertz-Mindlin without rolling resistance (mu_r = 0, also with the rolling
-  /// spring model, e.g. after a specimen's rolling aids came off): evaluate a row's contacts
-  /// eight at a time (SIMD lanes across rows, the default); false: one at a time. The same law either way.
-  void contact_lanes(bool on) { contact_lanes_ = on; }
-  /// Whether the last force evaluation took the lanes.
+  /// Whether the last force evaluation took the host lanes (contact::ContactLanes).
   bool contact_lanes_used() const { return contact_lanes_used_; }
+  /// The force passes' strategies. Each default is the fastest measured on the 10^5 bed
+  /// (perf/bench_dem_step, docs/performance.md); the others evaluate the same law on the same
+  /// pairs and serve that benchmark and the tests that check them against the defaults.
+  struct PassStrategy {
+    /// Host half lists: slab phases where the slabs allow (else a ScatterView); false: always
+    /// the ScatterView.
+    bool slab_phases = true;
+    /// Host backends, Hertz-Mindlin without rolling resistance: a row's contacts eight at a
+    /// time (lanes across rows); false: one at a time.
+    bool lanes = true;
+    /// The wall pass tests a grain only against the static walls near its list-build position
+    /// and the moving walls; false: against every wall.
+    bool cull_walls = true;
+  };
+  void set_strategy(const PassStrategy& strategy);
+  const PassStrategy& strategy() const { return strategy_; }
   std::size_t size() const { return particles_.n; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
@@ -179,11 +157,13 @@ class DemSystem {
   /// Total volume of the grains [m^3] (one reduction).
   double solid_volume();
   /// Servo-controlled walls: wall k's position and velocity along its axis (the contact law
-  /// sees the velocity; the position is the caller's to integrate). A few bytes to the device.
+  /// sees the velocity; the position is the caller's to integrate). The wall goes to the
+  /// device as a kernel argument (no copy from pageable host memory).
   void move_wall(int k, double position, double velocity);
   double wall_position(int k) const { return host_walls_[std::size_t(k)].position; }
   int wall_axis(int k) const { return host_walls_[std::size_t(k)].axis; }
-  /// Force on every wall from the last force evaluation [N] (one small copy to the host).
+  /// Force on every wall from the last force evaluation [N] (one small copy to the host; a
+  /// reduction of the wall pass, summed in the same order on every run).
   std::vector<std::array<double, 3>> wall_forces();
   const PhaseTimes& phase_times() const { return times_; }
   /// Device memory of the DEM state, neighbour list and histories, per grain.
@@ -217,21 +197,36 @@ class DemSystem {
     return particles_;
   }
   NeighborList<ExecSpace>& neighbor_list() { return list_; }
+  /// The grains' rows with positions and radii as they are; velocities may lag half a kick
+  /// behind (see synchronize()), so read x, radius and id only.
+  const ParticleSet<memory_space>& geometry() const { return particles_; }
+  const Box& box() const { return box_; }
+  ExecSpace execution_space() const { return space_; }
+  /// What re-evaluating the last contacts needs beyond the grains and the list (the
+  /// coarse-graining's grain stress): walls, their springs and touch flags, the grain law.
+  struct ForceModel {
+    Kokkos::View<contact::Wall*, memory_space> walls;
+    Kokkos::View<float** [3], memory_space> wall_history;
+    Kokkos::View<int*, memory_space> wall_mask;
+    contact::PairLaw grain_law;
+    Box box;
+    double time = 0, dt = 0;
+  };
+  ForceModel force_model() const { return {walls_, wall_history_, wall_mask_, grain_law_, box_, time_, dt_}; }
   Kokkos::View<float** [3], memory_space> wall_history() const { return wall_history_; }
 
   // Step phases; public only because CUDA device lambdas may not live in private members.
   void kick(double fraction);
-  auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
-  /// Kick and drift; with_walls: then the walls and body forces at the new positions (f and t
-  /// start from them). Returns the largest squared displacement since the last build.
-  double kick_drift(bool with_walls);
-  auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
-  void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
+  /// Kick and drift. Returns the largest squared displacement since the last build.
+  double kick_drift();
   void remember_build_positions();
   void mark_near_walls();
   void update_plate();
 
  private:
+  auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
+  auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
+  void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
   /// Re-rows every per-grain array: row k takes the old row old_of_new(k) (a
   /// permutation, or a selection with fewer rows).
   void apply_row_map(const Kokkos::View<int*, memory_space>& old_of_new);
@@ -256,28 +251,25 @@ class DemSystem {
   // and with periodic axes the plates and planes across a periodic axis (a grain wrapped to
   // the other side of the box jumps further than its build position says).
   int always_walls_ = 0;
-  bool cull_walls_ = true;
-  bool contact_lanes_ = true;
+  PassStrategy strategy_;
   bool contact_lanes_used_ = false;
   bool hydro_enabled_ = false, hydro_explicit_ = false;
   double fluid_density_ = 0;
   Hydrodynamics hydro_;
-  Kokkos::View<double* [3], memory_space> wall_force_;
+  // The wall pass's reduction: 3 force components per wall (the force on the wall), then
+  // the 3 of a servo plate's backing plane.
+  Kokkos::View<double*, memory_space> wall_sums_;
   Kokkos::View<int*, memory_space> group_;  // empty unless assign_groups() was called
-  Kokkos::View<double[3], memory_space> backing_force_{"shoal::dem::plate_backing_force"};
   bool grouped_ = false;
   Plate plate_;
-  using vector_scatter = Kokkos::Experimental::ScatterView<
-      double* [3], typename Kokkos::View<double* [3], memory_space>::array_layout, ExecSpace>;
-  vector_scatter scatter_f_, scatter_t_;
+  ContactScatter<ExecSpace> scatter_;  // the half list's ScatterView fallback
   bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
-  bool allow_phased_ = true;
-  bool fuse_walls_ = false;
   static constexpr bool host_memory_ = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;
   /// The host half list sums partner forces in slab phases, which need cell order at every build.
-  bool wants_slab_phases() const { return host_memory_ && list_.half && allow_phased_; }
+  bool wants_slab_phases() const {
+    return Kokkos::SpaceAccessibility<ExecSpace, Kokkos::HostSpace>::accessible && list_.half && strategy_.slab_phases;
+  }
   int layout_generation_ = 1;   // bumped when reordering or removal replaces the arrays
-  int scatter_generation_ = 0;  // layout_generation_ the ScatterViews were made for  // kept between steps: their per-thread copies are large
   contact::PairLaw grain_law_;
   bool aids_on_ = false;  // contact.aid_* in force until contact.aids_until
   double max_radius_ = 0;

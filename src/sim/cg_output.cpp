@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "analysis/grain_stress.hpp"
 #include "io/hdf5_io.hpp"
 
 namespace shoal::sim {
@@ -78,7 +79,7 @@ CgOutput<ExecSpace>::CgOutput(const core::Scene& scene, const std::string& out_d
 
 template <class ExecSpace>
 void CgOutput<ExecSpace>::record(dem::DemSystem<ExecSpace>& dem, const coupling::CoupledSystem<ExecSpace>* coupled) {
-  const auto stress = dem.grain_stress();
+  const auto stress = analysis::grain_stress(dem);
   auto& p = dem.particles();
   std::vector<double> pore, excess;
   if (coupled) {

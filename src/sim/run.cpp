@@ -11,6 +11,8 @@
 #include <limits>
 #include <sstream>
 
+#include "analysis/deposit.hpp"
+#include "analysis/grain_stress.hpp"
 #include "core/progress.hpp"
 #include "dem/dem_system.hpp"
 #include "cfd/fluid_solver.hpp"
@@ -72,7 +74,7 @@ std::string csv_header(const std::vector<std::string>& walls, bool runout, bool 
 }
 
 std::string csv_row(double t, std::int64_t step, const dem::Diagnostics& d, int rebuilds,
-                    const dem::DepositProfile* deposit, const dem::HydroDiagnostics* hydro = nullptr,
+                    const analysis::DepositProfile* deposit, const dem::HydroDiagnostics* hydro = nullptr,
                     double fluid_kinetic = 0) {
   std::ostringstream s;
   s << std::setprecision(10) << t << ',' << step << ',' << d.kinetic_translational << ','
@@ -366,7 +368,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
   if (!restart) csv << csv_header(walls, scene.runout.enabled, scene.coupling.enabled);
   const auto& ro = scene.runout;
-  dem::DepositProfile deposit;
+  analysis::DepositProfile deposit;
 
   io::XdmfParticleSeries xdmf((out / "particles.xmf").string());
   int frames = 0;
@@ -379,7 +381,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     if (fluid) frame.reals.push_back({"drag_force", 3, system.drag_forces_host()});
     {
       // The contact stress moments, for `shoal analyze` (rows in to_host()'s order).
-      auto hs = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), system.grain_stress());
+      auto hs = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), analysis::grain_stress(system));
       std::vector<double> flat(hs.extent(0) * 6);
       for (std::size_t i = 0; i < hs.extent(0); ++i)
         for (std::size_t c = 0; c < 6; ++c) flat[6 * i + c] = hs(i, c);
@@ -410,7 +412,7 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     const dem::Diagnostics d = system.diagnostics();
     if (coupled && !probes.empty()) probes.record(system.time(), coupled->sample(probes.points()));
     if (coupled && !scene.particles.fixed) coupled->sample_lubrication();
-    if (ro.enabled) deposit = system.deposit_profile(ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold, ro.median_bins);
+    if (ro.enabled) deposit = analysis::deposit_profile(system, ro.flow_axis, ro.up_axis, ro.bin, ro.packing, ro.threshold, ro.median_bins);
     dem::HydroDiagnostics hd;
     if (fluid) hd = system.hydro_diagnostics();
     csv << csv_row(system.time(), system.steps(), d, system.rebuilds(), ro.enabled ? &deposit : nullptr,

@@ -1,5 +1,6 @@
 #include "sim/shear_cell.hpp"
 
+#include "analysis/grain_stress.hpp"
 #include "sim/cg_output.hpp"
 
 #include <cmath>
@@ -160,7 +161,7 @@ void ShearCell<ExecSpace>::sample(dem::DemSystem<ExecSpace>& dem) {
   last_time_ = dem.time();
   if (affine_) set_affine_fluid(dem, bottom_top, plate_bottom);
   if (strain_ < spec_.steady_strain) return;
-  const auto stress = dem.grain_stress();
+  const auto stress = analysis::grain_stress(dem);
   auto& p = dem.particles();
   grainer_.compute(p.x, p.v, p.radius, stress, p.mass_per_cubed_radius);
   // Core: slabs whose centres lie at least core_margin from both walls' grain surfaces.

@@ -196,10 +196,13 @@ TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
   EXPECT_EQ(shoal::norm(theta), 0.0);
 }
 
-// contact::ContactLanes (the sweep's host_lanes-at-a-time Hertz-Mindlin form, branch-free) against
+// contact::ContactLanes (the host rows' host_lanes-at-a-time Hertz-Mindlin evaluation) against
 // evaluate_contact pair by pair: random overlapping pairs, springs that stick, slide or are
 // empty, approaching and separating pairs (the normal force clipped at zero), with and without
-// the dashpot's attraction. Round-off only (the two forms may contract into FMAs differently).
+// the dashpot's attraction. Both run the same contact_core; the lanes run it in a SIMD loop,
+// where the compiler may contract multiply-adds into FMAs differently from the scalar call,
+// so round-off is allowed (1e-12 relative) and the count of values that differ at all is
+// printed.
 TEST(ContactLanes, MatchTheScalarLaw) {
   constexpr int W = shoal::contact::host_lanes;  // the width of the host rows
   std::uint64_t state = 12345;
@@ -207,7 +210,7 @@ TEST(ContactLanes, MatchTheScalarLaw) {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;
     return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
   };
-  int sliding = 0, sticking = 0, released = 0, empty = 0;
+  int sliding = 0, sticking = 0, released = 0, empty = 0, differ = 0;
   for (int attraction = 0; attraction < 2; ++attraction) {
     auto law = hertz(0.5);
     law.damping_gamma = 0.8;
@@ -256,6 +259,8 @@ TEST(ContactLanes, MatchTheScalarLaw) {
         EXPECT_LT(shoal::norm(Vec3{c.tix[l], c.tiy[l], c.tiz[l]} - ti), 1e-12 * (shoal::norm(ti) + 1e-30));
         EXPECT_LT(shoal::norm(Vec3{c.tjx[l], c.tjy[l], c.tjz[l]} - tj), 1e-12 * (shoal::norm(tj) + 1e-30));
         EXPECT_NEAR(c.delta[l], delta, 1e-15 * delta + 1e-20);
+        differ += (f.x != s.force.x) + (f.y != s.force.y) + (f.z != s.force.z) + (sl.x != spring.x) +
+                  (sl.y != spring.y) + (sl.z != spring.z);
         const double ft = shoal::norm(s.tangential);
         if (shoal::norm2(xi[l]) == 0) ++empty;
         if (s.normal == 0) ++released;
@@ -269,6 +274,7 @@ TEST(ContactLanes, MatchTheScalarLaw) {
   EXPECT_GT(sticking, 200);
   EXPECT_GT(released, 50);
   EXPECT_GT(empty, 200);
-  std::printf("[measured] lanes vs scalar: %d sliding, %d sticking, %d released, %d empty springs\n", sliding,
-              sticking, released, empty);
+  std::printf("[measured] lanes vs scalar: %d sliding, %d sticking, %d released, %d empty springs; %d of %d force "
+              "and spring components differ in any bit\n",
+              sliding, sticking, released, empty, differ, 2 * 400 * W * 6);
 }

@@ -1,6 +1,8 @@
 // Conservation and statics of many-grain systems.
 #include <gtest/gtest.h>
 
+#include "analysis/grain_stress.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -114,7 +116,7 @@ TEST(Statics, SettledBedBaseForceEqualsWeight) {
 
   // Grain stress moments (Love-Weber): in equilibrium on a floor at y = 0 the virial gives
   // sum_i S_i,yy = -sum_i m_i g y_i exactly (contact points shared, the floor's at y = 0).
-  const auto stress = sys.grain_stress();
+  const auto stress = shoal::analysis::grain_stress(sys);
   auto hs = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), stress);
   auto hx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sys.particles().x);
   double syy = 0, virial = 0;

@@ -141,7 +141,9 @@ void check_half_and_full_forces(std::size_t n, double side, const std::string& e
   t.force_list = "half";
   System phased(t.scene(), h);
   System scatter(t.scene(), h);
-  scatter.allow_phased(false);
+  System::PassStrategy scatter_only;
+  scatter_only.slab_phases = false;
+  scatter.set_strategy(scatter_only);
   t.force_list = "full";
   System full(t.scene(), h);
   ASSERT_TRUE(phased.half_list());
@@ -245,40 +247,35 @@ TEST(ContactHistory, RollingSpringsSurviveRebuildsReordersAndRestarts) {
   EXPECT_GT(dropped, 1e3 * std::max(restored, 1e-12));
 }
 
-TEST(DemSystem, WallsFusedIntoTheKickDriftChangeNothing) {
+TEST(DemSystem, WallCullingAcrossAPeriodicAxisChangesNothing) {
   // A dense random cloud falling onto the floor between walls (periodic in x), with friction:
-  // walls and gravity in the kick-drift pass or in their own pass (the default) before the
-  // contacts: the same state to the last bit, through rebuilds and reorders.
+  // the wall pass over the walls near each grain (the default) against every grain testing
+  // every wall (see Gate.WallCullingChangesNothing): the same state to the last bit through
+  // rebuilds and reorders, grains wrapping across the periodic axis included, and the same
+  // wall forces (a reduction in a fixed order, so exactly equal).
   const shoal::test::SceneText t = dense_cloud_scene(0.05);
   const auto h = random_grains(1500, 0.05, 0.002, 5);
-  // A third system tests every grain against every wall (no culling, see Gate.WallCulling...):
-  // across the periodic axis too, the same state.
-  System fused(t.scene(), h), separate(t.scene(), h), every(t.scene(), h);
-  fused.fuse_walls(true);
-  separate.fuse_walls(false);
-  every.cull_walls(false);
+  System culled(t.scene(), h), every(t.scene(), h);
+  System::PassStrategy all_walls;
+  all_walls.cull_walls = false;
+  every.set_strategy(all_walls);
   for (int s = 0; s < 400; ++s) {
-    fused.step();
-    separate.step();
+    culled.step();
     every.step();
   }
-  ASSERT_GT(fused.rebuilds(), 0);
-  const auto a = fused.to_host(), b = separate.to_host(), e = every.to_host();
-  ASSERT_EQ(a.size(), b.size());
-  std::size_t differ = 0, differ_every = 0;
+  ASSERT_GT(culled.rebuilds(), 0);
+  const auto a = culled.to_host(), e = every.to_host();
+  ASSERT_EQ(a.size(), e.size());
+  std::size_t differ = 0;
   for (std::size_t i = 0; i < a.size(); ++i)
-    for (std::size_t c = 0; c < 3; ++c) {
-      if (a.position[3 * i + c] != b.position[3 * i + c] || a.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ;
-      if (e.position[3 * i + c] != b.position[3 * i + c] || e.velocity[3 * i + c] != b.velocity[3 * i + c]) ++differ_every;
-    }
+    for (std::size_t c = 0; c < 3; ++c)
+      if (e.position[3 * i + c] != a.position[3 * i + c] || e.velocity[3 * i + c] != a.velocity[3 * i + c]) ++differ;
   EXPECT_EQ(differ, 0u);
-  EXPECT_EQ(differ_every, 0u);
-  const auto fa = fused.wall_forces(), fb = separate.wall_forces();
+  const auto fa = culled.wall_forces(), fe = every.wall_forces();
   double floor_force = 0;
   for (std::size_t k = 0; k < fa.size(); ++k)
     for (std::size_t c = 0; c < 3; ++c) {
-      // Sums of atomic adds: their order, and so the last bits, may differ between threads.
-      EXPECT_NEAR(fa[k][c], fb[k][c], 1e-12 * (1 + std::fabs(fa[k][c]))) << "wall " << k;
+      EXPECT_EQ(fa[k][c], fe[k][c]) << "wall " << k;
       floor_force = std::max(floor_force, std::fabs(fa[k][c]));
     }
   EXPECT_GT(floor_force, 0.0);  // the walls were touched
@@ -295,8 +292,9 @@ TEST(DemSystem, ContactLanesChangeNothing) {
   const shoal::test::SceneText t = dense_cloud_scene(0.05);
   const auto h = random_grains(1500, 0.05, 0.002, 5);
   System lanes(t.scene(), h), scalar(t.scene(), h);
-  lanes.contact_lanes(true);
-  scalar.contact_lanes(false);
+  System::PassStrategy one_at_a_time;
+  one_at_a_time.lanes = false;
+  scalar.set_strategy(one_at_a_time);
   for (int s = 0; s < 400; ++s) {
     lanes.step();
     scalar.step();
@@ -332,8 +330,9 @@ TEST(DemSystem, ContactLanesTakeOverWhenRollingAidsComeOff) {
                     "\naid_rolling_friction = 0.5\n";
   const auto h = random_grains(1500, 0.05, 0.002, 5);
   System lanes(t.scene(), h), scalar(t.scene(), h);
-  lanes.contact_lanes(true);
-  scalar.contact_lanes(false);
+  System::PassStrategy one_at_a_time;
+  one_at_a_time.lanes = false;
+  scalar.set_strategy(one_at_a_time);
   const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, System::memory_space>::accessible;
   for (int s = 0; s < 400; ++s) {
     lanes.step();

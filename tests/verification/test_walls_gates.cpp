@@ -2,6 +2,8 @@
 // lifted at finite speed; the integrators on free fall.
 #include <gtest/gtest.h>
 
+#include "analysis/deposit.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -100,6 +102,13 @@ TEST(Gate, LiftedAtFiniteSpeedLetsGrainsOutUnderneath) {
   EXPECT_GT(beyond, 5u) << "grains must flow out under the lifted gate";
 }
 
+/// The wall pass without culling: every grain tests every wall.
+static System::PassStrategy every_wall() {
+  System::PassStrategy s;
+  s.cull_walls = false;
+  return s;
+}
+
 TEST(Gate, WallCullingChangesNothing) {
   // The wall pass skips static walls far from a grain's list-build position (and tests moving
   // walls always): the same state to the last bit as testing every wall, through the gate's
@@ -107,7 +116,7 @@ TEST(Gate, WallCullingChangesNothing) {
   for (const std::string gate : {"open_mode = \"remove\"\n", "open_mode = \"move\"\nopen_velocity = [0.0, 0.1, 0.0]\n"}) {
     SCOPED_TRACE(gate);
     System culled(gated(gate).scene(), column()), every(gated(gate).scene(), column());
-    every.cull_walls(false);
+    every.set_strategy(every_wall());
     const int end = static_cast<int>(wall_index(culled, "x_hi"));
     ASSERT_LT(end, static_cast<int>(culled.wall_names().size()));
     double end_at = culled.wall_position(end), end_push = 0;
@@ -133,7 +142,7 @@ TEST(Gate, WallCullingChangesNothing) {
   shoal::dem::HostParticles h;
   for (int i = 0; i < 5; ++i) shoal::test::add_grain(h, 0.05 + 3 * kR * i, 0.05, 0.006, kR);
   System culled(t.scene(), h), every(t.scene(), h);
-  every.cull_walls(false);
+  every.set_strategy(every_wall());
   const int end = static_cast<int>(wall_index(culled, "x_hi"));
   ASSERT_LT(end, static_cast<int>(culled.wall_names().size()));
   double end_at = culled.wall_position(end);
@@ -245,11 +254,11 @@ TEST(Deposit, FrontAndHeightOfABlockIgnoreALoneGrain) {
     for (int k = 0; k < 5; ++k) shoal::test::add_grain(h, 0.198, 0.002 + 0.004 * j, 0.002 + 0.004 * k, 0.002);
   System sys(t.scene(), h);
   const double packing = M_PI / 6;  // simple cubic
-  const auto d = sys.deposit_profile(0, 1, 0.004, packing, 0.002);
+  const auto d = shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002);
   EXPECT_NEAR(d.front, 0.060, 1e-12);
   EXPECT_NEAR(d.height, 0.012, 1e-12);
   // The same with the scenes' default 5-bin median: the lone grain and the far pile stay out.
-  EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
+  EXPECT_NEAR(shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
   // Bins inside the block: 5 grains across a 20 mm wide domain, 3 high.
   EXPECT_NEAR(d.thickness[3], 3 * 0.004 * 5 * 0.004 / 0.02, 1e-12);
   EXPECT_LT(d.thickness[37], 0.002);  // the lone grain's bin stays thinner than the threshold
@@ -275,12 +284,12 @@ TEST(Deposit, MedianFilterBridgesAOneBinGapAndKeepsASharpEdge) {
   {
     System sys(t.scene(), block);
     // A sharp edge stays where it is under the median (a 5-bin mean would put it 2 bins out).
-    EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 1).front, 0.060, 1e-12);
-    EXPECT_NEAR(sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
+    EXPECT_NEAR(shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002, 1).front, 0.060, 1e-12);
+    EXPECT_NEAR(shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002, 5).front, 0.060, 1e-12);
   }
   System sys(t.scene(), tailed);
-  const auto raw = sys.deposit_profile(0, 1, 0.004, packing, 0.002, 1);
-  const auto med = sys.deposit_profile(0, 1, 0.004, packing, 0.002, 5);
+  const auto raw = shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002, 1);
+  const auto med = shoal::analysis::deposit_profile(sys, 0, 1, 0.004, packing, 0.002, 5);
   EXPECT_NEAR(raw.thickness[15], 0.004, 1e-12);  // one layer: above the threshold
   EXPECT_EQ(raw.thickness[16], 0.0);
   EXPECT_NEAR(raw.front, 0.064, 1e-12);  // the raw walk stops at the gap

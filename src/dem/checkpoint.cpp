@@ -1,0 +1,256 @@
+// DemSystem's checkpoint and packing springs: what a restart needs to go on bit for bit,
+// and the contact springs a packing file carries between runs.
+#include <stdexcept>
+#include <type_traits>
+#include <unordered_map>
+
+#include "dem/dem_system.hpp"
+#include "kernels/kokkos_compat.hpp"
+#include "dem/row_map.hpp"
+#include "io/checkpoint_views.hpp"
+
+namespace shoal::dem {
+
+template <class ExecSpace>
+io::ContactTable DemSystem<ExecSpace>::contact_springs() {
+  synchronize();
+  auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);
+  auto nbr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.neighbors);
+  auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.history);
+  auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  io::ContactTable table;
+  const int n = static_cast<int>(particles_.n);
+  for (int i = 0; i < n && off.extent(0) > std::size_t(n); ++i)
+    for (int k = off(i); k < off(i + 1); ++k) {
+      if (!neighbor_touching(nbr(k))) continue;
+      const int j = neighbor_index(nbr(k));
+      if (!list_.half && id(i) > id(j)) continue;  // a full list holds the pair twice
+      const double sign = id(i) < id(j) ? 1.0 : -1.0;
+      table.ids.insert(table.ids.end(), {std::min(id(i), id(j)), std::max(id(i), id(j))});
+      table.spring.insert(table.spring.end(), {sign * hist(k, 0), sign * hist(k, 1), sign * hist(k, 2)});
+    }
+  return table;
+}
+
+template <class ExecSpace>
+std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& table) {
+  std::unordered_map<std::int64_t, int> row_of;  // global id -> row
+  auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  const int n = static_cast<int>(particles_.n);
+  row_of.reserve(std::size_t(n));
+  for (int i = 0; i < n; ++i) row_of[id(i)] = i;
+  auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);
+  auto nbr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.neighbors);
+  auto hist = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.history);
+  if (off.extent(0) <= std::size_t(n)) return 0;
+  std::size_t loaded = 0;
+  // Puts spring s (of the grain in row a relative to the one in row b) into row a's entry
+  // for b; false when the list holds no such entry.
+  auto put = [&](int a, int b, double s0, double s1, double s2) {
+    for (int k = off(a); k < off(a + 1); ++k)
+      if (neighbor_index(nbr(k)) == b) {
+        nbr(k) = ~b;
+        hist(k, 0) = float(s0);
+        hist(k, 1) = float(s1);
+        hist(k, 2) = float(s2);
+        return true;
+      }
+    return false;
+  };
+  for (std::size_t c = 0; c < table.size(); ++c) {
+    const auto ia = row_of.find(table.ids[2 * c]), ib = row_of.find(table.ids[2 * c + 1]);
+    if (ia == row_of.end() || ib == row_of.end()) continue;
+    const double* s = &table.spring[3 * c];
+    bool found = put(ia->second, ib->second, s[0], s[1], s[2]);
+    found = put(ib->second, ia->second, -s[0], -s[1], -s[2]) || found;  // the other row (full list)
+    loaded += found;
+  }
+  Kokkos::deep_copy(list_.neighbors, nbr);
+  Kokkos::deep_copy(list_.history, hist);
+  compute_forces(false);  // the forces of the next kick with these springs
+  return loaded;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
+  synchronize();
+  c.set("dem.time", time_);
+  c.set_int("dem.steps", steps_);
+  c.set_int("dem.rebuilds", rebuilds_);
+  c.set_int("dem.reorders", reorders_);
+  c.reals["dem.x"] = io::flat_reals(particles_.x);
+  c.reals["dem.v"] = io::flat_reals(particles_.v);
+  c.reals["dem.w"] = io::flat_reals(particles_.w);
+  c.reals["dem.radius"] = io::flat_reals(particles_.radius);
+  c.ints["dem.id"] = io::flat_ints(particles_.id);
+  c.ints["dem.list.offsets"] = io::flat_ints(list_.offsets);
+  c.ints["dem.list.neighbors"] = io::flat_ints(list_.neighbors);
+  c.reals["dem.list.history"] = io::flat_reals(list_.history);
+  c.reals["dem.f"] = io::flat_reals(particles_.f);
+  c.reals["dem.t"] = io::flat_reals(particles_.t);
+  const auto wall_force = Kokkos::subview(wall_sums_, std::make_pair(std::size_t(0), 3 * host_walls_.size()));
+  c.reals["dem.wall_force"] = io::flat_reals(wall_force);
+  c.reals["dem.wall_history"] = io::flat_reals(wall_history_);
+  if (rolling_springs_) {
+    c.reals["dem.list.rolling_history"] = io::flat_reals(list_.rolling_history);
+    c.reals["dem.wall_rolling_history"] = io::flat_reals(wall_rolling_);
+  }
+  c.ints["dem.wall_mask"] = io::flat_ints(wall_mask_);
+  // What a restart needs to go on bit for bit: the build positions the rebuild test compares
+  // with, and the slabs of the phased force pass (the rows, list and springs are above).
+  c.reals["dem.x_at_build"] = io::flat_reals(x_at_build_);
+  c.set_int("dem.list.slabs", list_.slabs);
+  if (list_.slabs > 0) c.ints["dem.list.slab_start"] = io::flat_ints(list_.slab_start);
+  {
+    std::vector<double> walls;
+    for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
+    c.reals["dem.wall_positions"] = walls;
+  }
+  if (grouped_) {
+    c.ints["dem.group"] = io::flat_ints(group_);
+    c.reals["dem.plate"] = {plate_.velocity[0], plate_.velocity[1], plate_.velocity[2], plate_.position,
+                            plate_.force[0],    plate_.force[1],    plate_.force[2],    plate_.backing};
+  }
+  if (hydro_enabled_) {
+    c.reals["dem.hydro.force"] = io::flat_reals(hydro_.force);
+    c.reals["dem.hydro.fluid_velocity"] = io::flat_reals(hydro_.fluid_velocity);
+    c.reals["dem.hydro.drag"] = io::flat_reals(hydro_.drag);
+    c.reals["dem.hydro.impulse"] = io::flat_reals(hydro_.impulse);
+    c.reals["dem.hydro.fluid_fraction"] = io::flat_reals(hydro_.fluid_fraction);
+  }
+}
+
+template <class ExecSpace>
+HostParticles DemSystem<ExecSpace>::checkpoint_particles(const io::Checkpoint& c) {
+  HostParticles h;
+  const auto& id = c.int_array("dem.id");
+  h.resize(id.size());
+  h.position = c.array("dem.x");
+  h.velocity = c.array("dem.v");
+  h.angular_velocity = c.array("dem.w");
+  h.radius = c.array("dem.radius");
+  h.id = id;
+  if (h.position.size() != 3 * id.size() || h.radius.size() != id.size())
+    throw std::runtime_error("shoal::io: checkpoint particle arrays disagree in size");
+  return h;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
+  const auto& saved_id = c.int_array("dem.id");
+  const int n = static_cast<int>(particles_.n);
+  if (static_cast<int>(saved_id.size()) != n)
+    throw std::runtime_error("shoal::io: the checkpoint holds another number of grains than the system");
+  time_ = c.real("dem.time");
+  steps_ = c.integer("dem.steps");
+  // Rows here (sorted by the constructor) -> rows of the checkpoint, by id.
+  std::unordered_map<std::int64_t, int> saved_row;
+  saved_row.reserve(saved_id.size());
+  for (int k = 0; k < n; ++k) saved_row[saved_id[std::size_t(k)]] = k;
+  auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  Kokkos::View<int*, memory_space> old_of_new("shoal::dem::restart_rows", n);
+  auto hmap = Kokkos::create_mirror_view(old_of_new);
+  for (int k = 0; k < n; ++k) {
+    const auto it = saved_row.find(hid(k));
+    if (it == saved_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
+    hmap(k) = it->second;
+  }
+  // The run is continued exactly: the grains go back to the checkpoint's rows (the
+  // constructor sorted them by cell now, the run had them in the order of its last reorder)
+  // and keep its list, springs, build positions and slabs, so every sum runs in the same
+  // order as in the run that wrote it.
+  {
+    Kokkos::View<int*, memory_space> ours_of_saved("shoal::dem::restart_rows_inverse", n);
+    auto hinv = Kokkos::create_mirror_view(ours_of_saved);
+    for (int k = 0; k < n; ++k) hinv(hmap(k)) = k;
+    Kokkos::deep_copy(ours_of_saved, hinv);
+    apply_row_map(ours_of_saved);  // rows now those of the checkpoint
+    for (int k = 0; k < n; ++k) hmap(k) = k;
+  }
+  Kokkos::deep_copy(old_of_new, hmap);
+  // The checkpoint's list (its rows) becomes the "old" list a rebuild carries springs from.
+  const auto& offsets = c.int_array("dem.list.offsets");
+  const auto& neighbors = c.int_array("dem.list.neighbors");
+  list_.offsets = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbor_offsets", offsets.size());
+  list_.neighbors = typename NeighborList<ExecSpace>::int_view("shoal::dem::neighbors", neighbors.size());
+  list_.history = typename NeighborList<ExecSpace>::history_view("shoal::dem::contact_history", neighbors.size());
+  io::fill_from(list_.offsets, offsets, "dem.list.offsets");
+  io::fill_from(list_.neighbors, neighbors, "dem.list.neighbors");
+  io::fill_from(list_.history, c.array("dem.list.history"), "dem.list.history");
+  // Rolling springs: carried when the checkpoint has them, zero otherwise (a run that
+  // switches the rolling model on at a restart starts its springs unloaded).
+  const bool saved_rolling = rolling_springs_ && c.has("dem.list.rolling_history");
+  list_.rolling_history = typename NeighborList<ExecSpace>::history_view(
+      "shoal::dem::rolling_history", rolling_springs_ ? neighbors.size() : 0);  // zeros unless saved
+  if (saved_rolling) io::fill_from(list_.rolling_history, c.array("dem.list.rolling_history"), "dem.list.rolling_history");
+  list_.entries = static_cast<int>(neighbors.size());
+  io::fill_from(x_at_build_, c.array("dem.x_at_build"), "dem.x_at_build");
+  mark_near_walls();
+  list_.slabs = static_cast<int>(c.integer("dem.list.slabs"));
+  if (list_.slabs > 0) {
+    const auto& ss = c.int_array("dem.list.slab_start");
+    list_.slab_start = typename NeighborList<ExecSpace>::int_view("shoal::dem::slab_start", ss.size());
+    io::fill_from(list_.slab_start, ss, "dem.list.slab_start");
+  }
+  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
+  reorders_ = static_cast<int>(c.integer("dem.reorders"));
+  // Per-grain arrays: filled in the checkpoint's rows, then put in ours.
+  auto restore_rows = [&](auto& view, const std::string& key, bool integer) {
+    using V = std::decay_t<decltype(view)>;
+    V tmp;
+    if constexpr (V::rank == 1) tmp = V(view.label(), view.extent(0));
+    else if constexpr (V::rank_dynamic == 2) tmp = V(view.label(), view.extent(0), view.extent(1));
+    else tmp = V(view.label(), view.extent(0));
+    if (integer) io::fill_from(tmp, c.int_array(key), key);
+    else io::fill_from(tmp, c.array(key), key);
+    permute_rows(space_, tmp, old_of_new);
+    view = tmp;
+  };
+  restore_rows(wall_history_, "dem.wall_history", false);
+  if (rolling_springs_ && c.has("dem.wall_rolling_history"))
+    restore_rows(wall_rolling_, "dem.wall_rolling_history", false);
+  else if (rolling_springs_)
+    Kokkos::deep_copy(space_, wall_rolling_, 0.0f);  // the constructor's force pass loaded them
+  restore_rows(wall_mask_, "dem.wall_mask", true);
+  if (c.has("dem.wall_positions")) {
+    const auto& wp = c.array("dem.wall_positions");
+    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
+      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
+  }
+  if (c.has("dem.group")) {
+    group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", particles_.n);
+    restore_rows(group_, "dem.group", true);
+    grouped_ = true;
+    const auto& pl = c.array("dem.plate");
+    for (int a = 0; a < 3; ++a) {
+      plate_.velocity[a] = pl.at(std::size_t(a));
+      plate_.force[a] = pl.at(std::size_t(4 + a));
+    }
+    plate_.position = pl.at(3);
+    plate_.backing = pl.at(7);
+  }
+  if (hydro_enabled_ && c.has("dem.hydro.drag")) {
+    restore_rows(hydro_.force, "dem.hydro.force", false);
+    restore_rows(hydro_.fluid_velocity, "dem.hydro.fluid_velocity", false);
+    restore_rows(hydro_.drag, "dem.hydro.drag", false);
+    restore_rows(hydro_.impulse, "dem.hydro.impulse", false);
+    restore_rows(hydro_.fluid_fraction, "dem.hydro.fluid_fraction", false);
+  }
+  // The forces of the last evaluation, as they were (re-evaluating would advance the springs).
+  restore_rows(particles_.f, "dem.f", false);
+  restore_rows(particles_.t, "dem.t", false);
+  io::fill_from(Kokkos::subview(wall_sums_, std::make_pair(std::size_t(0), 3 * host_walls_.size())),
+                c.array("dem.wall_force"), "dem.wall_force");
+  velocities_lag_ = false;
+  ++layout_generation_;  // the per-thread scatter copies follow the new arrays
+}
+
+#define SHOAL_INSTANTIATE_DEM_CHECKPOINT(SPACE)                                        \
+  template io::ContactTable DemSystem<SPACE>::contact_springs();                       \
+  template std::size_t DemSystem<SPACE>::seed_contact_springs(const io::ContactTable&); \
+  template void DemSystem<SPACE>::save_state(io::Checkpoint&);                         \
+  template HostParticles DemSystem<SPACE>::checkpoint_particles(const io::Checkpoint&); \
+  template void DemSystem<SPACE>::restore_state(const io::Checkpoint&);
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_CHECKPOINT)
+
+}  // namespace shoal::dem
