@@ -8,7 +8,7 @@
 //   velocity              mass-weighted mean
 //   velocity gradient     L = C_vx C_xx^-1 by weighted least squares (Rycroft et al. 2009)
 //   stress                sigma = -(1/V_bin) sum w S_i (compression positive), S_i the grain's
-//                         contact moment sum_c b (x) F (dem::DemSystem::grain_stress), plus
+//                         contact moment sum_c b (x) F (analysis::grain_stress), plus
 //                         optionally the kinetic part (1/V) sum w m v'v'
 //   P = tr(sigma)/3, tau = sqrt(s:s / 2) (s the deviator), gamma_dot = sqrt(2 D':D')
 //   mu = tau / sigma'_n with sigma'_n = P (the contact stress is the effective stress in
