@@ -14,6 +14,7 @@ JOBS ?= $(shell nproc)
 DEMO_SCENE ?= cases/demo/settling_box.toml
 CTEST_ARGS ?=
 PYTHON ?= $(shell test -x /usr/bin/python3 && echo /usr/bin/python3 || echo python3)
+POST = $(PYTHON) python/shoal-post
 
 ifeq ($(strip $(KOKKOS_ROOT)),)
   KOKKOS_PREFIX := $(SHOAL_DEPS_PREFIX)
@@ -51,14 +52,14 @@ test: build
 demo: build
 	@test -f results/quick_prepare_small/packing.h5 || $(BUILD_DIR)/shoal run cases/column_collapse/quick_prepare_small.toml --out results/quick_prepare_small
 	$(BUILD_DIR)/shoal run cases/column_collapse/quick_wet_dense.toml --out results/quick_wet_dense
-	@$(PYTHON) tools/plot_collapse.py results/quick_wet_dense
-	@$(PYTHON) tools/plot_pore_pressure.py results/quick_wet_dense
+	@$(POST) plot-collapse results/quick_wet_dense
+	@$(POST) plot-pore-pressure results/quick_wet_dense
 	@echo "shoal demo: plots in results/quick_wet_dense/*.png; open results/quick_wet_dense/particles.xmf, fields.xmf, cg.xmf in ParaView"
 
 # The one-minute demo: 2000 grains settle in a box.
 demo-settling: build
 	$(BUILD_DIR)/shoal run $(DEMO_SCENE) --out results/demo
-	@$(PYTHON) tools/plot_timeseries.py results/demo && echo "shoal demo-settling: plots in results/demo/*.png"
+	@$(POST) plot-timeseries results/demo && echo "shoal demo-settling: plots in results/demo/*.png"
 	@echo "shoal demo-settling: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
 
 # The dry column collapse on the small column (issue 4): prepare the packing, remove the
@@ -66,7 +67,7 @@ demo-settling: build
 demo-collapse: build
 	$(BUILD_DIR)/shoal run cases/column_collapse/quick_prepare_small.toml --out results/quick_prepare_small
 	$(BUILD_DIR)/shoal run cases/column_collapse/quick_dry_dense.toml --out results/quick_dry_dense
-	@$(PYTHON) tools/plot_collapse.py results/quick_dry_dense && echo "shoal demo-collapse: plots in results/quick_dry_dense/"
+	@$(POST) plot-collapse results/quick_dry_dense && echo "shoal demo-collapse: plots in results/quick_dry_dense/"
 
 bench: build
 	bash perf/run_benchmarks.sh $(BUILD_DIR)

@@ -33,6 +33,9 @@ except ImportError as error:  # a pyenv python without the Debian packages
     sys.stderr.write("test_cli.py: needs numpy and h5py (%s); run it with /usr/bin/python3\n" % error)
     sys.exit(2)
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+from shoal_post.results import Results, read_summary  # noqa: E402
+
 SHOAL = None  # absolute path of the binary, from argv[1]
 SOURCE_DIR = None  # repository root, from argv[2]
 TIMEOUT_S = 180  # per invocation; a hang is a failure, not a stuck CTest (a 2-thread run
@@ -470,8 +473,7 @@ class OverrideTest(TempDirTest):
         out = os.path.join(self.tmp, "results", "cli_tiny")
         with open(os.path.join(out, "scene.resolved.toml"), "rb") as f:
             self.assertEqual(tomllib.load(f)["time"]["t_end"], 0.002)
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(out)
         self.assertGreaterEqual(summary["simulated_time_s"], 0.002 * (1 - 1e-9))
         self.assertLess(summary["simulated_time_s"], 0.002 + summary["dt_s"] * 1.001)
         self.assertEqual(frame_files(out), [])  # output.particles = false
@@ -556,10 +558,8 @@ class RunTest(unittest.TestCase):
         cls.out = os.path.join(cls.tmp, "results", "tiny")  # nested and not yet there
         cls.proc = shoal("run", cls.scene, "--out", cls.out, "--threads", 2, "-q")
         cls.summary = None
-        path = os.path.join(cls.out, "summary.json")
-        if cls.proc.returncode == 0 and os.path.exists(path):
-            with open(path) as f:
-                cls.summary = json.load(f)
+        if cls.proc.returncode == 0:
+            cls.summary = Results(cls.out).summary
 
     @classmethod
     def tearDownClass(cls):
@@ -658,7 +658,7 @@ class RunTest(unittest.TestCase):
         xmf = os.path.join(self.out, "particles.xmf")
         self.assertTrue(os.path.isfile(xmf))
         self.assertEqual(xmf_referenced_files(xmf), names)
-        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "tools", "check_xdmf.py"), xmf],
+        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post"), "check-xdmf", xmf],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertEqual(p.returncode, 0, describe(p))
         times = []
@@ -709,7 +709,7 @@ class RunTest(unittest.TestCase):
     def test_plot_timeseries_tool(self):
         copy = os.path.join(self.tmp, "plotted")
         shutil.copytree(self.out, copy)
-        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "tools", "plot_timeseries.py"), copy],
+        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post"), "plot-timeseries", copy],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertEqual(p.returncode, 0, describe(p))
         for name in ("energy.png", "walls.png", "snapshot.png"):
@@ -776,8 +776,7 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertTrue(os.path.exists(os.path.join(part, "checkpoint.bin")))
         with open(os.path.join(part, "timeseries.csv")) as f:
             rows_before = len(f.readlines())
-        with open(os.path.join(part, "summary.json")) as f:
-            steps_before = json.load(f)["steps"]
+        steps_before = read_summary(part)["steps"]
         # As if the first part had logged on past its checkpoint (a kill without the exit
         # checkpoint restarts from an older one): the restart must drop those rows, not repeat
         # that stretch of time.
@@ -789,8 +788,7 @@ class RunEdgeCasesTest(TempDirTest):
                 f.write("0.08,1")  # a torn line
         p = shoal("run", path, "--restart", os.path.join(part, "checkpoint.bin"), "--threads", "2")
         self.assertEqual(p.returncode, 0, describe(p))
-        with open(os.path.join(part, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(part)
         self.assertEqual(summary["restarted_from"], os.path.join(part, "checkpoint.bin"))
         # The throughput counts only the steps this process made.
         self.assertEqual(summary["steps_this_run"], summary["steps"] - steps_before)
@@ -822,8 +820,7 @@ class RunEdgeCasesTest(TempDirTest):
             vmax = np.abs(a["velocity"][:]).max()
         self.assertLess(np.abs(d).max(), 1e-12, "positions differ beyond round-off")
         self.assertLess(dv, 1e-9 * vmax, "velocities differ beyond round-off")
-        with open(os.path.join(straight, "summary.json")) as f:
-            whole = json.load(f)
+        whole = read_summary(straight)
         self.assertEqual(whole["fluid_steps"], summary["fluid_steps"])
         self.assertGreater(whole["final"]["contacts"], 100)
 
@@ -840,8 +837,7 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertEqual(p.returncode, 3, describe(p))
         self.assertIn("non-finite at step", p.stderr, describe(p))
         self.assertIn("last good frame", p.stderr, describe(p))
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(out)
         self.assertEqual(summary["stopped_by"], "non_finite")
         self.assertIn("kinetic energy", summary["error"])
         self.assertLess(summary["simulated_time_s"], 20.0)
@@ -873,13 +869,12 @@ class RunEdgeCasesTest(TempDirTest):
                 proc.communicate()
         done = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
         self.assertEqual(proc.returncode, 0, describe(done))
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(out)
         self.assertEqual(summary["stopped_by"], "interrupted")
         self.assertLess(summary["simulated_time_s"], 20.0)
         self.assertEqual(temporary_files(out), [])
         xmf = os.path.join(out, "particles.xmf")
-        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "tools", "check_xdmf.py"), xmf],
+        p = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post"), "check-xdmf", xmf],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertEqual(p.returncode, 0, describe(p))
         with h5py.File(frame_files(out)[-1], "r") as h:
@@ -894,8 +889,7 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertEqual(p.returncode, 0, describe(p))
         p = shoal("run", path, "--out", out, "--threads", "1", "-q", "--set", "output.interval=0")
         self.assertEqual(p.returncode, 0, describe(p))
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(out)
         referenced = set(xmf_referenced_files(os.path.join(out, "particles.xmf")))
         present = {os.path.basename(f) for f in frame_files(out)}
         self.assertEqual(present, referenced,
@@ -909,8 +903,7 @@ class RunEdgeCasesTest(TempDirTest):
         self.assertNoCrash(p, allowed=(0, 2))
         if p.returncode != 0:
             return  # rejecting an empty scene is acceptable too
-        with open(os.path.join(out, "summary.json")) as f:
-            summary = json.load(f)
+        summary = read_summary(out)
         self.assertEqual(summary["n_particles"], 0)
         # Diagnostics of an empty system are zeros, not NaN (null in JSON) or -DBL_MAX.
         for key, value in summary["final"].items():
@@ -975,8 +968,7 @@ class PreparationTest(TempDirTest):
         out = os.path.join(self.tmp, "prep")
         p = shoal("run", scene, "--out", out, "--threads", "2", "-q", timeout=240)
         self.assertEqual(p.returncode, 0, describe(p))
-        with open(os.path.join(out, "summary.json")) as f:
-            s = json.load(f)
+        s = read_summary(out)
         self.assertEqual(s["stopped_by"], "prepared")
         prep = s["preparation"]
         self.assertTrue(prep["completed"])
@@ -1055,8 +1047,7 @@ class FluidRunTest(unittest.TestCase):
         self.assertIn("256 fluid cells", self.proc.stdout)
 
     def test_summary(self):
-        with open(os.path.join(self.out, "summary.json")) as f:
-            s = json.load(f)
+        s = read_summary(self.out)
         self.assertEqual(s["fluid_cells"], 256)
         self.assertAlmostEqual(s["simulated_time_s"], 1.0, places=9)
         self.assertTrue(s["pressure_converged_every_step"])
@@ -1081,16 +1072,15 @@ class FluidRunTest(unittest.TestCase):
             # total minus excess is hydrostatic: rho g (top - y), rho = 1
             y = (np.arange(16) + 0.5) / 16
             self.assertTrue(np.allclose(p[0, :, 3], 9.81 * (1.0 - y)))
-        q = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "tools", "check_xdmf.py"), xmf],
+        q = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post"), "check-xdmf", xmf],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertEqual(q.returncode, 0, q.stdout + q.stderr)
 
     def test_timeseries(self):
-        with open(os.path.join(self.out, "timeseries.csv")) as f:
-            rows = list(csv.DictReader(f))
-        self.assertGreaterEqual(len(rows), 10)
-        self.assertAlmostEqual(float(rows[-1]["time"]), 1.0, places=9)
-        self.assertTrue(all(float(r["pressure_residual"]) <= 1e-8 for r in rows))
+        ts = Results(self.out).timeseries
+        self.assertGreaterEqual(len(ts), 10)
+        self.assertAlmostEqual(ts["time"][-1], 1.0, places=9)
+        self.assertTrue(np.all(ts["pressure_residual"] <= 1e-8))
 
     def test_coupling_without_fluid_is_a_clear_error(self):
         scene = os.path.join(self.tmp, "dry_coupling.toml")

@@ -31,120 +31,21 @@ except ImportError as error:
     sys.stderr.write("test_collapse.py: needs numpy and h5py (%s); run it with /usr/bin/python3\n" % error)
     sys.exit(2)
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+from shoal_post import strain, tiny_columns  # noqa: E402
+from shoal_post.checkpoint import springs_from_checkpoint  # noqa: E402
+from shoal_post.deposit import Rule  # noqa: E402
+from shoal_post.results import Results, read_summary  # noqa: E402
+
 SHOAL = None
 SOURCE_DIR = None
 TIMEOUT_S = 300  # per shoal invocation
-T_END = 1.5
+T_END = tiny_columns.T_END
 
-# The protocols of cases/column_collapse/quick_prepare_small.toml (dense: rain in
-# at 0.5 m/s, mu = 0.5) and quick_prepare_loose.toml (loose: inlet 0 with the
-# preparation aids mu = 2.0 and rolling resistance 1.0, which the collapse
-# removes: it runs both columns with mu = 0.5 and no rolling resistance).
-# With mu = 0.5 alone the inlet velocity hardly changes the packing of so small
-# a column (docs/validation.md), and the loose/dense comparison would test noise.
-PREPARE = """\
-[scene]
-name = "tiny_prepare_{kind}"
-reference_diameter = 1e-3
-
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = ["10 d", "36 d", "6 d"]
-
-[particles]
-count = {count}
-diameter = "1 d"
-diameter_std = 0.1
-diameter_truncation = 2.0
-region_lo = [0.0, "0.5 d", 0.0]
-spacing_factor = {spacing}
-jitter = 0.5
-velocity = [0.0, {inlet}, 0.0]
-velocity_noise = {noise}
-seed = {seed}
-
-[particles.material]
-density = 2500.0
-youngs_modulus = 1.0e6
-poisson_ratio = 0.23
-
-[contact]
-restitution = 0.2
-friction = {friction}
-rolling_friction = {rolling}
-
-[time]
-t_end = 1.0
-impact_velocity = 1.0
-
-[preparation]
-trim_height = "8 d"
-rest_kinetic_energy = 2e-9   # total (a few grains spin in place without rolling resistance)
-rest_check_after = 0.08
-packing_region_lo = [0.0, 0.0, 0.0]
-packing_region_hi = ["10 d", "8 d", "6 d"]
-bulk_margin = "2 d"
-
-[output]
-interval = 0
-log_interval = 0.005
-"""
-
-COLLAPSE = """\
-[scene]
-name = "tiny_collapse_{kind}"
-reference_diameter = 1e-3
-
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = ["60 d", "12 d", "6 d"]
-
-[particles]
-generator = "file"
-from = "{packing}"
-
-[particles.material]
-density = 2500.0
-youngs_modulus = 1.0e6
-poisson_ratio = 0.23
-
-[contact]
-restitution = 0.2
-friction = 0.5
-
-[neighbors]
-skin = "0.12 d"
-
-[[wall]]
-name = "gate"
-kind = "plate"
-axis = "x"
-position = "10 d"
-open_time = 0.0
-
-[time]
-t_end = {t_end}
-impact_velocity = 1.0
-
-[runout]
-flow_axis = "x"
-up_axis = "y"
-column_length = "10 d"
-column_height = "8 d"
-bin = "1 d"
-threshold = "0.5 d"
-stop_when_still = 0.1
-still_after = 0.2
-
-[output]
-interval = 0
-log_interval = 0.005
-"""
-
-PROTOCOLS = {
-    "dense": dict(count=700, spacing=1.05, inlet=-0.5, noise=0.05, friction=0.5, rolling=0.0, seed=5),
-    "loose": dict(count=700, spacing=1.05, inlet=0.0, noise=0.05, friction=2.0, rolling=1.0, seed=5),
-}
+# The tiny columns' scenes (shared with test_wet_collapse.py and the studies on them): the
+# protocols of cases/column_collapse/quick_prepare_small.toml (dense) and quick_prepare_loose.toml
+# (loose, with the preparation aids the collapse removes), in shoal_post/tiny_columns.py.
+PREPARE, COLLAPSE, PROTOCOLS = tiny_columns.PREPARE, tiny_columns.COLLAPSE, tiny_columns.PROTOCOLS
 
 # L_f/L_i band for aspect ratio a = H_i/L_i = 0.8 (FORMULAS.md, "Granular column collapse"):
 #  * Lube et al. (2005), a < 1.8: (L_f - L_i)/L_i = 1.6 a -> L_f/L_i = 2.28;
@@ -166,18 +67,15 @@ EXTRA_SEEDS = (6, 7, 8)
 HF_BAND = (0.5, 1.1)
 
 
-DOMAIN_HI = (60e-3, 12e-3, 6e-3)  # the collapse domain of COLLAPSE (60 d x 12 d x 6 d)
-
 
 def last_frame(folder):
     """The last particles_*.h5 frame a run wrote into folder."""
-    frames = sorted(f for f in os.listdir(folder) if f.startswith("particles_") and f.endswith(".h5"))
-    return os.path.join(folder, frames[-1])
+    return Results(folder).last_frame()
 
 
 def grains_outside_domain(x, r):
     """How many grains (centres x, radii r) stick out of the collapse domain by more than 0.1 r."""
-    lo, hi = np.zeros(3), np.array(DOMAIN_HI)
+    lo, hi = np.zeros(3), np.array(tiny_columns.DOMAIN_HI)
     inside = np.all((x - r[:, None] >= lo - 0.1 * r[:, None]) & (x + r[:, None] <= hi + 0.1 * r[:, None]), axis=1)
     return int((~inside).sum())
 
@@ -217,8 +115,7 @@ class ColumnCollapse(unittest.TestCase):
                 p = run(["run", scene, "--out", out, "-q"], cls.tmp)
                 if p.returncode != 0:
                     raise AssertionError("collapse %s failed (%d):\n%s%s" % (tag, p.returncode, p.stdout, p.stderr))
-                with open(os.path.join(out, "summary.json")) as f:
-                    cls.seed_runouts[kind].append(json.load(f)["runout_Lf_over_Li"])
+                cls.seed_runouts[kind].append(read_summary(out)["runout_Lf_over_Li"])
         for kind, proto in PROTOCOLS.items():
             scene = os.path.join(cls.tmp, "prepare_%s.toml" % kind)
             with open(scene, "w") as f:
@@ -228,8 +125,7 @@ class ColumnCollapse(unittest.TestCase):
             p = run(["run", scene, "--out", out, "-q"], cls.tmp)
             if p.returncode != 0:
                 raise AssertionError("preparation %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
-            with open(os.path.join(out, "summary.json")) as f:
-                cls.prep[kind] = json.load(f)
+            cls.prep[kind] = read_summary(out)
             cls.packing[kind] = os.path.join(out, "packing.h5")
             with h5py.File(cls.packing[kind], "r") as h:
                 cls.start[kind] = (h["position"][:], h["radius"][:], h["id"][:])
@@ -240,8 +136,7 @@ class ColumnCollapse(unittest.TestCase):
             p = run(["run", scene, "--out", out, "-q"], cls.tmp)
             if p.returncode != 0:
                 raise AssertionError("collapse %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
-            with open(os.path.join(out, "summary.json")) as f:
-                cls.coll[kind] = json.load(f)
+            cls.coll[kind] = read_summary(out)
             cls.coll[kind]["_dir"] = out
             c, pr = cls.coll[kind], cls.prep[kind]["preparation"]
             print("test_collapse: %s: phi = %.3f (bulk %.3f), %d grains, L_f/L_i = %.3f, H_f/H_i = %.3f, "
@@ -296,13 +191,13 @@ class ColumnCollapse(unittest.TestCase):
             np.testing.assert_array_equal(x0[o0], x[o])
 
     def test_stored_packing_keeps_the_grains(self):
-        # tools/store_packing.py (the compact copy committed for the study-size columns) keeps
+        # `shoal-post store-packing` (the compact copy committed for the study-size columns) keeps
         # every grain's id, radius and position bit for bit, refuses an unfinished
         # preparation, and the stored file is a packing a collapse scene accepts
-        tool = os.path.join(SOURCE_DIR, "tools", "store_packing.py")
+        tool = [sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post"), "store-packing"]
         kind = "dense"
         stored = os.path.join(self.tmp, "stored_%s.h5" % kind)
-        p = subprocess.run([sys.executable, tool, os.path.dirname(self.packing[kind]), stored],
+        p = subprocess.run(tool + [os.path.dirname(self.packing[kind]), stored],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertEqual(p.returncode, 0, p.stderr)
         x0, r0, id0 = self.start[kind]
@@ -314,7 +209,8 @@ class ColumnCollapse(unittest.TestCase):
             stored_pairs, stored_springs = h["contacts/ids"][:], h["contacts/spring"][:]
         self.assertEqual(pr["packing_fraction"], self.prep[kind]["preparation"]["packing_fraction"])
         # the springs: the preparation's packing.h5 holds them, the stored file keeps them, and
-        # the tool's fallback for older packing files (the run's checkpoint) finds the same ones
+        # the fallback for older packing files (the run's checkpoint, shoal_post.checkpoint)
+        # finds the same ones
         with h5py.File(self.packing[kind], "r") as h:
             pairs, springs = h["contacts/ids"][:], h["contacts/spring"][:]
         self.assertEqual(len(pairs), self.prep[kind]["preparation"]["contact_springs"])
@@ -322,10 +218,7 @@ class ColumnCollapse(unittest.TestCase):
         self.assertGreater(np.abs(springs).max(), 0.0)
         np.testing.assert_array_equal(stored_pairs, pairs)
         np.testing.assert_array_equal(stored_springs, springs)
-        sys.path.insert(0, os.path.dirname(tool))
-        import store_packing
-        ck_pairs, ck_springs = store_packing.springs_from_checkpoint(
-            os.path.join(os.path.dirname(self.packing[kind]), "checkpoint.bin"))
+        ck_pairs, ck_springs = springs_from_checkpoint(os.path.join(os.path.dirname(self.packing[kind]), "checkpoint.bin"))
         np.testing.assert_array_equal(ck_pairs, pairs)
         np.testing.assert_array_equal(ck_springs, springs)
         # the collapse loaded every one of them
@@ -335,7 +228,7 @@ class ColumnCollapse(unittest.TestCase):
         shutil.copy(self.packing[kind], unfinished)
         with open(os.path.join(unfinished, "summary.json"), "w") as f:
             json.dump({"stopped_by": "interrupted", "preparation": {"completed": False}}, f)
-        p = subprocess.run([sys.executable, tool, unfinished, os.path.join(self.tmp, "no.h5")],
+        p = subprocess.run(tool + [unfinished, os.path.join(self.tmp, "no.h5")],
                            capture_output=True, text=True, timeout=TIMEOUT_S)
         self.assertNotEqual(p.returncode, 0)
         self.assertFalse(os.path.exists(os.path.join(self.tmp, "no.h5")))
@@ -368,11 +261,37 @@ class ColumnCollapse(unittest.TestCase):
             self.assertGreaterEqual(c["height_Hf_over_Hi"], HF_BAND[0], kind)
             self.assertLessEqual(c["height_Hf_over_Hi"], HF_BAND[1], kind)
 
+    def test_front_rule_port(self):
+        # shoal_post.deposit (the deposit rule the plots and studies recompute fronts with) gives
+        # the front shoal reported, from the run's last frame
+        for kind in PROTOCOLS:
+            c = self.coll[kind]
+            self.assertAlmostEqual(Rule(c["_dir"]).frame_runout(), c["runout_Lf_over_Li"], places=9, msg=kind)
+
+    def test_post_processing_commands(self):
+        # the user-facing collapse plots of python/shoal-post on both collapses
+        post = [sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post")]
+        dirs = [self.coll[kind]["_dir"] for kind in PROTOCOLS]
+        fronts = os.path.join(self.tmp, "fronts.png")
+        for args, pngs in ((["plot-collapse", dirs[0], "--times", "0.1"],
+                            [os.path.join(dirs[0], n) for n in ("front.png", "deposit.png", "snapshot_0_100.png")]),
+                           (["plot-fronts"] + dirs + ["--out", fronts], [fronts]),
+                           (["plot-timeseries", dirs[1]], [os.path.join(dirs[1], "energy.png")])):
+            p = subprocess.run(post + args, capture_output=True, text=True, timeout=TIMEOUT_S)
+            self.assertEqual(p.returncode, 0, args[0] + ": " + p.stderr)
+            for png in pngs:
+                self.assertIn(png, p.stdout.splitlines(), args[0])
+                with open(png, "rb") as f:
+                    self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", png)
+        p = subprocess.run(post + ["show", dirs[0], "--get", "stopped_by"], capture_output=True, text=True,
+                           timeout=TIMEOUT_S)
+        self.assertEqual(p.stdout, "deposit_at_rest\n", p.stderr)
+        p = subprocess.run(post + ["plot-collapse", self.tmp], capture_output=True, text=True, timeout=TIMEOUT_S)
+        self.assertEqual(p.returncode, 1, "not a results folder: " + p.stdout + p.stderr)
+
     def test_strain_tool(self):
-        # tools/plot_strain.py (the shear and volume maps of docs/validation.md): exact on
-        # affine maps, then on the two collapses.
-        sys.path.insert(0, os.path.join(SOURCE_DIR, "tools"))
-        import plot_strain
+        # shoal_post.strain (`shoal-post plot-strain`, the shear and volume maps of
+        # docs/validation.md): exact on affine maps, then on the two collapses.
         rng = np.random.default_rng(1)
         X = rng.uniform(0.0, 1.0, (400, 2))
         patch = (X[:, 0] > 0.5).astype(int)
@@ -380,16 +299,16 @@ class ColumnCollapse(unittest.TestCase):
         g = 0.3
         x[patch == 0, 0] += g * X[patch == 0, 1]  # simple shear
         x[patch == 1] *= 1.1  # isotropic stretch
-        gamma, vol = plot_strain.patch_strain(X, x + 0.7, patch, 2)
+        gamma, vol = strain.patch_strain(X, x + 0.7, patch, 2)
         self.assertAlmostEqual(gamma[0], g * math.sqrt(1 + g * g / 4), places=10)  # sqrt(2 E_dev:E_dev)
         self.assertAlmostEqual(vol[0], 0.0, places=10)
         self.assertAlmostEqual(gamma[1], 0.0, places=10)
         self.assertAlmostEqual(vol[1], 1.1 ** 2 - 1, places=10)
-        few = plot_strain.patch_strain(X[:3], x[:3], np.zeros(3, dtype=int), 1)
+        few = strain.patch_strain(X[:3], x[:3], np.zeros(3, dtype=int), 1)
         self.assertTrue(np.isnan(few[0][0]))  # too few grains for a fit: no value
         stats = {}
         for kind in PROTOCOLS:
-            res = plot_strain.analyse(self.coll[kind]["_dir"], [0.3], "2 d")
+            res = strain.analyse(self.coll[kind]["_dir"], [0.3], "2 d")
             fr = res["frames"][0]
             pg, pv = fr["patch_gamma"], fr["patch_vol"]
             ok = np.isfinite(pg)

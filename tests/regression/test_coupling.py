@@ -7,44 +7,22 @@ Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
 3 d cells, Syamlal-O'Brien) through the real binary:
   * one-way (the fluid is not dragged along): the final settling velocity equals
     the drag law's terminal velocity at the fluid fraction the grain sees, within 1%
-    (the law is re-implemented here from FORMULAS.md, independently of the C++);
+    (the law is re-implemented in shoal_post/drag.py from FORMULAS.md, independently of the C++);
   * a grain at rest on the floor weighs exactly its buoyant weight and the water
     round it stays at rest;
   * one-way the fluid only makes way (it rises in the grain's cell); two-way it is
     dragged down round the grain, gains kinetic energy, and the grain, in a
     co-moving fluid, settles faster than one-way.
 """
-import csv
-import json
 import math
 import os
 import subprocess
 import sys
 import tempfile
 
-import h5py
-
-
-def so_coefficient(eps, slip, d, rho, mu):
-    """Syamlal-O'Brien DgA (per unit grain volume), MFiX constants C1 = 0.8, D1 = 2.65."""
-    re = max(d * slip * rho / mu, 1e-12)
-    a = eps ** 4.14
-    b = 0.8 * eps ** 1.28 if eps <= 0.85 else eps ** 2.65
-    vr = 0.5 * (a - 0.06 * re + math.sqrt((0.06 * re) ** 2 + 0.12 * re * (2 * b - a) + a * a))
-    cd = (0.63 + 4.8 / math.sqrt(re / vr)) ** 2
-    return 0.75 * mu * eps * cd * (re / vr) / (vr * d * d)
-
-
-def terminal_velocity(eps, d, rho_s, rho, mu, g):
-    weight = (rho_s - rho) * g
-    lo, hi = 0.0, 1.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if so_coefficient(eps, mid, d, rho, mu) * mid < weight:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+from shoal_post.drag import terminal_velocity  # noqa: E402
+from shoal_post.results import Results, read_grid, read_particles  # noqa: E402
 
 
 def cic(x, h, n):
@@ -67,17 +45,14 @@ def run(shoal, scene, out, *sets):
     p = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
     if p.returncode != 0:
         raise AssertionError("shoal run failed:\n" + p.stdout + p.stderr)
-    with open(os.path.join(out, "summary.json")) as f:
-        summary = json.load(f)
-    frames = sorted(f for f in os.listdir(out) if f.startswith("particles_") and f.endswith(".h5"))
-    with h5py.File(os.path.join(out, frames[-1]), "r") as h:
-        x, v, r = h["position"][0].copy(), h["velocity"][0].copy(), h["radius"][0]
-        summary["particle_drag_y_last"] = float(h["drag_force"][0][1])
-    fields = sorted(f for f in os.listdir(out) if f.startswith("fields_") and f.endswith(".h5"))
-    with h5py.File(os.path.join(out, fields[-1]), "r") as h:
-        spacing = h.attrs["spacing"]
-        i, j, k = (int(x[a] // spacing[a]) for a in range(3))
-        summary["fluid_vy_at_grain"] = float(h["velocity"][k, j, i, 1])
+    results = Results(out)
+    summary = results.require_summary()
+    g, _ = read_particles(results.last_frame(), "position", "velocity", "radius", "drag_force")
+    x, v, r = g["position"][0].copy(), g["velocity"][0].copy(), g["radius"][0]
+    summary["particle_drag_y_last"] = float(g["drag_force"][0][1])
+    u, grid = read_grid(results.last_frame("fields"), "velocity")
+    i, j, k = (int(x[a] // grid["spacing"][a]) for a in range(3))
+    summary["fluid_vy_at_grain"] = float(u[k, j, i, 1])
     return summary, x, v, r
 
 
@@ -123,8 +98,7 @@ def main():
                 # At terminal velocity the drag carries the buoyant weight and the pressure force is
                 # the buoyancy: both logged per grain in timeseries.csv, the drag also per grain in
                 # the particle frames.
-                with open(os.path.join(tmp, "one_way_%g" % mu, "timeseries.csv")) as f:
-                    last = list(csv.DictReader(f))[-1]
+                last = Results(os.path.join(tmp, "one_way_%g" % mu)).timeseries.last()
                 vp = 4.0 / 3.0 * math.pi * r ** 3
                 drag_expected, buoyancy = (rho_s - rho) * vp * g, rho * vp * g
                 print("  drag %.4e N (buoyant weight %.4e N), pressure force %.4e N (buoyancy %.4e N)" % (

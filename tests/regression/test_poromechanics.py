@@ -18,12 +18,14 @@
   (friction 2, rolling resistance 1) the specimen holds a looser packing than without, and
   compacts when the aids come off (the loose columns' behaviour, issue 4).
 """
-import json
 import os
 import sys
 import tempfile
 
 from checks import Checks
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+from shoal_post.results import Results, read_summary  # noqa: E402
 
 SHOAL, SOURCE = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 checks = Checks(SHOAL)
@@ -86,7 +88,7 @@ for U in (1e-5, 1e-4):
     out = os.path.join(tmp, "bed_%g" % U)
     p = run("run", path, "-o", out, "-q")
     check(p.returncode == 0, "lattice permeability run U = %g (exit %d) %s" % (U, p.returncode, p.stderr[-300:]))
-    s = json.load(open(os.path.join(out, "summary.json")))
+    s = read_summary(out)
     k = s["permeability"]
     ks[U] = k["permeability_m2"]
     print("[measured] lattice bed U = %g: k = %.4e m2, drag law %.4e, Kozeny-Carman %.4e, porosity %.4f" % (
@@ -101,9 +103,9 @@ check(abs(ks[1e-5] / ks[1e-4] - 1) < 0.02, "k independent of U in the Darcy regi
 # local grad p', and the drag law's mu eps^2 / beta, at the last row. In steady seepage the two
 # are one balance (within 1%); against the bed's two-probe k they differ by the interpolation of
 # the local gradient and beta on this 2 d grid (measured +5.6%; bound 10%).
-import csv  # noqa: E402
-last = list(csv.DictReader(open(os.path.join(tmp, "bed_1e-05", "probes.csv"))))[-1]
-k_bed = json.load(open(os.path.join(tmp, "bed_1e-05", "summary.json")))["permeability"]
+bed = Results(os.path.join(tmp, "bed_1e-05"))
+last = bed.probes.last()
+k_bed = bed.require_summary()["permeability"]
 for name in ("lower", "upper"):
     kd, kl = float(last[name + "_permeability_darcy_m2"]), float(last[name + "_permeability_drag_m2"])
     print("[measured] probe %s: k from the Darcy flux %.4e m2, from the drag law %.4e m2 (bed %.4e)" % (
@@ -125,7 +127,7 @@ p = run("run", scene, "-o", out, "-q", "--set", "particles.from=\"%s\"" % packin
         "--set", "triaxial.shear_strain=0.004", "--set", "triaxial.stresses=[100e3, 60e3, 20e3]",
         "--set", "output.interval=0.01", "--set", "output.log_interval=0.00005")
 check(p.returncode == 0, "triaxial runs (exit %d) %s" % (p.returncode, p.stderr[-300:]))
-s = json.load(open(os.path.join(out, "summary.json")))
+s = read_summary(out)
 t = s.get("triaxial", {})
 check(s.get("stopped_by") == "triaxial_done", "the run ends when the shear stage is done")
 stages = t.get("isotropic_stages", [])
@@ -159,7 +161,7 @@ for name, extra in (("plain", []), ("aided", aids),
     out = os.path.join(tmp, "specimen_" + name)
     p = run("run", scene, "-o", out, "-q", *tiny, *extra)
     check(p.returncode == 0, "specimen (%s) compacts from a gas (exit %d) %s" % (name, p.returncode, p.stderr[-300:]))
-    t = json.load(open(os.path.join(out, "summary.json"))).get("triaxial", {})
+    t = read_summary(out).get("triaxial", {})
     phi[name] = t
     check(abs(t["isotropic_stages"][0]["mean_stress_Pa"] / 2e3 - 1) < 0.02, "specimen (%s) holds 2 kPa" % name)
 print("[measured] specimen from a gas: phi %.4f plain; %.4f with aids, %.4f after they come off" % (

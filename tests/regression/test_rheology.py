@@ -30,6 +30,9 @@ from checks import Checks
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+from shoal_post.results import read_summary  # noqa: E402
+
 SHOAL, SOURCE = sys.argv[1], sys.argv[2]
 checks = Checks(SHOAL)
 check, run = checks.check, checks.run
@@ -43,7 +46,7 @@ def shear_run(scene, out, imposed, t_end, interval, log_interval, label):
             "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=%g" % interval,
             "--set", "coarse_grain.interval=%g" % interval, "--set", "output.log_interval=%g" % log_interval)
     check(p.returncode == 0, "%s runs (exit %d) %s" % (label, p.returncode, p.stderr[-400:]))
-    return json.load(open(os.path.join(out, "summary.json")))
+    return read_summary(out)
 
 
 scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_dry.toml")

@@ -5,7 +5,7 @@ through the real shoal binary: the sign test of issue 7.
 Usage:
     /usr/bin/python3 tests/regression/test_wet_collapse.py PATH/TO/shoal SOURCE_DIR [unittest options]
 
-The columns are those of test_collapse.py (L_i = 10 d, H_i = 8 d, W = 6 d, aspect 0.8,
+The columns are those of test_collapse.py (shoal_post/tiny_columns.py: L_i = 10 d, H_i = 8 d, W = 6 d, aspect 0.8,
 E = 1 MPa), with the dense one poured frictionless (mu = 0 while it is prepared, the
 usual way to a dense random packing: phi = 0.59-0.60 here) and the loose one with the
 preparation aids (phi = 0.37-0.40); every collapse runs with mu = 0.5 once the gate is open.
@@ -32,8 +32,6 @@ Needs Python >= 3.11 with numpy and h5py: Debian's /usr/bin/python3.
 Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
 """
 
-import csv
-import json
 import os
 import shutil
 import subprocess
@@ -50,7 +48,11 @@ except ImportError as error:
     sys.exit(2)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import test_collapse as tc  # noqa: E402  (the tiny columns' scene templates)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
+import shoal_post.tiny_columns as tc  # noqa: E402  (the tiny columns' scene templates and pore fluid)
+from shoal_post.deposit import volume_quantile  # noqa: E402
+from shoal_post.results import Results, read_particles, read_summary  # noqa: E402
+from test_collapse import grains_outside_domain  # noqa: E402
 
 SHOAL = None
 SOURCE_DIR = None
@@ -70,29 +72,10 @@ VISCOSITY = 1.56e-2  # Pa s: water (1e-3) scaled by (H_study / H_i)^{3/2} = (50 
 PROTOCOLS = {"dense": dict(tc.PROTOCOLS["dense"], friction=0.0), "loose": dict(tc.PROTOCOLS["loose"])}
 AIDS = {"dense": None, "loose": (tc.PROTOCOLS["loose"]["friction"], tc.PROTOCOLS["loose"]["rolling"])}
 
-WET = """
-[fluid]
-cells = [30, 6, 3]
-density = 1000.0
-viscosity = {viscosity}
-
-[coupling]
-drag_law = "syamlal_obrien"
-
-[[probe]]
-name = "base"
-position = ["7.5 d", "2 d", "3 d"]
-
-[[probe]]
-name = "mid"
-position = ["7.5 d", "5 d", "3 d"]
-"""
-
-
 def collapse_scene(kind, packing, wet, t_end=T_END):
     scene = tc.COLLAPSE.format(kind=kind, packing=packing, t_end=t_end)
     if wet:
-        scene = scene.replace("open_time = 0.0", "open_time = %g" % GATE_OPENS) + WET.format(viscosity=VISCOSITY)
+        scene = scene.replace("open_time = 0.0", "open_time = %g" % GATE_OPENS) + tc.WET.format(viscosity=VISCOSITY)
         if AIDS[kind]:
             contact = "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
             assert contact in scene
@@ -107,11 +90,8 @@ def collapse_scene(kind, packing, wet, t_end=T_END):
 
 def volume_percentile_x(frame, q):
     """The x below which the fraction q of the grains' volume lies (last frame)."""
-    with h5py.File(frame, "r") as h:
-        x, r = h["position"][:, 0], h["radius"][:]
-    order = np.argsort(x)
-    cumulative = np.cumsum(r[order] ** 3)
-    return float(x[order][np.searchsorted(cumulative, q * cumulative[-1])])
+    g, _ = read_particles(frame, "position", "radius")
+    return volume_quantile(g["position"], g["radius"], q)
 
 
 def run(args, cwd):
@@ -119,7 +99,8 @@ def run(args, cwd):
                           timeout=TIMEOUT_S)
 
 
-last_frame = tc.last_frame
+def last_frame(folder):
+    return Results(folder).last_frame()
 
 
 class WetColumnCollapse(unittest.TestCase):
@@ -141,8 +122,7 @@ class WetColumnCollapse(unittest.TestCase):
             p = run(["run", scene, "--out", out, "-q"], cls.tmp)
             if p.returncode != 0:
                 raise AssertionError("preparation %s failed (%d):\n%s%s" % (kind, p.returncode, p.stdout, p.stderr))
-            with open(os.path.join(out, "summary.json")) as f:
-                cls.prep[kind] = json.load(f)
+            cls.prep[kind] = read_summary(out)
             packing = os.path.join(out, "packing.h5")
             for medium in ("dry", "wet"):
                 scene = os.path.join(cls.tmp, "%s_%s.toml" % (medium, kind))
@@ -153,8 +133,7 @@ class WetColumnCollapse(unittest.TestCase):
                 if p.returncode != 0:
                     raise AssertionError("%s collapse %s failed (%d):\n%s%s" % (medium, kind, p.returncode, p.stdout,
                                                                                p.stderr))
-                with open(os.path.join(out, "summary.json")) as f:
-                    cls.coll[kind, medium] = json.load(f)
+                cls.coll[kind, medium] = read_summary(out)
                 cls.coll[kind, medium]["_dir"] = out
             dry, wet = cls.coll[kind, "dry"], cls.coll[kind, "wet"]
             base = wet["probes"]["base"]
@@ -196,11 +175,11 @@ class WetColumnCollapse(unittest.TestCase):
         # 0.05 s on, of a hydrostatic 98 Pa; without the aids it rose to +22 Pa). Then the sign test below is about the collapse, not a
         # consolidation already under way when the gate opened.
         for kind in PROTOCOLS:
-            with open(os.path.join(self.coll[kind, "wet"]["_dir"], "probes.csv")) as f:
-                rows = [r for r in csv.DictReader(f) if float(r["time_s"]) < GATE_OPENS]
-            self.assertGreater(len(rows), 10, kind)
-            late = [abs(float(r["base_excess_pressure_Pa"])) for r in rows if float(r["time_s"]) > 0.05]
-            self.assertLess(max(late), 1.5, kind)
+            probes = Results(self.coll[kind, "wet"]["_dir"]).probes
+            t = probes["time_s"]
+            self.assertGreater(int((t < GATE_OPENS).sum()), 10, kind)
+            late = np.abs(probes["base_excess_pressure_Pa"][(t > 0.05) & (t < GATE_OPENS)])
+            self.assertLess(late.max(), 1.5, kind)
 
     def test_wet_runs_out_less_than_dry(self):
         # Runout as the distance within which 95% of the grains' volume lies. Not the deposit
@@ -233,7 +212,7 @@ class WetColumnCollapse(unittest.TestCase):
             with h5py.File(last_frame(c["_dir"]), "r") as h:
                 x, r = h["position"][:], h["radius"][:]
             self.assertEqual(len(r), n0, (kind, medium))
-            outside = tc.grains_outside_domain(x, r)
+            outside = grains_outside_domain(x, r)
             self.assertEqual(outside, 0, "%s %s: %d grains outside the domain" % (medium, kind, outside))
 
     def test_restart_reproduces_the_uninterrupted_run(self):
@@ -252,10 +231,7 @@ class WetColumnCollapse(unittest.TestCase):
         self.assertEqual(p.returncode, 0, p.stderr)
         p = run(["run", scene, "--restart", os.path.join(part, "checkpoint.bin"), "-q"], self.tmp)
         self.assertEqual(p.returncode, 0, p.stderr)
-        summaries = []
-        for folder in (straight, part):
-            with open(os.path.join(folder, "summary.json")) as f:
-                summaries.append(json.load(f))
+        summaries = [read_summary(folder) for folder in (straight, part)]
         self.assertAlmostEqual(summaries[1]["simulated_time_s"], summaries[0]["simulated_time_s"], places=12)
         self.assertEqual(summaries[0]["steps"], summaries[1]["steps"])
         self.assertEqual(summaries[0]["fluid_steps"], summaries[1]["fluid_steps"])
