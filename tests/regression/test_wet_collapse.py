@@ -50,7 +50,7 @@ except ImportError as error:
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
 import shoal_post.tiny_columns as tc  # noqa: E402  (the tiny columns' scene templates and pore fluid)
-from shoal_post.deposit import volume_quantile  # noqa: E402
+from shoal_post.deposit import Rule, volume_quantile  # noqa: E402
 from shoal_post.results import Results, read_particles, read_summary  # noqa: E402
 from test_collapse import grains_outside_domain  # noqa: E402
 
@@ -214,6 +214,26 @@ class WetColumnCollapse(unittest.TestCase):
             self.assertEqual(len(r), n0, (kind, medium))
             outside = grains_outside_domain(x, r)
             self.assertEqual(outside, 0, "%s %s: %d grains outside the domain" % (medium, kind, outside))
+
+    def test_front_rule_port(self):
+        # shoal_post.deposit recomputes the front shoal reported from each run's last frame
+        for key, c in self.coll.items():
+            self.assertAlmostEqual(Rule(c["_dir"]).frame_runout(), c["runout_Lf_over_Li"], places=9, msg=key)
+
+    def test_post_processing_commands(self):
+        # the wet-run plots of python/shoal-post: probes and field maps, local permeability
+        post = [sys.executable, os.path.join(SOURCE_DIR, "python", "shoal-post")]
+        wet = self.coll["dense", "wet"]["_dir"]
+        for args, names in ((["plot-pore-pressure", wet, "--times", "%g" % (GATE_OPENS + 0.1)],
+                             ("pore_pressure.png", "fields_%s.png" % ("%.3f" % (GATE_OPENS + 0.1)).replace(".", "_"))),
+                            (["plot-permeability", wet], ("permeability.png",))):
+            p = subprocess.run(post + args, capture_output=True, text=True, timeout=TIMEOUT_S)
+            self.assertEqual(p.returncode, 0, args[0] + ": " + p.stderr)
+            for name in names:
+                path = os.path.join(wet, name)
+                self.assertIn(path, p.stdout.splitlines(), args[0])
+                with open(path, "rb") as f:
+                    self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", path)
 
     def test_restart_reproduces_the_uninterrupted_run(self):
         # The wet loose collapse to 0.02 s after the gate opens, straight and as two halves
