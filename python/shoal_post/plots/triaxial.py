@@ -32,9 +32,9 @@ def main(args):
         stages = tri.get("isotropic_stages", [])
         p = np.array([s["mean_stress_Pa"] for s in stages]) / 1e3
         ev = np.array([s["eps_v"] for s in stages])
-        e_fit = tri.get("compressibility_E_per_Pa", float("nan"))
-        beta = tri.get("dilation_strength_beta", float("nan"))
-        phi = tri.get("packing_fraction_loaded", float("nan"))
+        # null where the run has no such stage (e.g. a specimen compacted but not unloaded)
+        e_fit, beta, phi = (float("nan") if tri.get(k) is None else tri[k] for k in (
+            "compressibility_E_per_Pa", "dilation_strength_beta", "packing_fraction_loaded"))
         line, = ax_p.plot(p, ev * 1e3, "o-", label="%s: phi %.3f, E %.2e 1/Pa" % (label, phi, e_fit))
         if len(p) > 1 and np.isfinite(e_fit):
             # the summary's least-squares line through the stage means
@@ -50,7 +50,7 @@ def main(args):
                 q = cols["q_Pa"][shear] / 1e3
                 evs = cols["eps_v"][shear] - cols["eps_v"][shear][0]
                 ax_q.plot(q, evs * 1e3, "-", color=line.get_color(), lw=1,
-                          label="%s: beta %.2f, peak q %.1f kPa" % (label, beta, tri.get("peak_q_Pa", 0) / 1e3))
+                          label="%s: beta %.2f, peak q %.1f kPa" % (label, beta, (tri.get("peak_q_Pa") or 0) / 1e3))
                 slope = tri.get("shear_dEps_v_dq_per_Pa")
                 rng = tri.get("shear_fit_q_range_Pa")
                 if slope and rng:
