@@ -81,7 +81,8 @@ class Table(dict):
 
 def read_table(path, allow_empty=False):
     """A CSV file with a header row as a Table; DataError when it is missing, empty, has no rows
-    (unless allow_empty) or rows of another width than the header."""
+    (unless allow_empty) or rows of another width than the header (but for a last row cut short:
+    a running run's table may end in the row being written, which is left out)."""
     try:
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
@@ -90,6 +91,8 @@ def read_table(path, allow_empty=False):
     if not rows:
         raise DataError("%s is empty" % path)
     header, data = rows[0], [r for r in rows[1:] if r]
+    if data and len(data[-1]) != len(header):
+        data.pop()  # a row the run is writing right now (the tables are appended as it goes)
     if not data and not allow_empty:
         raise DataError("%s has a header but no rows" % path)
     for k, r in enumerate(data):
