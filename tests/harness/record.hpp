@@ -1,6 +1,6 @@
 // Verification tests can leave their measured numbers behind for the docs: when
 // SHOAL_VALIDATION_DIR is set, record() appends rows to <dir>/<table>.csv (header
-// written once per file). tools/plot_verification.py turns them into the figures of
+// written once per file). studies/plot_verification.py turns them into the figures of
 // docs/validation.md. Without the variable nothing is written.
 #pragma once
 
