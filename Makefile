@@ -46,7 +46,7 @@ build: configure
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 
-# The submerged collapse of the small dense column (issue 7): prepare the packing (once),
+# The submerged collapse of the small dense column: prepare the packing (once),
 # remove the gate under water, plot front, deposit, pore pressure at the probes and the
 # excess-pressure / effective-stress fields (about 15 minutes on 2 cores).
 demo: build
@@ -62,7 +62,7 @@ demo-settling: build
 	@$(POST) plot-timeseries results/demo && echo "shoal demo-settling: plots in results/demo/*.png"
 	@echo "shoal demo-settling: results in results/demo/ (open results/demo/particles.xmf in ParaView)"
 
-# The dry column collapse on the small column (issue 4): prepare the packing, remove the
+# The dry column collapse on the small column: prepare the packing, remove the
 # gate, plot front, deposit and side views (about 10 minutes on 2 cores).
 demo-collapse: build
 	$(BUILD_DIR)/shoal run cases/column_collapse/quick_prepare_small.toml --out results/quick_prepare_small

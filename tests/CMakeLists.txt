@@ -73,14 +73,14 @@ add_test(NAME regression.cli
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 set_tests_properties(regression.cli PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT "${SHOAL_TEST_ENV}")
 
-# Scenes end to end: column preparation + dry collapse (issue 4), CFD-DEM settling grain (issue 6).
+# Scenes end to end: column preparation + dry collapse, CFD-DEM settling grain.
 add_test(NAME regression.collapse
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_collapse.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 # One thread: the collapse is chaotic, so its numbers are those of a fixed thread count.
 set_tests_properties(regression.collapse PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
-# Dense and loose tiny columns in air and in a viscosity-scaled pore fluid (issue 7): the sign
+# Dense and loose tiny columns in air and in a viscosity-scaled pore fluid: the sign
 # of the early excess pore pressure, wet < dry, no grain lost, restart. One thread, as above.
 add_test(NAME regression.wet_collapse
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_wet_collapse.py

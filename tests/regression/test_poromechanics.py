@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Poromechanics scenes end to end (issue 9).
+"""Poromechanics scenes end to end.
 
     /usr/bin/python3 tests/regression/test_poromechanics.py PATH/TO/shoal SOURCE_DIR
 
@@ -16,7 +16,7 @@
 * Triaxial specimen from a gas (cases/poromechanics/triaxial_specimen_dense.toml, tiny and
   soft): the servo walls compact a lattice gas to the first stage; with preparation aids
   (friction 2, rolling resistance 1) the specimen holds a looser packing than without, and
-  compacts when the aids come off (the loose columns' behaviour, issue 4).
+  compacts when the aids come off (the loose columns' behaviour).
 """
 import os
 import sys

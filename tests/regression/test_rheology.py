@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Coarse-graining and rheology end to end (issue 8).
+"""Coarse-graining and rheology end to end.
 
     /usr/bin/python3 tests/regression/test_rheology.py PATH/TO/shoal SOURCE_DIR
 

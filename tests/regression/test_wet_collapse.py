@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A tiny dense and a tiny loose column collapsing in air and in a viscous pore fluid,
-through the real shoal binary: the sign test of issue 7.
+through the real shoal binary: the sign of the early excess pore pressure.
 
 Usage:
     /usr/bin/python3 tests/regression/test_wet_collapse.py PATH/TO/shoal SOURCE_DIR [unittest options]
@@ -22,7 +22,7 @@ stay at the level of the grain-scale noise (docs/validation.md, "A denser dense 
 A fluid 15.6 times as viscous restores the study's ratio: the viscosity scaling of
 centrifuge modelling, here for a small column at 1 g.
 
-Checks (the regression test issue 7 asks for): the mean excess pore pressure at `base` over
+Checks: the mean excess pore pressure at `base` over
 the first 0.1 s after the gate opens is negative for the dense column (dilation: suction)
 and positive for the loose one (compaction); wet runout < dry runout for each packing (as
 the distance holding 95% of the grain volume: see test_wet_runs_out_less_than_dry); no

@@ -133,7 +133,7 @@ TEST(CoarseGrain, LeastSquaresRecoversUniformShear) {
       EXPECT_LT(worst, 1e-9);  // an exactly linear field is fitted exactly
       EXPECT_NEAR(rate / gamma_dot, 1.0, 1e-9);
     } else {
-      EXPECT_NEAR(mean / gamma_dot, 1.0, 0.02);  // the 2%
+      EXPECT_NEAR(mean / gamma_dot, 1.0, 0.02);  // within 2%
       EXPECT_LT(worst, 0.1);
       EXPECT_NEAR(rate / gamma_dot, 1.0, 0.05);  // |D'| gathers the noise's other components too
     }
