@@ -6,7 +6,11 @@
 #include <iomanip>
 #include <sstream>
 
+#include <Kokkos_Timer.hpp>
+
 #include "io/hdf5_io.hpp"
+#include "parallel/communicator.hpp"
+#include "sim/simulation.hpp"
 
 namespace shoal::sim {
 
@@ -69,7 +73,7 @@ CgOutput<ExecSpace>::CgOutput(const core::Scene& scene, const std::string& out_d
       xdmf_((std::filesystem::path(out_dir) / "cg.xmf").string()) {
   for (const auto& p : scene.probes) probe_bins_.push_back(grainer_.bin_of(p.position));
   const auto path = std::filesystem::path(out_dir) / "cg_probes.csv";
-  if (!scene.probes.empty()) {
+  if (!scene.probes.empty() && parallel::world().root()) {
     csv_.open(path, append ? std::ios::app : std::ios::trunc);
     if (!csv_) throw std::runtime_error("shoal::io: cannot write " + path.string());
     if (!append) csv_ << cg_probe_header(scene.probes);
@@ -92,9 +96,12 @@ void CgOutput<ExecSpace>::record(dem::DemSystem<ExecSpace>& dem, const coupling:
   char name[64];
   std::snprintf(name, sizeof name, "cg_%06d.h5", frames_++);
   const io::GridFrame frame = grainer_.frame(dem.time(), dem.steps());
-  io::write_grid_frame((std::filesystem::path(out_dir_) / name).string(), frame);
-  xdmf_.add(name, frame);
-  xdmf_.write();
+  const bool root = parallel::world().root();
+  if (root) {
+    io::write_grid_frame((std::filesystem::path(out_dir_) / name).string(), frame);
+    xdmf_.add(name, frame);
+    xdmf_.write();
+  }
   if (probe_bins_.empty()) return;
   std::vector<double> vol, dev;
   for (int b : probe_bins_) {
@@ -102,8 +109,40 @@ void CgOutput<ExecSpace>::record(dem::DemSystem<ExecSpace>& dem, const coupling:
     dev.push_back(grainer_.value(b, analysis::kDeviatoricRate));
   }
   strain_.add(dem.time(), vol, dev);
-  csv_ << cg_probe_row(dem.time(), grainer_, probe_bins_, strain_);
-  csv_.flush();
+  const std::string row = cg_probe_row(dem.time(), grainer_, probe_bins_, strain_);
+  if (root) {
+    csv_ << row;
+    csv_.flush();
+  }
+}
+
+template <class ExecSpace>
+void CgOutput<ExecSpace>::record(Sim& sim) {
+  Kokkos::Timer t;
+  record(sim.dem(), sim.coupled());
+  sim.add_output_time(t.seconds());
+}
+
+template <class ExecSpace>
+void CgOutput<ExecSpace>::start(Sim& sim) {
+  every_ = scene_.coarse_grain.interval > 0 ? sim.steps_per(scene_.coarse_grain.interval) : 0;
+  if (!sim.restarted()) record(sim);
+}
+
+template <class ExecSpace>
+void CgOutput<ExecSpace>::after_step(Sim& sim) {
+  const std::int64_t s = sim.dem().steps();
+  if (every_ > 0 && s % every_ == 0 && s != sim.total_steps()) record(sim);
+}
+
+template <class ExecSpace>
+void CgOutput<ExecSpace>::finish(Sim& sim) {
+  record(sim);
+}
+
+template <class ExecSpace>
+void CgOutput<ExecSpace>::summary(nlohmann::json& j, Sim&) {
+  j["coarse_grain"] = summary();
 }
 
 template <class ExecSpace>
@@ -140,8 +179,7 @@ void CgOutput<ExecSpace>::save(io::Checkpoint& c) const {
 }
 
 template <class ExecSpace>
-void CgOutput<ExecSpace>::restore(const io::Checkpoint& c) {
-  if (!c.has("cg.frames")) return;
+void CgOutput<ExecSpace>::restore(const io::Checkpoint& c, Sim&) {
   frames_ = static_cast<int>(c.integer("cg.frames"));
   const auto& s = c.array("cg.strain");
   const auto& r = c.array("cg.last_rates");
@@ -151,6 +189,7 @@ void CgOutput<ExecSpace>::restore(const io::Checkpoint& c) {
   strain_.last_vol_rate.assign(r.begin(), r.begin() + long(r.size() / 2));
   strain_.last_dev_rate.assign(r.begin() + long(r.size() / 2), r.end());
   strain_.last_time = c.real("cg.last_time");
+  if (!parallel::world().root()) return;
   for (int k = 0; k < frames_; ++k) {
     char name[64];
     std::snprintf(name, sizeof name, "cg_%06d.h5", k);

@@ -16,6 +16,7 @@
 #include "dem/dem_system.hpp"
 #include "io/checkpoint.hpp"
 #include "io/xdmf.hpp"
+#include "sim/observer.hpp"
 
 namespace shoal::sim {
 
@@ -30,26 +31,37 @@ std::string cg_probe_row(double time, const Grainer& cg, const std::vector<int>&
                          const analysis::StrainTracker& strain);
 
 template <class ExecSpace>
-class CgOutput {
+class CgOutput final : public Observer<ExecSpace> {
  public:
+  using typename Observer<ExecSpace>::Sim;
   /// append: a restarted run continues cg_probes.csv and the cg.xmf series.
   CgOutput(const core::Scene& scene, const std::string& out_dir, bool append);
   /// Coarse-grains the present state and writes the next cg_*.h5 frame and probe row.
   void record(dem::DemSystem<ExecSpace>& dem, const coupling::CoupledSystem<ExecSpace>* coupled);
   int frames() const { return frames_; }
   nlohmann::json summary() const;
-  void save(io::Checkpoint& c) const;
-  void restore(const io::Checkpoint& c);
+  /// A frame at t = 0, at every coarse_grain.interval (steps before the last) and at the end.
+  void start(Sim& sim) override;
+  void after_step(Sim& sim) override;
+  void finish(Sim& sim) override;
+  /// "cg." keys.
+  void save(io::Checkpoint& c) const override;
+  void restore(const io::Checkpoint& c, Sim& sim) override;
+  /// "coarse_grain".
+  void summary(nlohmann::json& j, Sim& sim) override;
 
  private:
   core::Scene scene_;
   std::string out_dir_;
   analysis::CoarseGrainer<ExecSpace> grainer_;
   io::XdmfGridSeries xdmf_;
-  std::ofstream csv_;
+  std::ofstream csv_;  // root only
   std::vector<int> probe_bins_;
   analysis::StrainTracker strain_;
   int frames_ = 0;
+  std::int64_t every_ = 0;  // steps between frames (0: none but the first and the last)
+
+  void record(Sim& sim);
 };
 
 }  // namespace shoal::sim

@@ -2,16 +2,22 @@
 
 #include <algorithm>
 #include <iomanip>
+#include <sstream>
 #include <stdexcept>
+
+#include "kernels/kokkos_compat.hpp"
+#include "parallel/communicator.hpp"
+#include "sim/simulation.hpp"
 
 namespace shoal::sim {
 
-ProbeLog::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string& csv_path, double early_start,
+template <class ExecSpace>
+ProbeLog<ExecSpace>::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string& csv_path, double early_start,
                    double early_length, double late_start, bool append)
     : probes_(probes), stats_(probes.size()), early_start_(early_start), early_end_(early_start + early_length),
       late_start_(late_start) {
   for (const auto& p : probes_) points_.push_back(p.position);
-  if (probes_.empty()) return;
+  if (probes_.empty() || !parallel::world().root()) return;
   csv_.open(csv_path, append ? std::ios::app : std::ios::trunc);
   if (!csv_) throw std::runtime_error("shoal::io: cannot write " + csv_path);
   if (append) return;
@@ -23,12 +29,14 @@ ProbeLog::ProbeLog(const std::vector<core::ProbeSpec>& probes, const std::string
   csv_ << '\n';
 }
 
-void ProbeLog::record(double time, const std::vector<coupling::ProbeSample>& samples) {
+template <class ExecSpace>
+void ProbeLog<ExecSpace>::record(double time, const std::vector<coupling::ProbeSample>& samples) {
   if (probes_.empty()) return;
-  csv_ << std::setprecision(10) << time;
+  std::ostringstream row;
+  row << std::setprecision(10) << time;
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     const auto& s = samples[k];
-    csv_ << ',' << s.excess_pressure << ',' << s.pressure << ',' << s.fluid_fraction << ',' << s.velocity[0] << ','
+    row << ',' << s.excess_pressure << ',' << s.pressure << ',' << s.fluid_fraction << ',' << s.velocity[0] << ','
          << s.velocity[1] << ',' << s.velocity[2] << ',' << s.permeability_darcy << ',' << s.permeability_drag;
     Stats& st = stats_[k];
     const double p = s.excess_pressure;
@@ -46,11 +54,15 @@ void ProbeLog::record(double time, const std::vector<coupling::ProbeSample>& sam
       ++st.late_n;
     }
   }
-  csv_ << '\n';
-  csv_.flush();
+  row << '\n';
+  if (csv_.is_open()) {
+    csv_ << row.str();
+    csv_.flush();
+  }
 }
 
-nlohmann::json ProbeLog::summary() const {
+template <class ExecSpace>
+nlohmann::json ProbeLog<ExecSpace>::summary() const {
   nlohmann::json j = nlohmann::json::object();
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     const Stats& st = stats_[k];
@@ -70,7 +82,8 @@ nlohmann::json ProbeLog::summary() const {
   return j;
 }
 
-void ProbeLog::save(io::Checkpoint& c) const {
+template <class ExecSpace>
+void ProbeLog<ExecSpace>::save(io::Checkpoint& c) const {
   std::vector<double> r;
   std::vector<std::int64_t> k;
   for (const Stats& st : stats_) {
@@ -81,7 +94,8 @@ void ProbeLog::save(io::Checkpoint& c) const {
   c.ints["probes.counts"] = k;
 }
 
-void ProbeLog::restore(const io::Checkpoint& c) {
+template <class ExecSpace>
+void ProbeLog<ExecSpace>::restore(const io::Checkpoint& c, Sim&) {
   if (probes_.empty()) return;
   const auto& r = c.array("probes.stats");
   const auto& k = c.int_array("probes.counts");
@@ -100,5 +114,18 @@ void ProbeLog::restore(const io::Checkpoint& c) {
     st.n = k[3 * p + 2];
   }
 }
+
+template <class ExecSpace>
+void ProbeLog<ExecSpace>::sample(Sim& sim, LogRow&) {
+  if (!probes_.empty()) record(sim.dem().time(), sim.coupled()->sample(points_));
+}
+
+template <class ExecSpace>
+void ProbeLog<ExecSpace>::summary(nlohmann::json& j, Sim&) {
+  if (!probes_.empty()) j["probes"] = summary();
+}
+
+#define SHOAL_INSTANTIATE_PROBES(SPACE) template class ProbeLog<SPACE>;
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_PROBES)
 
 }  // namespace shoal::sim

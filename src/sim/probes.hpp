@@ -11,13 +11,16 @@
 #include <nlohmann/json.hpp>
 
 #include "core/scene.hpp"
-#include "io/checkpoint.hpp"
 #include "coupling/coupled_system.hpp"
+#include "io/checkpoint.hpp"
+#include "sim/observer.hpp"
 
 namespace shoal::sim {
 
-class ProbeLog {
+template <class ExecSpace>
+class ProbeLog final : public Observer<ExecSpace> {
  public:
+  using typename Observer<ExecSpace>::Sim;
   /// early_start: start of the "early" window (the first gate opening, or 0), early_length long;
   /// late_start: the late (steady-state) window runs from there to the end of the run.
   /// append: a restarted run continues the existing probes.csv (no new header).
@@ -28,9 +31,13 @@ class ProbeLog {
   void record(double time, const std::vector<coupling::ProbeSample>& samples);
   /// {"<name>": {position_m, excess_pressure_{early_mean,late_mean,min,max,final}_Pa, ...}}.
   nlohmann::json summary() const;
+  /// Log rows: a probes.csv row from the fluid at the probes.
+  void sample(Sim& sim, LogRow& row) override;
   /// Restart: the statistics so far ("probes." keys).
-  void save(io::Checkpoint& c) const;
-  void restore(const io::Checkpoint& c);
+  void save(io::Checkpoint& c) const override;
+  void restore(const io::Checkpoint& c, Sim& sim) override;
+  /// "probes".
+  void summary(nlohmann::json& j, Sim& sim) override;
 
  private:
   struct Stats {
@@ -40,7 +47,7 @@ class ProbeLog {
   std::vector<core::ProbeSpec> probes_;
   std::vector<std::array<double, 3>> points_;
   std::vector<Stats> stats_;
-  std::ofstream csv_;
+  std::ofstream csv_;  // root only
   double early_start_, early_end_, late_start_;
 };
 

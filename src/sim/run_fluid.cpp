@@ -17,6 +17,7 @@
 #include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
 #include "io/xdmf.hpp"
+#include "parallel/communicator.hpp"
 #include "sim/run.hpp"
 
 namespace shoal::sim {
@@ -40,9 +41,14 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   }
   const double setup_s = setup_timer.seconds();
 
-  std::ofstream csv(out / "timeseries.csv", std::ios::trunc);
-  if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
-  csv << "time,step,dt,kinetic_energy,pressure_iterations,pressure_residual,continuity_residual,max_du_dt\n";
+  // Files are written by the root process only.
+  const bool root = parallel::world().root();
+  std::ofstream csv;
+  if (root) {
+    csv.open(out / "timeseries.csv", std::ios::trunc);
+    if (!csv) throw std::runtime_error("shoal::io: cannot write " + (out / "timeseries.csv").string());
+    csv << "time,step,dt,kinetic_energy,pressure_iterations,pressure_residual,continuity_residual,max_du_dt\n";
+  }
   csv << std::setprecision(10);
 
   io::XdmfGridSeries xdmf((out / "fields.xmf").string());
@@ -53,9 +59,11 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
     char name[64];
     std::snprintf(name, sizeof name, "fields_%06d.h5", frames++);
     const io::GridFrame frame = solver.grid_frame();
-    io::write_grid_frame((out / name).string(), frame);
-    xdmf.add(name, frame);
-    xdmf.write();
+    if (root) {
+      io::write_grid_frame((out / name).string(), frame);
+      xdmf.add(name, frame);
+      xdmf.write();
+    }
     output_s += t.seconds();
   };
   // Host copy of u for the steady-state rate (a separate allocation: a host mirror would alias).
@@ -86,7 +94,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   const double field_interval = scene.fluid.field_interval;
   double next_log = log_interval, next_field = field_interval > 0 ? field_interval : t_end * 2;
   StopSignals stop;
-  core::Progress progress(options.quiet ? "never" : scene.output.progress, t_end);
+  core::Progress progress(options.quiet || !root ? "never" : scene.output.progress, t_end);
   std::string stopped_by = "t_end";
   long iterations = 0;
   double worst_continuity = 0, last_residual = 0;
@@ -106,10 +114,13 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
     if (solver.time() >= next_log || last_step) {
       Kokkos::Timer t;
       rate = velocity_rate();
-      csv << solver.time() << ',' << solver.steps() << ',' << dt << ',' << solver.kinetic_energy() << ','
-          << info.pressure_iterations << ',' << info.pressure_residual << ',' << info.continuity_residual << ','
-          << rate << '\n';
-      csv.flush();
+      const double kinetic = solver.kinetic_energy();
+      if (root) {
+        csv << solver.time() << ',' << solver.steps() << ',' << dt << ',' << kinetic << ','
+            << info.pressure_iterations << ',' << info.pressure_residual << ',' << info.continuity_residual << ','
+            << rate << '\n';
+        csv.flush();
+      }
       output_s += t.seconds();
       next_log += log_interval;
       if (scene.fluid.steady_rate > 0 && rate < scene.fluid.steady_rate) stopped_by = "steady";
@@ -119,7 +130,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
       next_field += field_interval;
     }
     progress.update(solver.time(), solver.steps());
-    if (stop.requested()) stopped_by = "interrupted";
+    if (parallel::world().any(stop.requested())) stopped_by = "interrupted";
     if (stopped_by != "t_end") break;
   }
   const double run_s = run_timer.seconds();
@@ -142,7 +153,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   j["max_du_dt_final"] = rate;
   j["stopped_by"] = stopped_by;
   j["frames"] = frames;
-  io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
+  if (root) io::write_text_file_atomic((out / "summary.json").string(), j.dump(2) + "\n");
   return j;
 }
 

@@ -1,6 +1,7 @@
 #include "sim/shear_cell.hpp"
 
 #include "sim/cg_output.hpp"
+#include "sim/simulation.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -132,7 +133,8 @@ double ShearCell<ExecSpace>::gap(dem::DemSystem<ExecSpace>& dem, double& bottom_
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
+void ShearCell<ExecSpace>::before_step(Sim& sim) {
+  auto& dem = sim.dem();
   if (affine_ && driving_ && !affine_set_) {  // a restart: the profile was not in the checkpoint
     double a, b;
     gap(dem, a, b);
@@ -152,7 +154,8 @@ void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::sample(dem::DemSystem<ExecSpace>& dem) {
+void ShearCell<ExecSpace>::after_log(Sim& sim, const LogRow&) {
+  auto& dem = sim.dem();
   if (!driving_) return;
   double bottom_top, plate_bottom;
   const double h = gap(dem, bottom_top, plate_bottom);
@@ -244,7 +247,7 @@ void ShearCell<ExecSpace>::save(io::Checkpoint& c) const {
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::restore(const io::Checkpoint& c) {
+void ShearCell<ExecSpace>::restore(const io::Checkpoint& c, Sim&) {
   const auto& s = c.array("shear_cell.state");
   if (s.size() != 19) throw std::runtime_error("shoal::io: shear_cell.state has the wrong size");
   driving_ = s[0] > 0.5;
@@ -265,6 +268,14 @@ void ShearCell<ExecSpace>::restore(const io::Checkpoint& c) {
   sum_i2_ = s[15];
   wall_grains_ = {std::size_t(s[16]), std::size_t(s[17])};
   sum_plane_ = s[18];
+}
+
+template <class ExecSpace>
+void ShearCell<ExecSpace>::summary(nlohmann::json& j, Sim&) {
+  const nlohmann::json sc = summary();
+  j["shear_cell"] = sc;
+  for (const char* key : {"inertial_number", "viscous_number", "friction_mu", "packing_fraction"})
+    if (sc.contains(key)) j[key] = sc[key];
 }
 
 #define SHOAL_INSTANTIATE_SHEAR_CELL(SPACE) template class ShearCell<SPACE>;

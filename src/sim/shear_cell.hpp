@@ -12,21 +12,26 @@
 #include "core/scene.hpp"
 #include "dem/dem_system.hpp"
 #include "io/checkpoint.hpp"
+#include "sim/observer.hpp"
 
 namespace shoal::sim {
 
 template <class ExecSpace>
-class ShearCell {
+class ShearCell final : public Observer<ExecSpace> {
  public:
+  using typename Observer<ExecSpace>::Sim;
   /// Assigns the wall groups (not on a restart: the checkpoint holds them).
   ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, bool restart);
   /// Before each step: starts the drive once the compression stage is over.
-  void before_step(dem::DemSystem<ExecSpace>& dem);
+  void before_step(Sim& sim) override;
   /// At log rows: strain, and the core averages once steady.
-  void sample(dem::DemSystem<ExecSpace>& dem);
+  void after_log(Sim& sim, const LogRow& row) override;
   nlohmann::json summary() const;
-  void save(io::Checkpoint& c) const;
-  void restore(const io::Checkpoint& c);
+  /// "shear_cell.state".
+  void save(io::Checkpoint& c) const override;
+  void restore(const io::Checkpoint& c, Sim& sim) override;
+  /// "shear_cell", and its inertial_number, viscous_number, friction_mu, packing_fraction.
+  void summary(nlohmann::json& j, Sim& sim) override;
 
   // Public only because CUDA forbids extended device lambdas in private member functions.
   /// Gap between the walls: mean plate-grain minus mean fixed-grain coordinate [m]; sets the

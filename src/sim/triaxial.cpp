@@ -5,6 +5,9 @@
 #include <iomanip>
 #include <stdexcept>
 
+#include "parallel/communicator.hpp"
+#include "sim/simulation.hpp"
+
 namespace shoal::sim {
 
 namespace {
@@ -51,6 +54,7 @@ Triaxial<ExecSpace>::Triaxial(const core::Scene& scene, dem::DemSystem<ExecSpace
     dem.set_grain_friction(spec_.preparation_friction, spec_.preparation_rolling_friction);
     aids_on_ = true;
   }
+  if (!parallel::world().root()) return;
   csv_.open(csv_path, append ? std::ios::app : std::ios::trunc);
   if (!csv_) throw std::runtime_error("shoal::io: cannot write " + csv_path);
   if (!append) csv_ << "time_s,stage,sigma_axial_Pa,sigma_lateral_Pa,p_Pa,q_Pa,eps_v,eps_a\n";
@@ -79,7 +83,8 @@ typename Triaxial<ExecSpace>::Point Triaxial<ExecSpace>::measure(dem::DemSystem<
 }
 
 template <class ExecSpace>
-void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
+void Triaxial<ExecSpace>::before_step(Sim& sim) {
+  auto& dem = sim.dem();
   if (finished_) return;
   const double t = dem.time(), dt = dt_;
   const auto f = dem.wall_forces();
@@ -185,13 +190,17 @@ void Triaxial<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
 }
 
 template <class ExecSpace>
-void Triaxial<ExecSpace>::log(dem::DemSystem<ExecSpace>& dem) {
+void Triaxial<ExecSpace>::after_log(Sim& sim, const LogRow&) {
+  auto& dem = sim.dem();
   const Point pt = measure(dem);
   const bool shearing = stage_ >= int(spec_.stresses.size());
   if (shearing && !finished_) shear_points_.push_back(pt);
-  csv_ << std::setprecision(10) << dem.time() << ',' << stage_ << ',' << pt.sigma1 << ',' << pt.sigma3 << ',' << pt.p
-       << ',' << pt.q << ',' << pt.eps_v << ',' << pt.eps_a << '\n';
-  csv_.flush();
+  if (csv_.is_open()) {
+    csv_ << std::setprecision(10) << dem.time() << ',' << stage_ << ',' << pt.sigma1 << ',' << pt.sigma3 << ','
+         << pt.p << ',' << pt.q << ',' << pt.eps_v << ',' << pt.eps_a << '\n';
+    csv_.flush();
+  }
+  if (finished_) sim.stop("triaxial_done");
 }
 
 template <class ExecSpace>
@@ -266,8 +275,10 @@ void Triaxial<ExecSpace>::save(io::Checkpoint& c) const {
 }
 
 template <class ExecSpace>
-void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSpace>& dem) {
+void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, Sim& sim) {
+  auto& dem = sim.dem();
   const auto& s = c.array("triaxial.state");
+  if (s.size() != 17) throw std::runtime_error("shoal::io: triaxial.state has the wrong size");
   stage_ = int(s.at(0));
   stage_start_ = s[1];
   shear_start_ = s[2];
@@ -277,11 +288,9 @@ void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSp
   length0_ = s[6];
   sum_n_ = s[7];
   sum_ = Point{s[8], s[9], s[10], s[11], s[12], s[13]};
-  if (s.size() >= 17) {
-    aids_on_ = s[14] > 0.5;
-    packing_aided_ = s[15];
-    packing_loaded_ = s[16];
-  }
+  aids_on_ = s[14] > 0.5;
+  packing_aided_ = s[15];
+  packing_loaded_ = s[16];
   if (!aids_on_) dem.set_grain_friction(scene_contact_friction_, scene_contact_rolling_);
   auto unpack = [](const std::vector<double>& v, std::vector<Point>& out) {
     out.clear();
@@ -289,6 +298,14 @@ void Triaxial<ExecSpace>::restore(const io::Checkpoint& c, dem::DemSystem<ExecSp
   };
   unpack(c.array("triaxial.stages"), stage_points_);
   unpack(c.array("triaxial.shear"), shear_points_);
+}
+
+template <class ExecSpace>
+void Triaxial<ExecSpace>::summary(nlohmann::json& j, Sim&) {
+  const nlohmann::json tj = summary();
+  j["triaxial"] = tj;
+  for (const char* key : {"compressibility_E_per_Pa", "dilation_strength_beta"})
+    if (tj.contains(key)) j[key] = tj[key];
 }
 
 #define SHOAL_INSTANTIATE_TRIAXIAL(SPACE) template class Triaxial<SPACE>;

@@ -21,21 +21,27 @@
 #include "core/scene.hpp"
 #include "dem/dem_system.hpp"
 #include "io/checkpoint.hpp"
+#include "sim/observer.hpp"
 
 namespace shoal::sim {
 
 template <class ExecSpace>
-class Triaxial {
+class Triaxial final : public Observer<ExecSpace> {
  public:
+  using typename Observer<ExecSpace>::Sim;
   Triaxial(const core::Scene& scene, dem::DemSystem<ExecSpace>& dem, const std::string& csv_path, bool append);
   /// Before each step: wall stresses from the last forces, servo velocities, wall positions.
-  void before_step(dem::DemSystem<ExecSpace>& dem);
-  /// At log rows: a triaxial.csv row.
-  void log(dem::DemSystem<ExecSpace>& dem);
+  void before_step(Sim& sim) override;
+  /// At log rows: a triaxial.csv row; the run stops once the shear stage is done
+  /// ("triaxial_done").
+  void after_log(Sim& sim, const LogRow& row) override;
   bool finished() const { return finished_; }
   nlohmann::json summary() const;
-  void save(io::Checkpoint& c) const;
-  void restore(const io::Checkpoint& c, dem::DemSystem<ExecSpace>& dem);
+  /// "triaxial." keys.
+  void save(io::Checkpoint& c) const override;
+  void restore(const io::Checkpoint& c, Sim& sim) override;
+  /// "triaxial", and its compressibility_E_per_Pa, dilation_strength_beta.
+  void summary(nlohmann::json& j, Sim& sim) override;
 
  private:
   struct Point {
@@ -64,7 +70,7 @@ class Triaxial {
   std::vector<Point> shear_points_;
   Point sum_;
   double sum_n_ = 0;
-  std::ofstream csv_;
+  std::ofstream csv_;  // triaxial.csv, root only
 };
 
 }  // namespace shoal::sim
