@@ -1,5 +1,6 @@
 #include "sim/shear_cell.hpp"
 
+#include "parallel/communicator.hpp"
 #include "sim/cg_output.hpp"
 #include "sim/simulation.hpp"
 
@@ -37,6 +38,10 @@ void layer_extent(const Particles& p, int g, double& lo, double& hi, double& dsu
         c += 2 * r(i);
       },
       Kokkos::Min<double>(lo), Kokkos::Max<double>(hi), dsum);
+  const auto& world = parallel::world();
+  lo = world.min(lo);
+  hi = world.max(hi);
+  dsum = world.sum(dsum);
 }
 
 /// Mass of the plate's grains (group 2).
@@ -46,7 +51,7 @@ double plate_grain_mass(const Particles& p, const Groups& group) {
   Kokkos::parallel_reduce(
       "shoal::sim::plate_mass", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
       KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
-  return mass;
+  return parallel::world().sum(mass);
 }
 }  // namespace
 
@@ -62,7 +67,8 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
   auto& p = dem.particles();
   double lo = 1e300, hi = -1e300, dsum = 0;
   layer_extent<ExecSpace>(p, g, lo, hi, dsum);
-  mean_diameter_ = p.n ? dsum / double(p.n) : 0.0;
+  const std::int64_t grains = parallel::world().sum(static_cast<std::int64_t>(p.n));
+  mean_diameter_ = grains ? dsum / double(grains) : 0.0;
   if (!restart) {
     wall_grains_ = dem.assign_groups(g, lo + spec_.wall_thickness, hi - spec_.wall_thickness);
     if (wall_grains_[0] == 0 || wall_grains_[1] == 0)
@@ -127,9 +133,13 @@ double ShearCell<ExecSpace>::gap(dem::DemSystem<ExecSpace>& dem, double& bottom_
         }
       },
       fixed_sum, plate_sum, fixed_n, plate_n, Kokkos::Max<double>(top_of_fixed), Kokkos::Min<double>(bottom_of_plate));
-  bottom_top = top_of_fixed;
-  plate_bottom = bottom_of_plate;
-  return plate_sum / std::max(plate_n, 1.0) - fixed_sum / std::max(fixed_n, 1.0);
+  // Global: the drive speed and the strain are the same decision on every process.
+  const auto& world = parallel::world();
+  double sums[4] = {fixed_sum, plate_sum, fixed_n, plate_n};
+  world.sum(sums, 4);
+  bottom_top = world.max(top_of_fixed);
+  plate_bottom = world.min(bottom_of_plate);
+  return sums[1] / std::max(sums[3], 1.0) - sums[0] / std::max(sums[2], 1.0);
 }
 
 template <class ExecSpace>
