@@ -1,5 +1,8 @@
-// `shoal run`: drives a scene from t = 0 to its end and writes the results
-// contract (scene.resolved.toml, summary.json, timeseries.csv, particle frames).
+// `shoal run`: prepares the output folder (scene.resolved.toml; a fresh run clears the files
+// of an earlier one) and runs the scene to its end: particle scenes through sim::Simulation
+// (simulation.hpp: the systems, the observers and the loop), fluid-only scenes through
+// run_fluid_scene. Together they write the results contract (summary.json, timeseries.csv,
+// frames, checkpoint.bin).
 #pragma once
 
 #include <string>
@@ -19,6 +22,7 @@ struct RunOptions {
 };
 
 /// Runs the scene on Kokkos' default execution space; returns summary.json's content.
+/// A restart (options.restart) continues the run of that checkpoint in out_dir.
 nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options);
 
 /// SIGINT/SIGTERM stop a run cleanly: installed for the lifetime of the object,
