@@ -108,12 +108,12 @@ void FrameWriter<ExecSpace>::start(Sim& sim) {
   // Frames continue their numbering; the XDMF series lists the earlier ones again.
   if (!parallel::world().root()) return;
   for (int k = 0; k < frames_; ++k) {
-    const std::string name = particle_frame_name(k);
-    if (std::filesystem::exists(sim.out() / name)) xdmf_.add(name, io::read_particle_frame((sim.out() / name).string()));
+    const auto path = sim.out() / particle_frame_name(k);
+    if (std::filesystem::exists(path)) xdmf_.add(particle_frame_name(k), io::read_particle_frame(path.string()));
   }
   for (int k = 0; k < field_frames_; ++k) {
-    const std::string name = field_frame_name(k);
-    if (std::filesystem::exists(sim.out() / name)) fields_xdmf_.add(name, io::read_grid_frame((sim.out() / name).string()));
+    const auto path = sim.out() / field_frame_name(k);
+    if (std::filesystem::exists(path)) fields_xdmf_.add(field_frame_name(k), io::read_grid_frame(path.string()));
   }
   if (frames_ > 0) xdmf_.write();
   if (field_frames_ > 0) fields_xdmf_.write();

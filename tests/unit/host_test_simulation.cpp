@@ -134,7 +134,8 @@ TEST_F(SimulationTest, CheckpointHoldsTheRestartFormatKeys) {
 
 TEST_F(SimulationTest, NonFiniteNumbersStopTheRunAndKeepTheLastGoodFrame) {
   // A step far beyond the contact time: the grains fly apart within a few rows.
-  const auto j = run(kBed, "blowup", {"time.t_end=0.05", "time.dt=2e-4", "output.interval=0.0004", "output.log_interval=0.0002"});
+  const auto j = run(kBed, "blowup",
+                     {"time.t_end=0.05", "time.dt=2e-4", "output.interval=0.0004", "output.log_interval=0.0002"});
   ASSERT_EQ(j["stopped_by"], "non_finite");
   EXPECT_NE(j["error"].get<std::string>().find("became non-finite"), std::string::npos);
   EXPECT_EQ(j["checkpoint"], "checkpoint.bin (the last good one)");
