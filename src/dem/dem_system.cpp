@@ -212,7 +212,9 @@ std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
         }
       },
       kept);
-  if (kept == n) return 0;
+  // The count removed is every process's (the preparation's decision); the rows are local.
+  const auto removed = parallel::world().sum(static_cast<std::int64_t>(n - kept));
+  if (kept == n) return static_cast<std::size_t>(removed);
   Kokkos::View<int*, memory_space> old_of_new("shoal::dem::old_of_new", kept);
   Kokkos::deep_copy(space_, old_of_new, Kokkos::subview(kept_rows, std::make_pair(0, kept)));
   apply_row_map(old_of_new);
@@ -220,7 +222,7 @@ std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
   compute_forces(false);  // the removed grains no longer push: forces for the next kick
-  return static_cast<std::size_t>(n - kept);
+  return static_cast<std::size_t>(removed);
 }
 
 template <class ExecSpace>

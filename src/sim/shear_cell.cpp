@@ -1,7 +1,9 @@
 #include "sim/shear_cell.hpp"
 
 #include "analysis/grain_stress.hpp"
+#include "parallel/communicator.hpp"
 #include "sim/cg_output.hpp"
+#include "sim/simulation.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -37,6 +39,10 @@ void layer_extent(const Particles& p, int g, double& lo, double& hi, double& dsu
         c += 2 * r(i);
       },
       Kokkos::Min<double>(lo), Kokkos::Max<double>(hi), dsum);
+  const auto& world = parallel::world();
+  lo = world.min(lo);
+  hi = world.max(hi);
+  dsum = world.sum(dsum);
 }
 
 /// Mass of the plate's grains (group 2).
@@ -46,7 +52,7 @@ double plate_grain_mass(const Particles& p, const Groups& group) {
   Kokkos::parallel_reduce(
       "shoal::sim::plate_mass", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
       KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
-  return mass;
+  return parallel::world().sum(mass);
 }
 }  // namespace
 
@@ -62,7 +68,8 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
   auto& p = dem.particles();
   double lo = 1e300, hi = -1e300, dsum = 0;
   layer_extent<ExecSpace>(p, g, lo, hi, dsum);
-  mean_diameter_ = p.n ? dsum / double(p.n) : 0.0;
+  const std::int64_t grains = parallel::world().sum(static_cast<std::int64_t>(p.n));
+  mean_diameter_ = grains ? dsum / double(grains) : 0.0;
   if (!restart) {
     wall_grains_ = dem.assign_groups(g, lo + spec_.wall_thickness, hi - spec_.wall_thickness);
     if (wall_grains_[0] == 0 || wall_grains_[1] == 0)
@@ -127,13 +134,18 @@ double ShearCell<ExecSpace>::gap(dem::DemSystem<ExecSpace>& dem, double& bottom_
         }
       },
       fixed_sum, plate_sum, fixed_n, plate_n, Kokkos::Max<double>(top_of_fixed), Kokkos::Min<double>(bottom_of_plate));
-  bottom_top = top_of_fixed;
-  plate_bottom = bottom_of_plate;
-  return plate_sum / std::max(plate_n, 1.0) - fixed_sum / std::max(fixed_n, 1.0);
+  // Global: the drive speed and the strain are the same decision on every process.
+  const auto& world = parallel::world();
+  double sums[4] = {fixed_sum, plate_sum, fixed_n, plate_n};
+  world.sum(sums, 4);
+  bottom_top = world.max(top_of_fixed);
+  plate_bottom = world.min(bottom_of_plate);
+  return sums[1] / std::max(sums[3], 1.0) - sums[0] / std::max(sums[2], 1.0);
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
+void ShearCell<ExecSpace>::before_step(Sim& sim) {
+  auto& dem = sim.dem();
   if (affine_ && driving_ && !affine_set_) {  // a restart: the profile was not in the checkpoint
     double a, b;
     gap(dem, a, b);
@@ -153,7 +165,8 @@ void ShearCell<ExecSpace>::before_step(dem::DemSystem<ExecSpace>& dem) {
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::sample(dem::DemSystem<ExecSpace>& dem) {
+void ShearCell<ExecSpace>::after_log(Sim& sim, const LogRow&) {
+  auto& dem = sim.dem();
   if (!driving_) return;
   double bottom_top, plate_bottom;
   const double h = gap(dem, bottom_top, plate_bottom);
@@ -245,7 +258,7 @@ void ShearCell<ExecSpace>::save(io::Checkpoint& c) const {
 }
 
 template <class ExecSpace>
-void ShearCell<ExecSpace>::restore(const io::Checkpoint& c) {
+void ShearCell<ExecSpace>::restore(const io::Checkpoint& c, Sim&) {
   const auto& s = c.array("shear_cell.state");
   if (s.size() != 19) throw std::runtime_error("shoal::io: shear_cell.state has the wrong size");
   driving_ = s[0] > 0.5;
@@ -266,6 +279,14 @@ void ShearCell<ExecSpace>::restore(const io::Checkpoint& c) {
   sum_i2_ = s[15];
   wall_grains_ = {std::size_t(s[16]), std::size_t(s[17])};
   sum_plane_ = s[18];
+}
+
+template <class ExecSpace>
+void ShearCell<ExecSpace>::summary(nlohmann::json& j, Sim&) {
+  const nlohmann::json sc = summary();
+  j["shear_cell"] = sc;
+  for (const char* key : {"inertial_number", "viscous_number", "friction_mu", "packing_fraction"})
+    if (sc.contains(key)) j[key] = sc[key];
 }
 
 #define SHOAL_INSTANTIATE_SHEAR_CELL(SPACE) template class ShearCell<SPACE>;
