@@ -19,7 +19,7 @@ namespace shoal::contact {
 inline constexpr int host_lanes = 8;
 
 template <int W>
-struct ContactLanes {
+struct alignas(64) ContactLanes {  // each lane array one cache line (W = 8)
   // in: separation d = x_j - x_i (its squared length), radii, masses, v_i - v_j,
   //     r_i w_i + r_j w_j, and the tangential spring (updated in place)
   double dx[W], dy[W], dz[W], dist2[W], ri[W], rj[W], mi[W], mj[W];
@@ -33,6 +33,7 @@ struct ContactLanes {
   void evaluate(const PairLaw& law, double dt) {
     const double e43 = (4.0 / 3.0) * law.effective_modulus, e2 = 2.0 * law.effective_modulus;
     const double g8 = 8.0 * law.effective_shear;
+    const CoreConstants core = core_constants(law);
 #ifdef _OPENMP
 #pragma omp simd
 #endif
@@ -52,9 +53,12 @@ struct ContactLanes {
       const double w2 = vz[l] + (ux[l] * n1 - uy[l] * n0);
       // PairLaw::normal_elastic and tangential_stiffness of the Hertz-Mindlin model
       const double a = shoal::sqrt(r_eff * dl);
-      double fn, t0, t1, t2;
-      contact_core(law, e43 * a * dl, e2 * a, g8 * a, m_eff, n0, n1, n2, w0, w1, w2, sx[l], sy[l], sz[l], dt, fn,
-                   t0, t1, t2);
+      double fn, t0, t1, t2, x0, x1, x2;
+      contact_core(core, e43 * a * dl, e2 * a, g8 * a, m_eff, n0, n1, n2, w0, w1, w2, sx[l], sy[l], sz[l], dt, fn, t0,
+                   t1, t2, x0, x1, x2);
+      sx[l] = x0;
+      sy[l] = x1;
+      sz[l] = x2;
       fx[l] = t0 - fn * n0;
       fy[l] = t1 - fn * n1;
       fz[l] = t2 - fn * n2;

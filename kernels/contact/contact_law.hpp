@@ -103,13 +103,28 @@ struct ContactForce {
 ///   in:  f_elastic, s_n = dF/d(delta), k_t, m*, the unit normal n (i to j), the contact
 ///        point's relative velocity w, the spring s (updated in place)
 ///   out: fn (the normal force, repulsive > 0) and the tangential force t on i
-KOKKOS_FORCEINLINE_FUNCTION void contact_core(const PairLaw& law, double f_elastic, double s_n, double k_t,
+/// The law's constants contact_core reads, taken out of the PairLaw once (a SIMD loop over
+/// pairs keeps them in registers: read through the law inside the loop, they were reloaded
+/// for every pair, the stores to the lanes' outputs possibly aliasing the law).
+struct CoreConstants {
+  double gamma, tangential_damping_ratio, friction, floor_fn;
+};
+KOKKOS_INLINE_FUNCTION CoreConstants core_constants(const PairLaw& law) {
+  return {law.damping_gamma, law.tangential_damping_ratio, law.friction, law.allow_attraction ? -1e308 : 0.0};
+}
+
+/// The spring comes in as values (s0, s1, s2) and goes out through references (x0, x1, x2),
+/// with the normal force fn and the tangential force t on i: the lanes bind the outputs to
+/// locals (bound to their arrays, the spring became masked stores behind branches on the
+/// sliding lanes, slower), a single pair to its spring.
+KOKKOS_FORCEINLINE_FUNCTION void contact_core(const CoreConstants law, double f_elastic, double s_n, double k_t,
                                               double m_eff, double n0, double n1, double n2, double w0,
-                                              double w1, double w2, double& s0, double& s1, double& s2,
-                                              double dt, double& fn, double& t0, double& t1, double& t2) {
-  const double floor_fn = law.allow_attraction ? -1e308 : 0.0;
+                                              double w1, double w2, const double s0, const double s1,
+                                              const double s2, double dt, double& fn, double& t0, double& t1,
+                                              double& t2, double& x0, double& x1, double& x2) {
+  const double floor_fn = law.floor_fn;
   const double vn = w0 * n0 + w1 * n1 + w2 * n2;  // > 0 while approaching
-  const double c_n = law.damping_gamma * shoal::sqrt(m_eff * s_n);
+  const double c_n = law.gamma * shoal::sqrt(m_eff * s_n);
   // By default no attraction: a damped contact releases when the total force reaches zero.
   const double fn_raw = f_elastic + c_n * vn;
   fn = floor_fn < fn_raw ? fn_raw : floor_fn;
@@ -120,8 +135,11 @@ KOKKOS_FORCEINLINE_FUNCTION void contact_core(const PairLaw& law, double f_elast
   const double xn = s0 * n0 + s1 * n1 + s2 * n2;
   const double c2 = xn * xn / (s_len2 > 0 ? s_len2 : 1.0);
   const double root = 1.0 / shoal::sqrt(c2 < 1.0 ? 1.0 - c2 : 1.0);
-  const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : (c2 < 1.0 ? root : 0.0);
-  double x0 = (s0 - xn * n0) * scale, x1 = (s1 - xn * n1) * scale, x2 = (s2 - xn * n2) * scale;
+  const double turned = c2 < 1.0 ? root : 0.0;
+  const double scale = c2 < 1e-4 ? 1.0 + c2 * (0.5 + 0.375 * c2) : turned;
+  x0 = (s0 - xn * n0) * scale;
+  x1 = (s1 - xn * n1) * scale;
+  x2 = (s2 - xn * n2) * scale;
   x0 += dt * vt0;
   x1 += dt * vt1;
   x2 += dt * vt2;
@@ -139,9 +157,9 @@ KOKKOS_FORCEINLINE_FUNCTION void contact_core(const PairLaw& law, double f_elast
   const double cut = cap / shoal::sqrt(capped ? d_len2 : 1.0);
   const double ks = sliding ? slide : 1.0;
   const double ds = capped ? cut : 1.0;
-  s0 = x0 * ks;
-  s1 = x1 * ks;
-  s2 = x2 * ks;
+  x0 *= ks;
+  x1 *= ks;
+  x2 *= ks;
   t0 = sliding ? f0 * slide : d0 * ds;
   t1 = sliding ? f1 * slide : d1 * ds;
   t2 = sliding ? f2 * slide : d2 * ds;
@@ -169,8 +187,8 @@ KOKKOS_INLINE_FUNCTION ContactForce evaluate_contact(const PairLaw& law, double 
   const double k_t = law.tangential_stiffness(delta, r_eff);
   double fn = 0;
   Vec3 ft;
-  contact_core(law, f_elastic, s_n, k_t, m_eff, n.x, n.y, n.z, v_rel.x, v_rel.y, v_rel.z, xi.x, xi.y, xi.z, dt, fn,
-               ft.x, ft.y, ft.z);
+  contact_core(core_constants(law), f_elastic, s_n, k_t, m_eff, n.x, n.y, n.z, v_rel.x, v_rel.y, v_rel.z, xi.x, xi.y,
+               xi.z, dt, fn, ft.x, ft.y, ft.z, xi.x, xi.y, xi.z);
   out.normal = fn;
   out.tangential = ft;
   out.force = ft - fn * n;

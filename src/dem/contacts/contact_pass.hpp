@@ -153,10 +153,10 @@ ContactPassTaken contact_pass(const ExecSpace& space, ParticleSet<typename ExecS
     if (!taken.lanes) {
       taken.phased = host_contact_rows(space, p, list, sweep, 1, choice.slab_phases, scatter, layout_generation);
     } else if (list.half) {
-      const LaneRows<memory_space, true> rows{sweep};
+      const LaneRows<memory_space, true> rows(sweep);
       taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation);
     } else {
-      const LaneRows<memory_space, false> rows{sweep};
+      const LaneRows<memory_space, false> rows(sweep);
       taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation);
     }
   } else {

@@ -23,8 +23,19 @@ inline bool lanes_apply(const contact::PairLaw& law) {
 /// The rows of `s` with the touching pairs evaluated contact::host_lanes at a time.
 /// Reactions: the partners receive reactions (half list), so their force rows are prefetched.
 template <class MemorySpace, bool Reactions>
-struct LaneRows {
-  ContactSweep<MemorySpace> s;
+struct LaneRows : ContactSweep<MemorySpace> {
+  // The sweep's members by their names: the lane loop and its flush read them through this,
+  // as members (locals bound to them cost the flush an indirection per load: 20% of it).
+  using Sweep = ContactSweep<MemorySpace>;
+  using Sweep::box;
+  using Sweep::dt;
+  using Sweep::hist;
+  using Sweep::law;
+  using Sweep::nbr;
+  using Sweep::offsets;
+  using Sweep::p;
+  using Sweep::update_history;
+  explicit LaneRows(const Sweep& sweep) : Sweep(sweep) {}
 
   /// row<false> for the rows [begin, end) with the touching pairs gathered into lanes and
   /// evaluated together: the same springs, flags, forces and order of sums. The gather has no
@@ -40,12 +51,6 @@ struct LaneRows {
   /// sum is zero; only a force of exactly -0.0 would have become +0.0).
   template <class Partner, class Commit>
   KOKKOS_INLINE_FUNCTION void rows(int begin, int end, Partner& partner, Commit&& commit) const {
-    const auto& p = s.p;
-    const auto& offsets = s.offsets;
-    const auto& nbr = s.nbr;
-    const auto& hist = s.hist;
-    const auto& box = s.box;
-    const bool update_history = s.update_history;
 #if !defined(__CUDA_ARCH__) && !defined(__HIP_DEVICE_COMPILE__)
     constexpr int W = contact::host_lanes;
     contact::ContactLanes<W> c;
@@ -68,7 +73,7 @@ struct LaneRows {
         c.vx[l] = vi.x - vj.x; c.vy[l] = vi.y - vj.y; c.vz[l] = vi.z - vj.z;
         c.ux[l] = u.x; c.uy[l] = u.y; c.uz[l] = u.z;
       }
-      c.evaluate(s.law, s.dt);
+      c.evaluate(law, dt);
       for (int l = 0; l < count; ++l) {
         if (ii[l] != open) {
           if (open >= 0) commit(open, fo, to);
@@ -134,7 +139,7 @@ struct LaneRows {
 #else
     for (int i = begin; i < end; ++i) {
       Vec3 fi{}, ti{};
-      s.template row<false>(i, fi, ti, partner);
+      this->template row<false>(i, fi, ti, partner);
       commit(i, fi, ti);
     }
 #endif
