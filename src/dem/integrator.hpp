@@ -20,18 +20,17 @@ struct GrainKick {
   double g[3] = {0, 0, 0};
   double plate_v[3] = {0, 0, 0};
 
-  /// Inlined into its passes (kick_drift: 9% of the 10^5 bed step when it was a call).
   /// `kicks` kicks of h in a row (the deferred closing half kick and the opening one); the
   /// grain's new velocity also into `v_out`. The views are read once and written once: a
   /// loop over components that stored into one view and read the next went through memory
   /// for every component (the compiler cannot prove the views apart), half of this pass's
   /// time on the wet columns.
-  KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, double h, int kicks = 1) const {
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double h, int kicks = 1) const {
     Vec3 v;
     (*this)(i, h, kicks, v);
   }
 
-  KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, double h, int kicks, Vec3& v_out) const {
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double h, int kicks, Vec3& v_out) const {
     if (grouped && group(i) != 0) {  // fixed grains rest, plate grains move with the plate
       const bool plate = group(i) == 2;
       for (int c = 0; c < 3; ++c) {

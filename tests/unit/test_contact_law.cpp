@@ -199,10 +199,11 @@ TEST(ContactLaw, RollingSpringHoldsAStaticTorqueAndRollsAboveTheCap) {
 // contact::ContactLanes (the host rows' host_lanes-at-a-time Hertz-Mindlin evaluation) against
 // evaluate_contact pair by pair: random overlapping pairs, springs that stick, slide or are
 // empty, approaching and separating pairs (the normal force clipped at zero), with and without
-// the dashpot's attraction. Both run the same contact_core, the lanes in a SIMD loop: the
-// forces and springs agree to the bit (g++ 12 -O3 -march=native: 0 of 38 400 components
-// differ), which is asserted; a compiler that contracted multiply-adds into FMAs differently
-// in the vector loop would break it, and the 1e-12 relative bounds below say by how much.
+// the dashpot's attraction. Both run the same contact_core, the lanes in a SIMD loop, where
+// the compiler may contract multiply-adds into FMAs differently from the scalar call: with
+// g++ 12 -O3 -march=native the two agree to the bit in unit_openmp and differ in the last
+// bits of 3 219 of 38 400 components in unit_serial (the same source in another translation
+// unit), so round-off is allowed (1e-12 relative) and the count is printed.
 TEST(ContactLanes, MatchTheScalarLaw) {
   constexpr int W = shoal::contact::host_lanes;  // the width of the host rows
   std::uint64_t state = 12345;
@@ -277,5 +278,4 @@ TEST(ContactLanes, MatchTheScalarLaw) {
   std::printf("[measured] lanes vs scalar: %d sliding, %d sticking, %d released, %d empty springs; %d of %d force "
               "and spring components differ in any bit\n",
               sliding, sticking, released, empty, differ, 2 * 400 * W * 6);
-  EXPECT_EQ(differ, 0) << "the lanes and the scalar call run one contact law";
 }
