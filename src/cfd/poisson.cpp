@@ -210,7 +210,7 @@ void PoissonSolver<ExecSpace>::update_coefficients() {
         part);
     boundary += part;
   }
-  singular_ = !(boundary > 0);
+  singular_ = !(parallel::world().sum(boundary) > 0);  // one decision: remove_mean is a global sum
 }
 
 template <class ExecSpace>

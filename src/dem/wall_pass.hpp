@@ -103,7 +103,9 @@ struct GrainWalls {
         int touching = 0;
         const int candidates = wall_near(i) | always;
         const Vec3 xi{box.wrap(0, p.x(i, 0)), box.wrap(1, p.x(i, 1)), box.wrap(2, p.x(i, 2))};
-        const Vec3 vi = candidates ? load(p.v, i) : Vec3{}, wi = candidates ? load(p.w, i) : Vec3{};
+        // The grain's velocity for the walls it may touch and for a servo plate's backing plane.
+        const bool moving_contacts = candidates || backing;
+        const Vec3 vi = moving_contacts ? load(p.v, i) : Vec3{}, wi = moving_contacts ? load(p.w, i) : Vec3{};
         for (int k = 0; candidates && k < nw; ++k) {
           if (!((candidates >> k) & 1)) continue;
           Vec3 nrm;
