@@ -103,9 +103,8 @@ struct ContactForce {
 ///   in:  f_elastic, s_n = dF/d(delta), k_t, m*, the unit normal n (i to j), the contact
 ///        point's relative velocity w, the spring s (updated in place)
 ///   out: fn (the normal force, repulsive > 0) and the tangential force t on i
-/// The law's constants contact_core reads, taken out of the PairLaw once (a SIMD loop over
-/// pairs keeps them in registers: read through the law inside the loop, they were reloaded
-/// for every pair, the stores to the lanes' outputs possibly aliasing the law).
+/// The law's constants contact_core reads, taken out of the PairLaw once per pass (the lanes)
+/// or per pair (evaluate_contact).
 struct CoreConstants {
   double gamma, tangential_damping_ratio, friction, floor_fn;
 };

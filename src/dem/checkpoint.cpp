@@ -6,7 +6,6 @@
 
 #include "dem/dem_system.hpp"
 #include "kernels/kokkos_compat.hpp"
-#include "dem/row_map.hpp"
 #include "io/checkpoint_views.hpp"
 
 namespace shoal::dem {
@@ -143,31 +142,25 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     throw std::runtime_error("shoal::io: the checkpoint holds another number of grains than the system");
   time_ = c.real("dem.time");
   steps_ = c.integer("dem.steps");
-  // Rows here (sorted by the constructor) -> rows of the checkpoint, by id.
-  std::unordered_map<std::int64_t, int> saved_row;
-  saved_row.reserve(saved_id.size());
-  for (int k = 0; k < n; ++k) saved_row[saved_id[std::size_t(k)]] = k;
-  auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
-  Kokkos::View<int*, memory_space> old_of_new("shoal::dem::restart_rows", n);
-  auto hmap = Kokkos::create_mirror_view(old_of_new);
-  for (int k = 0; k < n; ++k) {
-    const auto it = saved_row.find(hid(k));
-    if (it == saved_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
-    hmap(k) = it->second;
-  }
   // The run is continued exactly: the grains go back to the checkpoint's rows (the
   // constructor sorted them by cell now, the run had them in the order of its last reorder)
   // and keep its list, springs, build positions and slabs, so every sum runs in the same
-  // order as in the run that wrote it.
+  // order as in the run that wrote it. Row k of the checkpoint is our grain of its id.
   {
-    Kokkos::View<int*, memory_space> ours_of_saved("shoal::dem::restart_rows_inverse", n);
-    auto hinv = Kokkos::create_mirror_view(ours_of_saved);
-    for (int k = 0; k < n; ++k) hinv(hmap(k)) = k;
-    Kokkos::deep_copy(ours_of_saved, hinv);
+    std::unordered_map<std::int64_t, int> our_row;
+    our_row.reserve(saved_id.size());
+    auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+    for (int k = 0; k < n; ++k) our_row[hid(k)] = k;
+    Kokkos::View<int*, memory_space> ours_of_saved("shoal::dem::restart_rows", n);
+    auto hmap = Kokkos::create_mirror_view(ours_of_saved);
+    for (int k = 0; k < n; ++k) {
+      const auto it = our_row.find(saved_id[std::size_t(k)]);
+      if (it == our_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
+      hmap(k) = it->second;
+    }
+    Kokkos::deep_copy(ours_of_saved, hmap);
     apply_row_map(ours_of_saved);  // rows now those of the checkpoint
-    for (int k = 0; k < n; ++k) hmap(k) = k;
   }
-  Kokkos::deep_copy(old_of_new, hmap);
   // The checkpoint's list (its rows) becomes the "old" list a rebuild carries springs from.
   const auto& offsets = c.int_array("dem.list.offsets");
   const auto& neighbors = c.int_array("dem.list.neighbors");
@@ -194,7 +187,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   }
   rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
   reorders_ = static_cast<int>(c.integer("dem.reorders"));
-  // Per-grain arrays: filled in the checkpoint's rows, then put in ours.
+  // Per-grain arrays, in the checkpoint's rows (ours now), into fresh views.
   auto restore_rows = [&](auto& view, const std::string& key, bool integer) {
     using V = std::decay_t<decltype(view)>;
     V tmp;
@@ -203,7 +196,6 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     else tmp = V(view.label(), view.extent(0));
     if (integer) io::fill_from(tmp, c.int_array(key), key);
     else io::fill_from(tmp, c.array(key), key);
-    permute_rows(space_, tmp, old_of_new);
     view = tmp;
   };
   restore_rows(wall_history_, "dem.wall_history", false);

@@ -24,8 +24,7 @@ inline bool lanes_apply(const contact::PairLaw& law) {
 /// Reactions: the partners receive reactions (half list), so their force rows are prefetched.
 template <class MemorySpace, bool Reactions>
 struct LaneRows : ContactSweep<MemorySpace> {
-  // The sweep's members by their names: the lane loop and its flush read them through this,
-  // as members (locals bound to them cost the flush an indirection per load: 20% of it).
+  // The sweep's members by their names: the lane loop and its flush read them as members.
   using Sweep = ContactSweep<MemorySpace>;
   using Sweep::box;
   using Sweep::dt;
