@@ -4,6 +4,7 @@ project(shoal VERSION 0.1.0 LANGUAGES C CXX)
 option(SHOAL_ENABLE_TESTS "Build the GoogleTest suite" ON)
 option(SHOAL_ENABLE_PERF "Build the Google Benchmark micro-benchmarks" ON)
 set(SHOAL_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(SHOAL_ENABLE_MPI "Distributed runs over MPI where MPI is installed" ON)
 option(SHOAL_NATIVE "Tune for the build machine's CPU (-march=native); off for portable binaries" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -101,6 +102,23 @@ if(TARGET Kokkos::kokkoskernels)
   target_link_options(shoal_core INTERFACE -Wl,--allow-shlib-undefined)
 else()
   message(STATUS "shoal: Kokkos Kernels not found: plain Kokkos BLAS-1 for the Krylov solver")
+endif()
+
+# MPI (Debian: libopenmpi-dev): distributed runs, parallel::Communicator over MPI_COMM_WORLD.
+# Optional: without it every run is one process.
+if(SHOAL_ENABLE_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+endif()
+if(MPI_CXX_FOUND)
+  message(STATUS "shoal: MPI ${MPI_CXX_VERSION} found: distributed runs")
+  # Only the communicator includes mpi.h; the rest of the code sees parallel::Communicator.
+  set_source_files_properties(src/parallel/mpi_communicator.cpp PROPERTIES COMPILE_DEFINITIONS SHOAL_HAVE_MPI
+                              INCLUDE_DIRECTORIES "${MPI_CXX_INCLUDE_DIRS}")
+  target_link_libraries(shoal_core PUBLIC ${MPI_CXX_LIBRARIES})
+  set(SHOAL_HAVE_MPI ON)
+else()
+  message(STATUS "shoal: MPI not found or disabled: every run is one process")
+  set(SHOAL_HAVE_MPI OFF)
 endif()
 
 add_executable(shoal src/app/main.cpp)

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "core/scene.hpp"
+#include "parallel/communicator.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "analysis/rheology_fit.hpp"
 #include "sim/analyze.hpp"
@@ -24,6 +25,10 @@ struct KokkosSession {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Under mpirun every process runs this same program on the same scene; without it, one.
+  shoal::parallel::MpiSession mpi(argc, argv);
+  shoal::parallel::set_world(shoal::parallel::make_world_communicator());
+  const auto& world = shoal::parallel::world();
   CLI::App app{"shoal: performance-portable CFD-DEM for fluid-saturated granular flows"};
   app.set_version_flag("--version", std::string("shoal ") + shoal::version_string + " (" + shoal::git_commit + ")");
   app.require_subcommand(1);
@@ -160,7 +165,8 @@ int main(int argc, char** argv) {
     }
     if (*info) {
       KokkosSession kokkos(threads);
-      std::cout << shoal::sim::runtime_info().dump(2) << "\n";
+      const auto j = shoal::sim::runtime_info();  // a collective: every process asks
+      if (world.root()) std::cout << j.dump(2) << "\n";
       return 0;
     }
     if (*run) {
@@ -196,9 +202,12 @@ int main(int argc, char** argv) {
       return 0;
     }
   } catch (const shoal::core::SceneError& e) {
-    std::cerr << e.what() << "\n";
+    // Every process reads the same scene and fails alike: one message, exit 2 everywhere.
+    if (world.root()) std::cerr << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
+    // An error may be one process's alone: the others would wait at the next collective.
+    if (world.size() > 1) world.abort(std::string("shoal: error: ") + e.what());
     std::cerr << "shoal: error: " << e.what() << "\n";
     return 1;
   }

@@ -107,8 +107,8 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   }
   if (grouped_) {
     c.ints["dem.group"] = io::flat_ints(group_);
-    c.reals["dem.plate"] = {plate_.velocity[0], plate_.velocity[1], plate_.velocity[2], plate_.position,
-                            plate_.force[0],    plate_.force[1],    plate_.force[2],    plate_.backing};
+    c.reals["dem.group_motion"] = {motion_.velocity[0], motion_.velocity[1], motion_.velocity[2],
+                                   motion_.backing ? 1.0 : 0.0, double(motion_.axis), motion_.backing_at};
   }
   if (hydro_enabled_) {
     c.reals["dem.hydro.force"] = io::flat_reals(hydro_.force);
@@ -213,13 +213,12 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", particles_.n);
     restore_rows(group_, "dem.group", true);
     grouped_ = true;
-    const auto& pl = c.array("dem.plate");
-    for (int a = 0; a < 3; ++a) {
-      plate_.velocity[a] = pl.at(std::size_t(a));
-      plate_.force[a] = pl.at(std::size_t(4 + a));
-    }
-    plate_.position = pl.at(3);
-    plate_.backing = pl.at(7);
+    const auto& m = c.array("dem.group_motion");
+    if (m.size() != 6) throw std::runtime_error("shoal::io: dem.group_motion has the wrong size");
+    for (int a = 0; a < 3; ++a) motion_.velocity[a] = m[std::size_t(a)];
+    motion_.backing = m[3] > 0.5;
+    motion_.axis = int(m[4]);
+    motion_.backing_at = m[5];
   }
   if (hydro_enabled_ && c.has("dem.hydro.drag")) {
     restore_rows(hydro_.force, "dem.hydro.force", false);

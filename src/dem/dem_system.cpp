@@ -11,6 +11,7 @@
 #include "kernels/kokkos_compat.hpp"
 #include "dem/contacts/contact_pass.hpp"
 #include "dem/integrator.hpp"
+#include "dem/list_marks.hpp"
 #include "dem/row_map.hpp"
 #include "dem/wall_pass.hpp"
 #include "parallel/communicator.hpp"
@@ -158,13 +159,9 @@ void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>&
 template <class ExecSpace>
 void DemSystem<ExecSpace>::remember_build_positions() {
   // Single precision suffices: the build position only enters a comparison with skin/2.
-  auto x_build = x_at_build_;
-  auto x = particles_.x;
-  Kokkos::parallel_for(
-      "shoal::dem::remember_build_position",
-      Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)), KOKKOS_LAMBDA(int i) {
-        for (int c = 0; c < 3; ++c) x_build(i, c) = static_cast<float>(x(i, c));
-      });
+  Kokkos::parallel_for("shoal::dem::remember_build_position",
+                       Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)),
+                       BuildPositions<decltype(x_at_build_), decltype(particles_.x)>{x_at_build_, particles_.x});
   mark_near_walls();
 }
 
@@ -178,22 +175,9 @@ void DemSystem<ExecSpace>::mark_near_walls() {
   if (static_cast<int>(wall_near_.extent(0)) != n)
     wall_near_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_near", n);
   if (walls_.extent(0) == 0) return;
-  auto near = wall_near_;
-  auto x_build = x_at_build_;
-  auto radius = particles_.radius;
-  auto walls = walls_;
-  const int nw = static_cast<int>(walls_.extent(0));
-  const double reach = list_.skin, time = time_;
-  Kokkos::parallel_for(
-      "shoal::dem::mark_near_walls", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-        const Vec3 xi{x_build(i, 0), x_build(i, 1), x_build(i, 2)};
-        int bits = 0;
-        for (int k = 0; k < nw; ++k) {
-          Vec3 nrm;  // geometry only: a removed gate counts as near, it is skipped anyway
-          if (walls(k).overlap(xi, radius(i) + reach, time, nrm) > 0) bits |= 1 << k;
-        }
-        near(i) = bits;
-      });
+  NearWalls<decltype(wall_near_), decltype(x_at_build_), decltype(particles_.radius), decltype(walls_)> mark{
+      wall_near_, x_at_build_, particles_.radius, walls_, static_cast<int>(walls_.extent(0)), list_.skin, time_};
+  Kokkos::parallel_for("shoal::dem::mark_near_walls", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), mark);
 }
 
 template <class ExecSpace>
@@ -256,10 +240,10 @@ auto DemSystem<ExecSpace>::make_walls(double time, bool advance_springs) {
   w.update = advance_springs;  // false: re-evaluate, leave every spring as it is
   w.hydro = hydro_enabled_;
   w.explicit_drag = hydro_enabled_ && hydro_explicit_;
-  w.backing = grouped_ && plate_.servo;
-  w.backing_axis = plate_.axis;
-  w.backing_at = plate_.backing + plate_.position;
-  w.plate_v = Vec3{plate_.velocity[0], plate_.velocity[1], plate_.velocity[2]};
+  w.backing = grouped_ && motion_.backing;
+  w.backing_axis = motion_.axis;
+  w.backing_at = motion_.backing_at;
+  w.plate_v = Vec3{motion_.velocity[0], motion_.velocity[1], motion_.velocity[2]};
   w.wall_roll = wall_rolling_;
   w.rolling = rolling_springs_;
   w.wall_near = wall_near_;
@@ -300,7 +284,7 @@ auto DemSystem<ExecSpace>::make_kick() const {
   GrainKick<ParticleSet<memory_space>, Hydrodynamics, Kokkos::View<int*, memory_space>> k{particles_, hydro_,
                                                                                         group_};
   k.grouped = grouped_;
-  for (int c = 0; c < 3; ++c) k.plate_v[c] = plate_.velocity[c];
+  for (int c = 0; c < 3; ++c) k.plate_v[c] = motion_.velocity[c];
   k.semi_implicit = hydro_enabled_ && !hydro_explicit_;
   k.book = hydro_enabled_;
   k.buoyancy = fluid_density_ * 4.0 / 3.0 * shoal::pi;
@@ -312,9 +296,8 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::kick(double fraction) {
   const int n = static_cast<int>(particles_.n);
   const double h = fraction * dt_;
-  const auto grain_kick = make_kick();
-  Kokkos::parallel_for(
-      "shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) { grain_kick(i, h); });
+  using Kick = decltype(make_kick());
+  Kokkos::parallel_for("shoal::dem::kick", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KickAll<Kick>{make_kick(), h});
 }
 
 template <class ExecSpace>
@@ -331,24 +314,12 @@ double DemSystem<ExecSpace>::kick_drift() {
   const double h = (euler_ ? 1.0 : 0.5) * dt_;
   const bool closing_half = !euler_ && velocities_lag_;
   velocities_lag_ = false;
-  const double dt = dt_;
-  const auto grain_kick = make_kick();
+  using Kick = decltype(make_kick());
   double max_disp2 = 0;
-  Kokkos::parallel_reduce(
-      "shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
-      KOKKOS_LAMBDA(int i, double& m) {
-        Vec3 v;
-        grain_kick(i, h, closing_half ? 2 : 1, v);
-        const double x[3] = {p.x(i, 0) + dt * v.x, p.x(i, 1) + dt * v.y, p.x(i, 2) + dt * v.z};
-        double d2 = 0;
-        for (int c = 0; c < 3; ++c) {
-          p.x(i, c) = x[c];
-          const double d = x[c] - x0(i, c);
-          d2 += d * d;
-        }
-        if (d2 > m) m = d2;
-      },
-      Kokkos::Max<double>(max_disp2));
+  Kokkos::parallel_reduce("shoal::dem::kick_drift", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
+                          KickDrift<Kick, ParticleSet<memory_space>, decltype(x_at_build_)>{
+                              make_kick(), p, x0, h, dt_, closing_half ? 2 : 1},
+                          Kokkos::Max<double>(max_disp2));
   return max_disp2;
 }
 
@@ -374,7 +345,7 @@ void DemSystem<ExecSpace>::step() {
   compute_forces(true);
   shoal::fence(space_, "shoal::dem::forces");
   times_.contact += elapsed_and_reset(timer);
-  if (grouped_) update_plate();
+  if (grouped_ && drive_) drive_(group_force(), dt_, motion_);
   if (!euler_) velocities_lag_ = true;  // closing half kick deferred (see kick_drift)
   ++steps_;
 }

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -51,20 +52,15 @@ struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
 };
 
-/// A rigid plate made of grains (group 2, see DemSystem::assign_groups): it moves with
-/// `velocity`; with `servo` its velocity along `axis` follows M dV/dt = F - P A, the force F
-/// the rest of the assembly puts on its grains against an imposed pressure P over area A
-/// (a pressure-controlled shear-cell wall).
-struct Plate {
+/// Kinematics of the rigid group of grains (group 2, see DemSystem::assign_groups), set by
+/// whoever drives it (the shear cell's plate): the velocity its grains move with, and a plane
+/// free grains cannot pass (polydisperse rigid grains leave holes a small grain would slip
+/// through), normal to `axis` at `backing_at`, moving with the group.
+struct GroupMotion {
   double velocity[3] = {0, 0, 0};  // [m/s]
-  bool servo = false;
+  bool backing = false;
   int axis = 1;
-  double pressure = 0, area = 0, mass = 0;  // [Pa], [m^2], [kg]
-  double force[3] = {0, 0, 0};  // force on the plate's grains at the last step [N]
-  double position = 0;          // displacement of the plate along `axis` since assign_groups [m]
-  /// A plane at the plate grains' lowest centre (moving with the plate) that free grains
-  /// cannot pass: polydisperse plate grains leave holes a small grain would slip through.
-  double backing = 0;
+  double backing_at = 0;  // [m]
 };
 
 template <class ExecSpace>
@@ -88,10 +84,18 @@ class DemSystem {
   Diagnostics diagnostics();
   HostParticles to_host();
   /// Grain groups (shear cells): grains with centre below `bottom` along `axis` are held fixed
-  /// (group 1), those above `top` form a rigid plate (group 2) that moves with plate().velocity.
-  /// Returns the counts {fixed, plate}.
+  /// (group 1), those above `top` form a rigid group (group 2) that moves with
+  /// group_motion().velocity. Returns the counts {fixed, rigid}, over every process.
   std::array<std::size_t, 2> assign_groups(int axis, double bottom, double top);
-  Plate& plate() { return plate_; }
+  GroupMotion& group_motion() { return motion_; }
+  /// Called by step() after every force evaluation with the force the rest of the assembly
+  /// puts on the rigid group (its grains and its backing plane, summed over every process)
+  /// and the step: the driver (a servo) updates the motion the next step uses.
+  using GroupDrive = std::function<void(const std::array<double, 3>& force, double dt, GroupMotion& motion)>;
+  void set_group_drive(GroupDrive drive) { drive_ = std::move(drive); }
+  /// Force on the rigid group's grains and backing plane from the last force evaluation [N],
+  /// summed over every process (one reduction).
+  std::array<double, 3> group_force();
   bool grouped() const { return grouped_; }
   /// Group of every grain (0 free, 1 fixed, 2 plate), rows as in particles(); empty if none.
   Kokkos::View<int*, memory_space> groups() const { return group_; }
@@ -215,15 +219,14 @@ class DemSystem {
   ForceModel force_model() const { return {walls_, wall_history_, wall_mask_, grain_law_, box_, time_, dt_}; }
   Kokkos::View<float** [3], memory_space> wall_history() const { return wall_history_; }
 
-  // Step phases; public only because CUDA device lambdas may not live in private members.
+ private:
+  // The step's phases; their kernels are functors (integrator.hpp, list_marks.hpp): CUDA
+  // device lambdas may not live in private members.
   void kick(double fraction);
   /// Kick and drift. Returns the largest squared displacement since the last build.
   double kick_drift();
   void remember_build_positions();
   void mark_near_walls();
-  void update_plate();
-
- private:
   auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
   auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
   void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
@@ -261,7 +264,8 @@ class DemSystem {
   Kokkos::View<double*, memory_space> wall_sums_;
   Kokkos::View<int*, memory_space> group_;  // empty unless assign_groups() was called
   bool grouped_ = false;
-  Plate plate_;
+  GroupMotion motion_;
+  GroupDrive drive_;  // empty: the rigid group moves at motion_.velocity as set
   ContactScatter<ExecSpace> scatter_;  // the half list's ScatterView fallback
   bool phased_contacts_ = false;  // last force pass: host half list in two slab phases (no copies)
   static constexpr bool host_memory_ = Kokkos::SpaceAccessibility<Kokkos::HostSpace, memory_space>::accessible;

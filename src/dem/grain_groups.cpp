@@ -1,5 +1,5 @@
-// DemSystem's grain groups: grains held fixed and a rigid plate of grains, moved at a
-// velocity or servo-controlled against a pressure (what the shear cell drives).
+// DemSystem's grain groups: grains held fixed and a rigid group of grains moved at the
+// velocity its driver sets (the shear cell's servo plate, sim/shear_cell.cpp).
 #include "dem/dem_system.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
@@ -27,38 +27,23 @@ std::array<std::size_t, 2> DemSystem<ExecSpace>::assign_groups(int axis, double 
   std::int64_t counts[2] = {static_cast<std::int64_t>(fixed), static_cast<std::int64_t>(plate)};
   comm.sum(counts, 2);
   grouped_ = true;
-  plate_.axis = axis;
-  plate_.position = 0;
-  double mass = 0;
-  auto p = particles_;
-  Kokkos::parallel_reduce(
-      "shoal::dem::plate_mass", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
-      KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
-  plate_.mass = comm.sum(mass);
-  double lowest = 1e300;
-  Kokkos::parallel_reduce(
-      "shoal::dem::plate_backing", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
-      KOKKOS_LAMBDA(int i, double& m) {
-        if (group(i) == 2 && x(i, axis) < m) m = x(i, axis);
-      },
-      Kokkos::Min<double>(lowest));
-  plate_.backing = comm.min(lowest);
   return {static_cast<std::size_t>(counts[0]), static_cast<std::size_t>(counts[1])};
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::update_plate() {
+std::array<double, 3> DemSystem<ExecSpace>::group_force() {
+  if (!grouped_) return {0, 0, 0};
   const int n = static_cast<int>(particles_.n);
   auto group = group_;
   auto f = particles_.f;
-  // The plate's grains' force, and the backing plane's (the last three sums of the wall pass,
+  // The rigid grains' force, and the backing plane's (the last three sums of the wall pass,
   // read by the first grain) beside it: one reduction, whose result is the only transfer to
   // the host (no staging of the wall sums through a host mirror every step).
   auto sums = wall_sums_;
   const int b = 3 * static_cast<int>(host_walls_.size());
   double grains[3] = {0, 0, 0}, backing[3] = {0, 0, 0};
   Kokkos::parallel_reduce(
-      "shoal::dem::plate_force", Kokkos::RangePolicy<ExecSpace>(space_, 0, n > 0 ? n : 1),
+      "shoal::dem::group_force", Kokkos::RangePolicy<ExecSpace>(space_, 0, n > 0 ? n : 1),
       KOKKOS_LAMBDA(int i, double& fx, double& fy, double& fz, double& bx, double& by, double& bz) {
         if (i == 0) {
           bx += sums(b);
@@ -73,19 +58,13 @@ void DemSystem<ExecSpace>::update_plate() {
       },
       grains[0], grains[1], grains[2], backing[0], backing[1], backing[2]);
   double force[3] = {grains[0] + backing[0], grains[1] + backing[1], grains[2] + backing[2]};
-  parallel::world().sum(force, 3);  // the servo's decision is every process's
-  for (int c = 0; c < 3; ++c) plate_.force[c] = force[c];
-  const int a = plate_.axis;
-  plate_.position += dt_ * plate_.velocity[a];
-  if (plate_.servo && plate_.mass > 0) {
-    // The pressure pushes the plate towards the assembly (the plate lies on the +axis side).
-    plate_.velocity[a] += dt_ * (plate_.force[a] - plate_.pressure * plate_.area) / plate_.mass;
-  }
+  parallel::world().sum(force, 3);  // a driver's decision is every process's
+  return {force[0], force[1], force[2]};
 }
 
 #define SHOAL_INSTANTIATE_DEM_GROUPS(SPACE)                                              \
   template std::array<std::size_t, 2> DemSystem<SPACE>::assign_groups(int, double, double); \
-  template void DemSystem<SPACE>::update_plate();
+  template std::array<double, 3> DemSystem<SPACE>::group_force();
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_GROUPS)
 
 }  // namespace shoal::dem

@@ -74,4 +74,35 @@ struct GrainKick {
   }
 };
 
+/// kick(): every grain's kick of h.
+template <class Kick>
+struct KickAll {
+  Kick kick;
+  double h;
+  KOKKOS_INLINE_FUNCTION void operator()(int i) const { kick(i, h); }
+};
+
+/// kick_drift(): `kicks` kicks of h (the deferred closing half kick and the opening one), then
+/// the drift x += dt v; reduces the largest squared displacement from the build position.
+template <class Kick, class Particles, class BuildPositions>
+struct KickDrift {
+  Kick kick;
+  Particles p;
+  BuildPositions x0;
+  double h, dt;
+  int kicks;
+  KOKKOS_INLINE_FUNCTION void operator()(int i, double& m) const {
+    Vec3 v;
+    kick(i, h, kicks, v);
+    const double x[3] = {p.x(i, 0) + dt * v.x, p.x(i, 1) + dt * v.y, p.x(i, 2) + dt * v.z};
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      p.x(i, c) = x[c];
+      const double d = x[c] - x0(i, c);
+      d2 += d * d;
+    }
+    if (d2 > m) m = d2;
+  }
+};
+
 }  // namespace shoal::dem

@@ -57,7 +57,7 @@ struct GrainWalls {
   int nw = 0;
   double g0 = 0, g1 = 0, g2 = 0, dt = 0, time = 0;
   bool update = true, hydro = false, explicit_drag = false;
-  // A servo plate's backing plane (see Plate::backing): free grains only.
+  // The rigid group's backing plane (see GroupMotion): free grains only.
   bool backing = false;
   int backing_axis = 1;
   double backing_at = 0;

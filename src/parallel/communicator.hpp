@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace shoal::parallel {
@@ -32,6 +33,12 @@ class Communicator {
   /// host output (frames, packings, checkpoints) written by one process.
   virtual std::vector<double> gather(const std::vector<double>& local) const = 0;
   virtual std::vector<std::int64_t> gather(const std::vector<std::int64_t>& local) const = 0;
+  /// Point to point: send[r] goes to process r (send.size() == size()); returns recv, recv[r]
+  /// what process r sent to this one. Every process calls it (a collective).
+  virtual std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const = 0;
+  /// Ends every process of the run with `message` on this one's standard error (an error on
+  /// one process must not leave the others waiting at a collective).
+  virtual void abort(const std::string& message) const = 0;
 
   double sum(double v) const { sum(&v, 1); return v; }
   std::int64_t sum(std::int64_t v) const { sum(&v, 1); return v; }
@@ -54,10 +61,34 @@ class SerialCommunicator final : public Communicator {
   void max(double*, int) const override {}
   std::vector<double> gather(const std::vector<double>& local) const override { return local; }
   std::vector<std::int64_t> gather(const std::vector<std::int64_t>& local) const override { return local; }
+  std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const override {
+    return send;
+  }
+  void abort(const std::string&) const override {}
   using Communicator::max;
   using Communicator::min;
   using Communicator::sum;
 };
+
+/// MPI for the lifetime of the application (MPI_Init_thread, funnelled: only the thread that
+/// steps the run calls MPI; MPI_Finalize at the end); nothing in a build without MPI. A
+/// process started without mpirun is a run of one process.
+class MpiSession {
+ public:
+  MpiSession(int& argc, char**& argv);
+  ~MpiSession();
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+
+ private:
+  bool started_ = false;
+};
+
+/// MPI_COMM_WORLD when shoal was built with MPI (SHOAL_HAVE_MPI) and MPI is initialised,
+/// else the serial communicator.
+std::unique_ptr<Communicator> make_world_communicator();
+/// Whether this build has MPI.
+bool built_with_mpi();
 
 /// The communicator of this process's run (serial unless the application installed another).
 const Communicator& world();

@@ -33,6 +33,8 @@ nlohmann::json runtime_info() {
   j["host_threads"] = Kokkos::DefaultHostExecutionSpace().concurrency();
   const bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, ExecSpace::memory_space>::accessible;
   j["device"] = host ? "host (CPU)" : std::string(ExecSpace::memory_space::name());
+  j["mpi"] = parallel::built_with_mpi();
+  j["ranks"] = parallel::world().size();
   return j;
 }
 
@@ -134,6 +136,10 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   fs::create_directories(out);
   const bool restart = !options.restart.empty();
   const bool root = parallel::world().root();
+  if (parallel::world().size() > 1)
+    throw core::SceneError("shoal: this run has " + std::to_string(parallel::world().size()) +
+                           " processes (mpirun -np); scenes run on one process so far (the DEM and the fluid "
+                           "are not decomposed over processes yet): start it without mpirun, or with -np 1");
   // A rerun into the same folder must not leave frames of the previous run beside the new ones
   // (a restart continues them).
   for (const auto& entry : fs::directory_iterator(out)) {

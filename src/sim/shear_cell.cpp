@@ -54,6 +54,20 @@ double plate_grain_mass(const Particles& p, const Groups& group) {
       KOKKOS_LAMBDA(int i, double& m) { m += group(i) == 2 ? p.mass(i) : 0.0; }, mass);
   return parallel::world().sum(mass);
 }
+
+/// Lowest centre of the plate's grains along axis g (where its backing plane lies).
+template <class ExecSpace, class Particles, class Groups>
+double plate_lowest_centre(const Particles& p, const Groups& group, int g) {
+  const auto x = p.x;
+  double lowest = 1e300;
+  Kokkos::parallel_reduce(
+      "shoal::sim::plate_backing", Kokkos::RangePolicy<ExecSpace>(0, int(p.n)),
+      KOKKOS_LAMBDA(int i, double& m) {
+        if (group(i) == 2 && x(i, g) < m) m = x(i, g);
+      },
+      Kokkos::Min<double>(lowest));
+  return parallel::world().min(lowest);
+}
 }  // namespace
 
 template <class ExecSpace>
@@ -75,18 +89,35 @@ ShearCell<ExecSpace>::ShearCell(const core::Scene& scene, dem::DemSystem<ExecSpa
     if (wall_grains_[0] == 0 || wall_grains_[1] == 0)
       throw std::runtime_error("shoal: shear_cell.wall_thickness leaves a wall without grains");
   }
-  auto& plate = dem.plate();
-  plate.servo = true;
-  plate.axis = g;
-  plate.pressure = spec_.pressure;
-  plate.area = area_;
-  plate.mass = plate_grain_mass<ExecSpace>(p, dem.groups()) * spec_.plate_mass_factor;
+  plate_.mass = plate_grain_mass<ExecSpace>(p, dem.groups()) * spec_.plate_mass_factor;
+  if (!restart) {  // a restart's plate state comes with restore()
+    plate_.backing = plate_lowest_centre<ExecSpace>(p, dem.groups(), g);
+    auto& motion = dem.group_motion();
+    motion.backing = true;
+    motion.axis = g;
+    motion.backing_at = plate_.backing;
+  }
+  dem.set_group_drive([this](const std::array<double, 3>& force, double dt, dem::GroupMotion& motion) {
+    servo(force, dt, motion);
+  });
   affine_ = spec_.affine_fluid_viscosity > 0;
   if (affine_) {
     // Zero drag and fluid velocity until the drive starts (set_affine_fluid): the compression
     // stage packs the layer dry, as a drained rheometer's layer is packed before it shears.
     dem.enable_hydrodynamics(false, 0.0);
   }
+}
+
+template <class ExecSpace>
+void ShearCell<ExecSpace>::servo(const std::array<double, 3>& force, double dt, dem::GroupMotion& motion) {
+  // The plate's position moves with the velocity of the step just taken; then M dV/dt = F - P A
+  // along the gradient axis, the pressure pushing the plate towards the assembly (the plate
+  // lies on the +axis side).
+  plate_.force = force;
+  const int a = spec_.gradient_axis;
+  plate_.position += dt * motion.velocity[a];
+  if (plate_.mass > 0) motion.velocity[a] += dt * (force[std::size_t(a)] - spec_.pressure * area_) / plate_.mass;
+  motion.backing_at = plate_.backing + plate_.position;
 }
 
 template <class ExecSpace>
@@ -157,7 +188,7 @@ void ShearCell<ExecSpace>::before_step(Sim& sim) {
   const double sqrt_p = std::sqrt(spec_.pressure / density_);
   speed_ = spec_.inertial_number > 0 ? spec_.inertial_number * gap_at_start_ * sqrt_p / mean_diameter_
                                      : spec_.viscous_number * gap_at_start_ * spec_.pressure / viscosity_;
-  dem.plate().velocity[spec_.flow_axis] = speed_;
+  dem.group_motion().velocity[spec_.flow_axis] = speed_;
   drive_start_ = dem.time();
   last_time_ = dem.time();
   driving_ = true;
@@ -200,8 +231,7 @@ void ShearCell<ExecSpace>::after_log(Sim& sim, const LogRow&) {
     if (viscosity_ > 0) siv += grainer_.value(b, analysis::kViscous);
   }
   if (n == 0) return;
-  const auto& plate = dem.plate();
-  const double normal = plate.force[spec_.gradient_axis];
+  const double normal = plate_.force[std::size_t(spec_.gradient_axis)];
   n_ += 1;
   sum_i_ += si / n;
   sum_i2_ += (si / n) * (si / n);
@@ -212,7 +242,7 @@ void ShearCell<ExecSpace>::after_log(Sim& sim, const LogRow&) {
   sum_p_ += sp / n;
   sum_rate_ += srate / n;
   sum_plane_ += splane / n;
-  sum_mu_wall_ += normal > 0 ? std::fabs(plate.force[spec_.flow_axis]) / normal : 0.0;
+  sum_mu_wall_ += normal > 0 ? std::fabs(plate_.force[std::size_t(spec_.flow_axis)]) / normal : 0.0;
 }
 
 template <class ExecSpace>
@@ -255,6 +285,7 @@ void ShearCell<ExecSpace>::save(io::Checkpoint& c) const {
   c.reals["shear_cell.state"] = {driving_ ? 1.0 : 0.0, speed_, drive_start_, gap_at_start_, strain_, last_time_,
                                  n_, sum_i_, sum_iv_, sum_mu_, sum_phi_, sum_p_, sum_mu_wall_, sum_rate_, sum_mu2_,
                                  sum_i2_, double(wall_grains_[0]), double(wall_grains_[1]), sum_plane_};
+  c.reals["shear_cell.plate"] = {plate_.position, plate_.force[0], plate_.force[1], plate_.force[2], plate_.backing};
 }
 
 template <class ExecSpace>
@@ -279,6 +310,11 @@ void ShearCell<ExecSpace>::restore(const io::Checkpoint& c, Sim&) {
   sum_i2_ = s[15];
   wall_grains_ = {std::size_t(s[16]), std::size_t(s[17])};
   sum_plane_ = s[18];
+  const auto& pl = c.array("shear_cell.plate");
+  if (pl.size() != 5) throw std::runtime_error("shoal::io: shear_cell.plate has the wrong size");
+  plate_.position = pl[0];
+  plate_.force = {pl[1], pl[2], pl[3]};
+  plate_.backing = pl[4];
 }
 
 template <class ExecSpace>

@@ -27,7 +27,7 @@ class ShearCell final : public Observer<ExecSpace> {
   /// At log rows: strain, and the core averages once steady.
   void after_log(Sim& sim, const LogRow& row) override;
   nlohmann::json summary() const;
-  /// "shear_cell.state".
+  /// "shear_cell.state", "shear_cell.plate".
   void save(io::Checkpoint& c) const override;
   void restore(const io::Checkpoint& c, Sim& sim) override;
   /// "shear_cell", and its inertial_number, viscous_number, friction_mu, packing_fraction.
@@ -40,6 +40,9 @@ class ShearCell final : public Observer<ExecSpace> {
   /// Affine liquid: the fluid velocity at each grain, speed_ (y - bottom)/(top - bottom) along
   /// the flow axis between the walls' grain surfaces (0 below, speed_ above).
   void set_affine_fluid(dem::DemSystem<ExecSpace>& dem, double bottom, double top);
+  /// The plate's servo, after every DEM force evaluation (DemSystem's group drive): the force
+  /// on the plate, its position, M dV/dt = F - P A along the gradient axis, the backing plane.
+  void servo(const std::array<double, 3>& force, double dt, dem::GroupMotion& motion);
 
  private:
   bool affine_ = false, affine_set_ = false;
@@ -49,6 +52,13 @@ class ShearCell final : public Observer<ExecSpace> {
   bool driving_ = false;
   double speed_ = 0, drive_start_ = 0, gap_at_start_ = 0, strain_ = 0, last_time_ = 0;
   std::array<std::size_t, 2> wall_grains_{};
+  /// The top wall: a rigid plate of grains (DemSystem's group 2) whose mass is its grains' mass
+  /// times plate_mass_factor; position is its displacement along the gradient axis since the
+  /// groups were assigned, backing the lowest plate-grain centre then ("shear_cell.plate").
+  struct Plate {
+    double mass = 0, position = 0, backing = 0;
+    std::array<double, 3> force{};  // on the plate at the last step [N]
+  } plate_;
   // Steady-state sums.
   double n_ = 0, sum_i_ = 0, sum_iv_ = 0, sum_mu_ = 0, sum_phi_ = 0, sum_p_ = 0, sum_mu_wall_ = 0, sum_rate_ = 0;
   double sum_mu2_ = 0, sum_i2_ = 0, sum_plane_ = 0;
