@@ -13,7 +13,10 @@ namespace {
 // Scaled normal impact: y'' = -f(y) - gamma sqrt(m S(y)) y', y(0) = 0, y'(0) = 1,
 // with the same no-attraction rule as the kernel (total force clipped at zero).
 double acceleration(contact::Model model, double gamma, bool attract, double y, double v) {
-  if (y <= 0) return 0.0;
+  // Hertz's force vanishes at y = 0 and has no root below. The linear law needs no cut: its
+  // dashpot pushes from the first touch (y = 0, approaching), and it continues smoothly past the
+  // end, so the stages of the step that ends the contact see the true force.
+  if (model == contact::Model::hertz_mindlin && y <= 0) return 0.0;
   double f, s;
   if (model == contact::Model::hertz_mindlin) {
     f = y * std::sqrt(y);
@@ -32,14 +35,29 @@ double realised_restitution(contact::Model model, double gamma, bool allow_attra
   // RK4 at a fixed small step; the contact lasts about 3.2 scaled time units.
   const double h = 2e-4;
   double y = 0, v = 1;
+  auto rk4 = [&](double y0, double v0, double dt, double& y1, double& v1) {
+    const double k1y = v0, k1v = acceleration(model, gamma, allow_attraction, y0, v0);
+    const double k2y = v0 + 0.5 * dt * k1v, k2v = acceleration(model, gamma, allow_attraction, y0 + 0.5 * dt * k1y, k2y);
+    const double k3y = v0 + 0.5 * dt * k2v, k3v = acceleration(model, gamma, allow_attraction, y0 + 0.5 * dt * k2y, k3y);
+    const double k4y = v0 + dt * k3v, k4v = acceleration(model, gamma, allow_attraction, y0 + dt * k3y, k4y);
+    y1 = y0 + dt / 6 * (k1y + 2 * k2y + 2 * k3y + k4y);
+    v1 = v0 + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+  };
   for (int step = 0; step < 10000000; ++step) {
-    const double k1y = v, k1v = acceleration(model, gamma, allow_attraction, y, v);
-    const double k2y = v + 0.5 * h * k1v, k2v = acceleration(model, gamma, allow_attraction, y + 0.5 * h * k1y, k2y);
-    const double k3y = v + 0.5 * h * k2v, k3v = acceleration(model, gamma, allow_attraction, y + 0.5 * h * k2y, k3y);
-    const double k4y = v + h * k3v, k4v = acceleration(model, gamma, allow_attraction, y + h * k3y, k4y);
-    const double y_next = y + h / 6 * (k1y + 2 * k2y + 2 * k3y + k4y);
-    const double v_next = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    double y_next, v_next;
+    rk4(y, v, h, y_next, v_next);
     if (step > 0 && (y_next <= 0 || (v_next < 0 && acceleration(model, gamma, allow_attraction, y_next, v_next) == 0.0))) {
+      if (allow_attraction) {
+        // The attracting linear dashpot still pulls at y = 0, where the force drops to zero: a
+        // step across that jump errs by ~h gamma e, so the last step ends on y = 0 instead.
+        double lo = 0, hi = h;
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          rk4(y, v, mid, y_next, v_next);
+          (y_next <= 0 ? hi : lo) = mid;
+        }
+        rk4(y, v, hi, y_next, v_next);
+      }
       return -v_next;
     }
     y = y_next;

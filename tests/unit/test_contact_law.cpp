@@ -22,26 +22,159 @@ shoal::contact::PairLaw hertz(double mu) {
   law.finalize();
   return law;
 }
+
+// A normal impact integrated inside the test, independently of dem/restitution.cpp: classical
+// RK4 on the relative motion of the pair with the kernel's own normal force (evaluate_contact,
+// with the attraction allowed so that the force is the smooth raw sum of spring and dashpot),
+// and the end of the contact located by bisection on the length of the last step. The contact
+// ends where the overlap returns to zero (attraction allowed) or, with the default
+// no-attraction rule, where the raw force reaches zero on the way out: past that point the
+// clipped force is zero and the pair flies apart at that speed.
+double integrated_restitution(const shoal::contact::PairLaw& law_in, double r_eff, double m_eff, bool attract,
+                              double contact_time) {
+  auto law = law_in;
+  law.allow_attraction = 1;
+  const double v0 = 0.5, dt = contact_time / 20000;
+  auto force = [&](double delta, double v) {  // raw normal force (repulsive > 0)
+    // Hertz's force and dashpot vanish at zero overlap (and its root is not defined below); the
+    // linear law continues smoothly, so the stages that straddle the ends see the true force.
+    if (delta <= 0 && law.model == Model::hertz_mindlin) return 0.0;
+    Vec3 xi;
+    return shoal::contact::evaluate_contact(law, delta, r_eff, m_eff, Vec3{0, 0, 1}, Vec3{0, 0, v}, Vec3{}, xi, dt)
+        .normal;
+  };
+  auto step = [&](double y, double v, double h, double& y1, double& v1) {
+    const double k1y = v, k1v = -force(y, v) / m_eff;
+    const double k2y = v + 0.5 * h * k1v, k2v = -force(y + 0.5 * h * k1y, k2y) / m_eff;
+    const double k3y = v + 0.5 * h * k2v, k3v = -force(y + 0.5 * h * k2y, k3y) / m_eff;
+    const double k4y = v + h * k3v, k4v = -force(y + h * k3y, k4y) / m_eff;
+    y1 = y + h / 6 * (k1y + 2 * k2y + 2 * k3y + k4y);
+    v1 = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+  };
+  // the event: the overlap (attraction) or the raw force on the way out (no attraction)
+  auto ended = [&](double y, double v) { return attract ? y <= 0 : (v < 0 && (y <= 0 || force(y, v) <= 0)); };
+  double y = 0, v = v0;
+  for (int n = 0; n < 10 * 20000; ++n) {
+    double y1, v1;
+    step(y, v, dt, y1, v1);
+    if (n > 0 && ended(y1, v1)) {
+      double lo = 0, hi = dt;
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        step(y, v, mid, y1, v1);
+        (ended(y1, v1) ? hi : lo) = mid;
+      }
+      step(y, v, hi, y1, v1);
+      return -v1 / v0;
+    }
+    y = y1;
+    v = v1;
+  }
+  return -1;
+}
+
+shoal::contact::PairLaw linear_law(double gamma) {
+  shoal::contact::PairLaw law;
+  law.model = Model::linear;
+  law.linear_normal_stiffness = 1e4;
+  law.linear_tangential_stiffness = 2e3;
+  law.damping_gamma = gamma;
+  law.finalize();
+  return law;
+}
+
+// Linear spring-dashpot with c = gamma sqrt(m k): the damping ratio is zeta = gamma / 2, and
+// with the attraction allowed the restitution is exp(-pi zeta / sqrt(1 - zeta^2)), the
+// logarithmic decrement of the damped oscillator over its half period (e.g. Schwager &
+// Poeschel, Granular Matter 9, 465 (2007), eq. 4). With the force clipped at zero the contact
+// ends early, at omega_d t* = pi - atan2(2 zeta, (1 - 2 zeta^2) / omega_d), where y + 2 zeta y'
+// = 0 for y = exp(-zeta t) sin(omega_d t) / omega_d (the same paper, section 3), and the
+// restitution is the speed there. Both closed forms are written here from the solution of the
+// oscillator; 1e-6 is the accuracy asked of the host's inversion (restitution.hpp: ~1e-9).
+double linear_restitution_attracting(double zeta) { return std::exp(-M_PI * zeta / std::sqrt(1 - zeta * zeta)); }
+double linear_restitution_clipped(double zeta) {
+  const double wd = std::sqrt(1 - zeta * zeta);
+  const double theta = M_PI - std::atan2(2 * zeta, (1 - 2 * zeta * zeta) / wd);
+  const double t = theta / wd;
+  return -std::exp(-zeta * t) * (std::cos(theta) - zeta / wd * std::sin(theta));
+}
 }  // namespace
 
-TEST(Restitution, ExactRuleInvertsTheImpactModel) {
-  for (Model m : {Model::hertz_mindlin, Model::linear})
+TEST(Restitution, LinearDashpotMatchesTheClosedForms) {
+  const double m_eff = 1e-6, r_eff = 5e-4;
+  for (double zeta : {0.02, 0.1, 0.3, 0.5, 0.7}) {
+    const double gamma = 2 * zeta;
+    const auto law = linear_law(gamma);
+    const double tc = shoal::contact::linear_contact_time(m_eff, law.linear_normal_stiffness, gamma);
+    const double e_attract = linear_restitution_attracting(zeta), e_clip = linear_restitution_clipped(zeta);
+    EXPECT_GT(e_clip, e_attract);  // clipping removes the pull at the end: less loss
+    // the kernel's force, integrated here
+    const double kernel_attract = integrated_restitution(law, r_eff, m_eff, true, tc);
+    const double kernel_clip = integrated_restitution(law, r_eff, m_eff, false, tc);
+    EXPECT_NEAR(kernel_attract, e_attract, 1e-6) << "zeta " << zeta;
+    EXPECT_NEAR(kernel_clip, e_clip, 1e-6) << "zeta " << zeta;
+    // the host's forward model, which the scenes' damping is inverted from
+    const double host_attract = shoal::dem::realised_restitution(Model::linear, gamma, true);
+    const double host_clip = shoal::dem::realised_restitution(Model::linear, gamma, false);
+    EXPECT_NEAR(host_attract, e_attract, 1e-6) << "zeta " << zeta;
+    EXPECT_NEAR(host_clip, e_clip, 1e-6) << "zeta " << zeta;
+    std::printf("[measured] linear zeta %.2f: e %.8f (attracting), %.8f (clipped); |kernel - closed form| %.1e, %.1e; "
+                "|host - closed form| %.1e, %.1e\n",
+                zeta, e_attract, e_clip, std::fabs(kernel_attract - e_attract), std::fabs(kernel_clip - e_clip),
+                std::fabs(host_attract - e_attract), std::fabs(host_clip - e_clip));
+  }
+  for (double e : {0.05, 0.3, 0.6, 0.9, 0.99}) {
+    // the closed form's inverse, zeta = |ln e| / sqrt(pi^2 + ln^2 e), is MFiX's and Tsuji's gamma / 2
+    const double l = std::fabs(std::log(e)), zeta = l / std::sqrt(M_PI * M_PI + l * l);
+    EXPECT_NEAR(shoal::dem::damping_gamma_mfix(Model::linear, e), 2 * zeta, 1e-14);
+    EXPECT_NEAR(shoal::dem::damping_gamma_tsuji(Model::linear, e), 2 * zeta, 1e-14);
+    EXPECT_NEAR(shoal::dem::damping_gamma_exact(Model::linear, e, true), 2 * zeta, 1e-6 * zeta) << "e " << e;
+  }
+  // the default rule, clipped: its gamma realises e in the closed form (underdamped: the clipped
+  // law reaches e = 0.137 at zeta = 0.99, so e = 0.05 would need an overdamped contact)
+  for (double e : {0.2, 0.3, 0.6, 0.9, 0.99}) {
+    const double g = shoal::dem::damping_gamma_exact(Model::linear, e);
+    ASSERT_LT(0.5 * g, 1.0);
+    EXPECT_NEAR(linear_restitution_clipped(0.5 * g), e, 1e-6) << "e " << e;
+  }
+}
+
+// Hertz with c = gamma sqrt(m S_n) has no closed form: the restitution of the exact rule's
+// gamma is measured by the integration above, with the kernel's Hertz force.
+TEST(Restitution, HertzExactRuleRealisesTheRequestedRestitution) {
+  const double m_eff = 1e-6, r_eff = 5e-4, v0 = 0.5;
+  for (bool attract : {false, true})
     for (double e : {0.05, 0.2, 0.5, 0.9, 0.99}) {
-      const double gamma = shoal::dem::damping_gamma_exact(m, e);
-      EXPECT_NEAR(shoal::dem::realised_restitution(m, gamma), e, 1e-6) << "e = " << e;
+      auto law = hertz(0.5);
+      law.damping_gamma = shoal::dem::damping_gamma_exact(Model::hertz_mindlin, e, attract);
+      const double tc = shoal::contact::hertz_contact_time(m_eff, r_eff, law.effective_modulus, v0);
+      const double realised = integrated_restitution(law, r_eff, m_eff, attract, tc);
+      EXPECT_NEAR(realised, e, 1e-6) << "e " << e << (attract ? " attracting" : " clipped");
+      std::printf("[measured] Hertz e %.2f %s: gamma %.6f, integrated e - e = %.1e\n", e,
+                  attract ? "attracting" : "clipped", law.damping_gamma, realised - e);
     }
   EXPECT_EQ(shoal::dem::damping_gamma_exact(Model::hertz_mindlin, 1.0), 0.0);
   EXPECT_NEAR(shoal::dem::realised_restitution(Model::hertz_mindlin, 0.0), 1.0, 1e-6);
-}
-
-TEST(Restitution, LinearSpringMatchesTheClosedFormWhileNeverAttractive) {
-  // For a linear spring-dashpot with c = 2 sqrt(mk)|ln e|/sqrt(pi^2+ln^2 e), e is
-  // exact if attraction is allowed; clipping at zero force raises it slightly.
+  // MFiX's eta_n is the linear spring's formula applied to Hertz with its attracting dashpot: the
+  // realised restitution (integrated here) differs from the input: measured 0.5396 for e = 0.5
+  // and 0.9101 for e = 0.9 (the rule ignores the Hertz spring's nonlinearity); the host's
+  // forward model agrees to 1e-6.
+  for (double e : {0.5, 0.9}) {
+    auto law = hertz(0.5);
+    law.damping_gamma = shoal::dem::damping_gamma_mfix(Model::hertz_mindlin, e);
+    const double tc = shoal::contact::hertz_contact_time(m_eff, r_eff, law.effective_modulus, v0);
+    const double realised = integrated_restitution(law, r_eff, m_eff, true, tc);
+    EXPECT_NEAR(shoal::dem::realised_restitution(Model::hertz_mindlin, law.damping_gamma, true), realised, 1e-6);
+    EXPECT_GT(realised, e + 0.005) << "e " << e;
+    std::printf("[measured] MFiX rule, Hertz: e %.2f realises %.6f\n", e, realised);
+  }
+  // The Tsuji constant is a fit, not the exact inverse: with the clip it rebounds higher than asked
+  // for a damped impact (the pull at the end of the contact is gone).
   for (double e : {0.3, 0.6, 0.9}) {
-    const double g = shoal::dem::damping_gamma_tsuji(Model::linear, e);
-    const double realised = shoal::dem::realised_restitution(Model::linear, g);
-    EXPECT_GE(realised, e - 1e-6);
-    EXPECT_LT(realised, e + 0.1);
+    auto law = hertz(0.5);
+    law.damping_gamma = shoal::dem::damping_gamma_tsuji(Model::hertz_mindlin, e);
+    const double tc = shoal::contact::hertz_contact_time(m_eff, r_eff, law.effective_modulus, v0);
+    EXPECT_GT(integrated_restitution(law, r_eff, m_eff, false, tc), e) << "e " << e;
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "dem/dem_system.hpp"
 #include "dem/pair_laws.hpp"
@@ -148,23 +149,13 @@ TEST(ChungOoi, DampedImpactsRealiseInputRestitution) {
   }
 }
 
-TEST(ChungOoi, MfixDampingReproducesItsKnownDeviation) {
-  // FORMULAS.md: with MFiX's eta_n the realised restitution differs from the
-  // input (0.5 -> 0.54, 0.9 -> 0.91); the exact rule removes the deviation.
-  using shoal::contact::Model;
-  EXPECT_NEAR(shoal::dem::realised_restitution(Model::hertz_mindlin,
-                                               shoal::dem::damping_gamma_mfix(Model::hertz_mindlin, 0.5), true),
-              0.54, 0.01);
-  EXPECT_NEAR(shoal::dem::realised_restitution(Model::hertz_mindlin,
-                                               shoal::dem::damping_gamma_mfix(Model::hertz_mindlin, 0.9), true),
-              0.91, 0.01);
-}
-
 TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
   const double mu = 0.3, e = 0.5, vn = 0.5;
   // Normalised incidence psi = v_t / (mu (1 + e) v_n); a rigid sphere slides
   // through the whole impact for psi > 3.5 (rolling threshold 7/2).
-  for (double psi : {0.2, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0}) {
+  std::vector<double> ratios;
+  const std::vector<double> psis{0.2, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0};
+  for (double psi : psis) {
     const double vt = psi * mu * (1 + e) * vn;
     const auto scene = base(e, mu, std::hypot(vn, vt), true).scene();
     shoal::dem::HostParticles h;
@@ -184,9 +175,21 @@ TEST(ChungOoi, ObliqueImpactsSlideAboveAndStickBelowTheTransition) {
       // Gross sliding: tangential impulse = mu * normal impulse.
       EXPECT_NEAR(tangential_impulse / (mu * normal_impulse), 1.0, 0.02) << "psi = " << psi;
       EXPECT_GT(vt_after + kRadius * wz_after, 0.0) << "still slipping at rebound, psi = " << psi;
-    } else if (psi <= 0.5) {
-      // Sticking: the spring holds the contact below the Coulomb limit.
-      EXPECT_LT(tangential_impulse / (mu * normal_impulse), 0.9) << "psi = " << psi;
+    } else if (psi <= 1.0) {
+      // Sticking (Maw, Barber & Fawcett 1976, Wear 38; the rigid-body limit of Chung & Ooi 2011,
+      // test 6): a rigid sphere that ends the impact rolling has v_t' = (5/7) v_t, i.e.
+      // J_t = (2/7) v_t and J_t / (mu J_n) = (2/7) psi. The tangential compliance of the Mindlin
+      // spring makes the contact point oscillate during the impact, which moves the ratio off the
+      // rigid value by a few percent (measured 0.053 against 0.057 at psi = 0.2); 10% bounds that.
+      const double rigid = 2.0 / 7.0 * psi;
+      EXPECT_NEAR(tangential_impulse / (mu * normal_impulse) / rigid, 1.0, 0.10) << "psi = " << psi;
     }
+    ratios.push_back(tangential_impulse / (mu * normal_impulse));
+  }
+  // The tangential impulse grows with the incidence up to the Coulomb limit mu J_n (rigid body:
+  // min((2/7) psi, 1)), and never exceeds it (the cap holds through the impact).
+  for (std::size_t i = 0; i < ratios.size(); ++i) {
+    EXPECT_LE(ratios[i], 1.0 + 1e-3) << "psi = " << psis[i];
+    if (i > 0) EXPECT_GE(ratios[i], ratios[i - 1] - 1e-3) << "psi = " << psis[i];
   }
 }
