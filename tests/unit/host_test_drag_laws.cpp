@@ -1,5 +1,4 @@
-// Drag laws against the reference values of FORMULAS.md (computed from MFiX's
-// formulas) and their analytic limits.
+// Drag laws against their published formulas, re-derived here, and their analytic limits.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,14 +15,33 @@ double beta_scaled(const DragLaw& law, double eps, double re) {
   return law.coefficient(eps, re, 1.0, 1.0, 1.0) * (1 - eps);
 }
 
-TEST(DragLaws, SyamlalOBrienReproducesMfixReferenceValues) {
+// Syamlal, Rogers & O'Brien (1993), "MFIX documentation: theory guide", DOE/METC-94/1004,
+// as MFiX implements it (drag_type SYAM_OBRIEN, C1 = 0.8, D1 = 2.65): Re = d v rho / mu,
+// A = eps^4.14, B = 0.8 eps^1.28 (eps <= 0.85) or eps^2.65, V_r = (A - 0.06 Re +
+// sqrt((0.06 Re)^2 + 0.12 Re (2B - A) + A^2)) / 2, Dalla Valle C_D(Re) = (0.63 + 4.8 / sqrt(Re))^2,
+// beta d^2 / mu = 0.75 eps (1 - eps) C_D(Re / V_r) (Re / V_r) / V_r, written out here.
+double syamlal_obrien_reference(double eps, double re, double& vr) {
+  const double a = std::pow(eps, 4.14), b = eps <= 0.85 ? 0.8 * std::pow(eps, 1.28) : std::pow(eps, 2.65);
+  vr = 0.5 * (a - 0.06 * re + std::sqrt(0.0036 * re * re + 0.12 * re * (2 * b - a) + a * a));
+  const double rs = re / vr, cd = std::pow(0.63 + 4.8 / std::sqrt(rs), 2);
+  return 0.75 * eps * cd * rs / vr * (1 - eps);
+}
+
+TEST(DragLaws, SyamlalOBrienMatchesThePublishedFormula) {
   const DragLaw so;
-  struct Ref { double eps, re, beta, vr; };
-  for (const Ref r : {Ref{0.4, 1, 78.384, 0.10457}, Ref{0.4, 100, 235.65, 0.23897}, Ref{0.6, 10, 39.936, 0.31446},
-                      Ref{0.9, 10, 4.9982, 0.69732}}) {
-    EXPECT_NEAR(beta_scaled(so, r.eps, r.re) / r.beta, 1.0, 1e-4) << "eps " << r.eps << " Re " << r.re;
-    EXPECT_NEAR(shoal::drag::syamlal_obrien_vr(r.eps, r.re) / r.vr, 1.0, 1e-4);
-  }
+  for (double eps : {0.4, 0.6, 0.85, 0.9, 0.99})
+    for (double re : {0.01, 1.0, 10.0, 100.0, 1000.0}) {
+      double vr = 0;
+      const double beta = syamlal_obrien_reference(eps, re, vr);
+      EXPECT_NEAR(beta_scaled(so, eps, re) / beta, 1.0, 1e-12) << "eps " << eps << " Re " << re;
+      EXPECT_NEAR(shoal::drag::syamlal_obrien_vr(eps, re) / vr, 1.0, 1e-12) << "eps " << eps << " Re " << re;
+    }
+  // and the formula gives the values quoted for it (beta d^2 / mu to 5 digits)
+  double vr = 0;
+  EXPECT_NEAR(syamlal_obrien_reference(0.4, 1, vr), 78.384, 1e-3);
+  EXPECT_NEAR(vr, 0.10457, 1e-5);
+  EXPECT_NEAR(syamlal_obrien_reference(0.9, 10, vr), 4.9982, 1e-4);
+  EXPECT_NEAR(vr, 0.69732, 1e-5);
 }
 
 TEST(DragLaws, IsolatedGrainLimits) {
@@ -54,7 +72,8 @@ TEST(DragLaws, GidaspowIsErgunInDenseBeds) {
 }
 
 TEST(DragLaws, StudyGrainTerminalVelocityMatchesDallaValleClosedForm) {
-  // d = 1 mm, rho_s = 2500, water: Ar = 14715, Re_t ~ 134, v_t ~ 0.134 m/s (FORMULAS.md).
+  // d = 1 mm, rho_s = 2500, water: Ar = 14715 and, from C_D Re^2 = 4 Ar / 3 with Dalla Valle's
+  // C_D = (0.63 + 4.8 / sqrt(Re))^2 (Dalla Valle 1948, "Micromeritics"), Re_t ~ 134, v_t ~ 0.134 m/s.
   const double d = 1e-3, rho_s = 2500, rho_f = 1000, mu = 1e-3, g = 9.81;
   const double ar = rho_f * (rho_s - rho_f) * g * d * d * d / (mu * mu);
   const double sqrt_re = (-4.8 + std::sqrt(23.04 + 5.04 * std::sqrt(ar / 3))) / 1.26;
