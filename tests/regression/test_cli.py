@@ -764,8 +764,9 @@ class RunEdgeCasesTest(TempDirTest):
     def test_restart_continues_the_run_to_round_off(self):
         # 300 grains raining onto a floor through water (contacts, wall springs, fluid, a probe):
         # 0.1 s straight, against 0.04 s, then `--restart` from its checkpoint to 0.1 s. Same
-        # backend and threads: the final states agree to round-off; frames, timeseries.csv and
-        # probes.csv continue where the first part stopped.
+        # backend and threads: the checkpoint keeps rows, lists and slabs, so the final states
+        # agree bit for bit; frames, timeseries.csv and probes.csv continue where the first part
+        # stopped.
         text = RESTART_SCENE
         path = self.write_scene(text)
         straight, part = os.path.join(self.tmp, "straight"), os.path.join(self.tmp, "part")
@@ -804,7 +805,7 @@ class RunEdgeCasesTest(TempDirTest):
                 with open(os.path.join(run_dir, table)) as f:
                     times[run_dir] = [float(line.split(",")[0]) for line in f.readlines()[1:]]
             self.assertEqual(len(times[part]), len(times[straight]), table)
-            self.assertLess(max(abs(a - b) for a, b in zip(times[part], times[straight])), 1e-12, table)
+            self.assertEqual(times[part], times[straight], table)
             self.assertIn("rows of %s after t = " % table, p.stderr, describe(p))
         self.assertEqual([os.path.basename(f) for f in frame_files(part)],
                          [os.path.basename(f) for f in frame_files(straight)])
@@ -817,9 +818,10 @@ class RunEdgeCasesTest(TempDirTest):
             for axis in (0, 2):  # a grain may sit on either side of a periodic face
                 d[:, axis] -= period * np.round(d[:, axis] / period)
             dv = np.abs(a["velocity"][:][ia] - b["velocity"][:][ib]).max()
-            vmax = np.abs(a["velocity"][:]).max()
-        self.assertLess(np.abs(d).max(), 1e-12, "positions differ beyond round-off")
-        self.assertLess(dv, 1e-9 * vmax, "velocities differ beyond round-off")
+            exact_x = np.array_equal(a["position"][:][ia], b["position"][:][ib])
+        self.assertEqual(np.abs(d).max(), 0.0, "positions differ")
+        self.assertTrue(exact_x, "positions differ in a bit (or a grain crossed a periodic face differently)")
+        self.assertEqual(dv, 0.0, "velocities differ")
         whole = read_summary(straight)
         self.assertEqual(whole["fluid_steps"], summary["fluid_steps"])
         self.assertGreater(whole["final"]["contacts"], 100)
@@ -899,12 +901,14 @@ class RunEdgeCasesTest(TempDirTest):
     def test_zero_grains(self):
         path = self.write_scene(replace_line(BASE_SCENE, "count", "count = 0"))
         out = os.path.join(self.tmp, "out")
+        # particles.count is documented as an integer >= 0 (user-guide.md): an empty scene (a
+        # fluid-only one, or a box to fill later) is a valid run, so it must run to t_end, exit 0.
         p = shoal("run", path, "--out", out, "--threads", "1", "-q", "--set", "time.t_end=0.001")
-        self.assertNoCrash(p, allowed=(0, 2))
-        if p.returncode != 0:
-            return  # rejecting an empty scene is acceptable too
+        self.assertNoCrash(p, allowed=(0,))
         summary = read_summary(out)
         self.assertEqual(summary["n_particles"], 0)
+        self.assertEqual(summary["stopped_by"], "t_end")
+        self.assertAlmostEqual(summary["simulated_time_s"], 0.001, delta=summary["dt_s"])
         # Diagnostics of an empty system are zeros, not NaN (null in JSON) or -DBL_MAX.
         for key, value in summary["final"].items():
             if isinstance(value, (int, float)):

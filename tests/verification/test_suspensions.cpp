@@ -404,9 +404,9 @@ TEST(Suspension, GrainAndFluidMomentumChangeOnlyByGravityAndWallsInAClosedBox) {
 TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
   // 720 grains raining onto the floor of a closed box of water (contacts, wall springs, a
   // fluid in motion): N steps straight, against N/2 steps, a checkpoint written to disk, a new
-  // system built from it, and N/2 more. Same backend and thread count: the states must agree
-  // (the checkpoint keeps rows, list and slabs, so a restart is bit for bit since 2026-12-15;
-  // the tolerance below is the older round-off bound, kept).
+  // system built from it, and N/2 more. Same backend and thread count: the checkpoint keeps
+  // the rows, the neighbour list and the slabs, so the restarted run repeats the straight
+  // one's arithmetic and the states agree bit for bit.
   LatticeScene ls;
   ls.pitch = 1.2;
   ls.height = 36;
@@ -464,9 +464,9 @@ TEST(Suspension, RestartFromACheckpointContinuesTheRun) {
   }
   const auto ds = straight.diagnostics(), dr = second.diagnostics();
   EXPECT_GT(ds.contacts, 100) << "the test should exercise contact springs";
-  EXPECT_LT(dx, 1e-8 * kD);  // measured 7.7e-13 m on OpenMP, 2 threads
-  EXPECT_LT(dv, 1e-6 * vmax);  // measured 7.4e-9
-  EXPECT_NEAR(c2.fluid().kinetic_energy(), cs.fluid().kinetic_energy(), 1e-7 * cs.fluid().kinetic_energy());
+  EXPECT_EQ(dx, 0.0);
+  EXPECT_EQ(dv, 0.0);
+  EXPECT_EQ(c2.fluid().kinetic_energy(), cs.fluid().kinetic_energy());
   EXPECT_EQ(c2.stats().fluid_steps, cs.stats().fluid_steps);
   shoal::test::record("restart", "steps,contacts,max_position_difference_m,max_velocity_difference_over_max_speed",
                       shoal::test::row("%lld,%lld,%.3e,%.3e", static_cast<long long>(n_steps),
