@@ -18,10 +18,12 @@
 * Scene errors: [coarse_grain] with both bins and bin; a shear cell without periodic axes; an
   affine liquid beside a [fluid]; a viscous number with neither.
 """
+import atexit
 import csv
 import json
 import math
 import os
+import shutil
 import sys
 import tempfile
 
@@ -38,6 +40,10 @@ checks = Checks(SHOAL)
 check, run = checks.check, checks.run
 
 tmp = tempfile.mkdtemp(prefix="shoal_rheology_")
+if os.environ.get("SHOAL_KEEP"):
+    print("test_rheology: keeping %s" % tmp)
+else:
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
 
 
 def shear_run(scene, out, imposed, t_end, interval, log_interval, label):

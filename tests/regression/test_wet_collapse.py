@@ -193,12 +193,19 @@ class WetColumnCollapse(unittest.TestCase):
         # dry 5.07 dense, 3.29 loose; wet 1.46, 1.94 (front rule: dry 2.60 / 2.20, wet 1.80 /
         # 2.10).
         L_i = 10e-3
+        wet_x95 = {}
         for kind in PROTOCOLS:
             dry = volume_percentile_x(last_frame(self.coll[kind, "dry"]["_dir"]), 0.95) / L_i
             wet = volume_percentile_x(last_frame(self.coll[kind, "wet"]["_dir"]), 0.95) / L_i
+            wet_x95[kind] = wet
             print("test_wet_collapse: %s: x95/L_i dry %.2f wet %.2f" % (kind, dry, wet), file=sys.stderr)
             self.assertLess(wet, dry, kind)
             self.assertGreater(wet, 1.2, kind)  # the wet column did collapse past the gate
+        # The study's wet result and Rondon et al.'s (2011, Phys. Fluids 23, 073301): under the
+        # fluid the loose column (compacting, pressurised base) runs out further than the dense
+        # one (dilating, suction). Measured margin 0.48 L_i (1.94 against 1.46), above twice the
+        # seed scatter of one tiny column's runout (+-0.2 L_i, test_collapse.py).
+        self.assertGreater(wet_x95["loose"], wet_x95["dense"], "wet loose runs out further than wet dense")
 
     def test_every_run_stops_at_rest(self):
         for key, c in self.coll.items():

@@ -155,8 +155,23 @@ CavityResult sequenced_cavity(double reynolds, const std::vector<double>& ghia_u
   return cavity(128, reynolds, ghia_u, ghia_v, t_max, 3e-4, &b, nullptr);
 }
 
-// The 128^2 runs take minutes on one core: they run on the parallel backends only.
+// The 128^2 runs take minutes on one core: they run on the parallel backends only, and Serial
+// runs the 64^2 level below.
 bool parallel_backend() { return !std::is_same<ExecSpace, Kokkos::Serial>::value; }
+
+// Every backend, Serial included: Re 100 at 64^2 (32^2 -> 64^2, ~10 s on one core). The same 2%
+// band as 128^2: at Re 100 the deviation from Ghia et al. is not the grid's (measured 0.0038 u,
+// 0.0076 v at 64^2 against 0.0049, 0.0088 at 128^2), it is the reference's own accuracy (their
+// 129^2 grid) and the interpolation to their sample points.
+TEST(Cavity, Re100At64MatchesGhiaOnEveryBackend) {
+  Coarse a;
+  cavity(32, 100, kGhiaU100, kGhiaV100, 60, 1e-3, nullptr, &a);
+  const auto r = cavity(64, 100, kGhiaU100, kGhiaV100, 60, 1e-3, &a, nullptr);
+  std::printf("  Re 100, 64^2: max |u - Ghia| %.4f, max |v - Ghia| %.4f (lid = 1) at t = %.1f, %ld steps\n",
+              r.u_error, r.v_error, r.t, r.steps);
+  EXPECT_LT(r.u_error, 0.02);
+  EXPECT_LT(r.v_error, 0.02);
+}
 
 TEST(Cavity, Re100MatchesGhiaWithin2PercentOfTheLidSpeed) {
   if (!parallel_backend()) GTEST_SKIP() << "128^2 cavity runs on the parallel backends";
