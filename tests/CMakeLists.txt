@@ -102,3 +102,31 @@ add_test(NAME regression.coupling
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 set_tests_properties(regression.coupling PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
+
+# Distributed runs (where CMake found MPI): each test binary under mpiexec on 1 to 4 processes,
+# one thread each; beyond 2 processes the 2-core machines oversubscribe (correctness only). A
+# timeout on every one: a hang at a collective fails instead of waiting.
+if(SHOAL_HAVE_MPI)
+  find_program(SHOAL_MPIEXEC NAMES mpiexec mpirun)
+  set(SHOAL_MPI_ENV "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  file(GLOB mpi_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
+  foreach(src ${mpi_sources})
+    get_filename_component(name ${src} NAME_WE)
+    string(REGEX REPLACE "^mpi_test_" "" short ${name})
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE shoal_core GTest::gtest)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    foreach(np 1 2 3 4)
+      add_test(NAME mpi.${short}.np${np} COMMAND ${SHOAL_MPIEXEC} --oversubscribe -n ${np} $<TARGET_FILE:${name}>)
+      set(procs ${np})
+      if(np GREATER 2)
+        set(procs 2)
+      endif()
+      set_tests_properties(mpi.${short}.np${np} PROPERTIES LABELS mpi TIMEOUT 120 PROCESSORS ${procs}
+                           ENVIRONMENT "${SHOAL_MPI_ENV}")
+    endforeach()
+  endforeach()
+  add_test(NAME mpi.cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_mpi_cli.py
+                                $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR} ${SHOAL_MPIEXEC})
+  set_tests_properties(mpi.cli PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${SHOAL_MPI_ENV}")
+endif()

@@ -502,6 +502,25 @@ void parse_permeability(Section& root, Scene& sc) {
     pm.fail("axis", "the flow axis' low face must be an inflow with a positive velocity along it");
 }
 
+void parse_parallel(Section& root, Scene& sc) {
+  Section par = root.table("parallel");
+  ParallelSpec& ps = sc.parallel;
+  if (par.holds_string("ranks")) {
+    par.string("ranks", std::nullopt, {"auto"});
+    ps.ranks = {0, 0, 0};
+  } else if (par.has("ranks")) {
+    const auto r = par.reals("ranks", Range::closed(1, 1 << 20));
+    if (r.size() != 3) par.fail("ranks", "expected \"auto\" or three process counts [px, py, pz]");
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (r[a] != std::floor(r[a])) par.fail("ranks", "expected whole process counts");
+      ps.ranks[a] = static_cast<int>(r[a]);
+    }
+  } else {
+    par.string("ranks", std::string("auto"), {"auto"});
+  }
+  ps.rebalance_threshold = par.real("rebalance_threshold", 1.2, Range::closed(1.0, 1e6));
+}
+
 void parse_output(Section& root, Scene& sc) {
   Section out = root.table("output");
   sc.output.interval = out.real("interval", sc.time.t_end / 20, Range::non_negative());
@@ -539,6 +558,7 @@ Scene build(SceneReader& reader, const std::string& file) {
     Section time = root.table("time");
     sc.time.t_end = time.real("t_end", std::nullopt, Range::positive());
   }
+  parse_parallel(root, sc);
   parse_output(root, sc);
   reader.reject_unknown_keys();
   sc.resolved_toml = reader.resolved_toml();

@@ -109,6 +109,15 @@ struct PreparationSpec {
 };
 
 /// Runout of a collapsing column, from the deposit (see dem::DepositProfile).
+/// [parallel]: how a run under `mpirun -np N` splits its domain over the N processes.
+struct ParallelSpec {
+  /// Processes along x, y, z (their product must be N); all 0: "auto", every process a slab
+  /// along the longest axis.
+  std::array<int, 3> ranks{0, 0, 0};
+  /// Cut planes move to even out the grain counts once max/mean grains per process exceeds this.
+  double rebalance_threshold = 1.2;
+};
+
 struct RunoutSpec {
   bool enabled = false;
   int flow_axis = 0, up_axis = 1;
@@ -251,6 +260,7 @@ struct Scene {
   OutputSpec output;
   PreparationSpec preparation;
   RunoutSpec runout;
+  ParallelSpec parallel;
   FluidSpec fluid;
   CouplingSpec coupling;
   std::vector<ProbeSpec> probes;

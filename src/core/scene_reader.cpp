@@ -183,6 +183,11 @@ bool Section::boolean(const std::string& key, std::optional<bool> fallback) {
   return b->get();
 }
 
+bool Section::holds_string(const std::string& key) const {
+  const toml::node* n = node(key);
+  return n && n->is_string();
+}
+
 std::string Section::string(const std::string& key, std::optional<std::string> fallback,
                             const std::vector<std::string>& allowed) {
   mark(key);

@@ -47,6 +47,8 @@ class Section {
 
   const std::string& path() const { return path_; }
   bool has(const std::string& key) const;
+  /// Whether `key` is present and holds a string (a key that takes a word or an array).
+  bool holds_string(const std::string& key) const;
 
   double real(const std::string& key, std::optional<double> fallback, Range range = Range::any());
   /// A length in metres; where the scene declares scene.reference_diameter it

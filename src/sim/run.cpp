@@ -8,6 +8,7 @@
 #include "io/atomic_file.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
+#include "parallel/decomposition.hpp"
 #include "shoal/version.hpp"
 #include "sim/simulation.hpp"
 
@@ -136,6 +137,8 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   fs::create_directories(out);
   const bool restart = !options.restart.empty();
   const bool root = parallel::world().root();
+  // The layout is checked first: a bad [parallel] exits 2 naming its key, on every process.
+  if (parallel::world().size() > 1) parallel::choose_grid(scene, parallel::world().size());
   if (parallel::world().size() > 1)
     throw core::SceneError("shoal: this run has " + std::to_string(parallel::world().size()) +
                            " processes (mpirun -np); scenes run on one process so far (the DEM and the fluid "

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""The binary under mpiexec: what a distributed run answers today.
+
+Usage (CTest runs it this way, where CMake found MPI):
+    /usr/bin/python3 tests/regression/test_mpi_cli.py PATH/TO/shoal SOURCE_DIR MPIEXEC [unittest options]
+
+Every case runs with a timeout: a process left waiting at a collective fails the test instead
+of hanging it. On 2 processes (the machines' 2 cores):
+* `shoal info` reports 2 ranks, once;
+* a [parallel] layout whose product is not the process count, and one whose boxes are thinner
+  than a neighbour cutoff, exit 2 on every process with the key named;
+* a valid layout exits 2 with the reason (scenes are not decomposed over processes yet);
+* the same scene on one process (mpiexec -n 1) runs as without mpiexec.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+SHOAL = MPIEXEC = SOURCE = None
+TIMEOUT = 60
+
+
+def mpirun(n, *args):
+    cmd = [MPIEXEC, "--oversubscribe", "-n", str(n), SHOAL] + list(args)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
+
+
+class MpiCli(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="shoal_mpi_cli.")
+        self.scene = os.path.join(SOURCE, "cases", "demo", "settling_box.toml")
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def test_info_reports_the_ranks_once(self):
+        p = mpirun(2, "info")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        info = json.loads(p.stdout)  # one JSON document: only the root prints
+        self.assertEqual(info["ranks"], 2)
+        self.assertTrue(info["mpi"])
+
+    def test_layout_that_does_not_match_the_process_count_exits_2(self):
+        p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "a"), "-q", "--set", "parallel.ranks=[3, 1, 1]")
+        self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
+        self.assertIn("parallel.ranks", p.stderr)
+        self.assertIn("mpirun", p.stderr)
+        self.assertEqual(p.stderr.count("parallel.ranks"), 1, "one message, from the root: " + p.stderr)
+
+    def test_boxes_thinner_than_a_cutoff_exit_2(self):
+        # The demo box is 10 d deep along z: 2 processes along z leave 5 d (fine), so ask for
+        # a cutoff wider than 5 d through the skin.
+        p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "b"), "-q", "--set", "parallel.ranks=[1, 1, 2]",
+                   "--set", "neighbors.skin=\"6 d\"")
+        self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
+        self.assertIn("neighbour cutoff", p.stderr)
+
+    def test_valid_layout_is_refused_with_the_reason(self):
+        p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "c"), "-q")
+        self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
+        self.assertIn("not decomposed", p.stderr)
+
+    def test_one_process_runs_as_without_mpiexec(self):
+        out = os.path.join(self.tmp, "d")
+        p = mpirun(1, "run", self.scene, "-o", out, "-q", "--set", "time.t_end=0.002")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertGreater(s["n_particles"], 0)
+
+
+if __name__ == "__main__":
+    SHOAL, SOURCE, MPIEXEC = (os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2]), sys.argv[3])
+    unittest.main(argv=[sys.argv[0]] + sys.argv[4:])
