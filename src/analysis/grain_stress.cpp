@@ -16,7 +16,10 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
   const auto model = dem.force_model();
   auto& list = dem.neighbor_list();
   const int n = static_cast<int>(p.n);
-  Kokkos::View<double* [6], memory_space> s("shoal::analysis::grain_stress", n);
+  // A distributed run's list covers the ghost rows too: a pair held in a ghost's row adds to
+  // its owned partner here. The owned rows are returned.
+  const int rows = static_cast<int>(dem.local_size());
+  Kokkos::View<double* [6], memory_space> s("shoal::analysis::grain_stress", rows);
   auto walls = model.walls;
   auto wall_hist = model.wall_history;
   auto wall_mask = model.wall_mask;
@@ -35,7 +38,7 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
     Kokkos::atomic_add(&s(i, 5), 0.5 * (b.y * f.z + b.z * f.y));
   };
   Kokkos::parallel_for(
-      "shoal::analysis::grain_stress", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+      "shoal::analysis::grain_stress", Kokkos::RangePolicy<ExecSpace>(space, 0, rows), KOKKOS_LAMBDA(int i) {
         const double r = p.radius(i), m = p.mass(i);
         const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
         const int touched = wall_mask(i);
@@ -53,7 +56,10 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
           if (half) add(j, (-(p.radius(j) - 0.5 * pr.delta)) * pr.normal, -1.0 * pr.force_i);
         });
       });
-  return s;
+  if (rows == n) return s;
+  Kokkos::View<double* [6], memory_space> owned("shoal::analysis::grain_stress", n);
+  Kokkos::deep_copy(space, owned, Kokkos::subview(s, std::make_pair(0, n), Kokkos::ALL));
+  return owned;
 }
 
 #define SHOAL_INSTANTIATE_GRAIN_STRESS(SPACE)                                          \

@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
                   << " (summary.json and timeseries.csv written)\n";
         return 3;
       }
+      if (!world.root()) return 0;
       if (scene.has_particles)
         std::cout << "shoal: " << summary["n_particles"] << " grains, " << summary["steps"] << " steps, "
                   << summary["simulated_time_s"] << " s simulated in " << summary["wall_time_s"]

@@ -35,7 +35,7 @@ template <class ExecSpace>
 std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& table) {
   std::unordered_map<std::int64_t, int> row_of;  // global id -> row
   auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
-  const int n = static_cast<int>(particles_.n);
+  const int n = local_rows();  // a distributed run's ghost rows hold springs too
   row_of.reserve(std::size_t(n));
   for (int i = 0; i < n; ++i) row_of[id(i)] = i;
   auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);

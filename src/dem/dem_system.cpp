@@ -115,6 +115,13 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   const std::string& choice = scene.neighbors.force_list;
   list_.half = choice == "half" || (choice == "auto" && host_memory_);
   list_.skin = scene.neighbors.skin;
+  distributed_ = parallel::world().size() > 1;
+  if (distributed_) {
+    // Every process holds every grain here; the first build keeps each its own (redistribute).
+    dist_.grid = parallel::choose_grid(scene, parallel::world().size());
+    dist_.width = 2 * max_radius_ + 2 * list_.skin;  // a pair's cutoff, and a skin of travel
+    strategy_.slab_phases = false;  // ghost rows follow the owned ones, not the cells' order
+  }
 
   rebuild(scene.neighbors.sort_interval > 0);
   rebuilds_ = 0;
@@ -160,7 +167,7 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::remember_build_positions() {
   // Single precision suffices: the build position only enters a comparison with skin/2.
   Kokkos::parallel_for("shoal::dem::remember_build_position",
-                       Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(particles_.n)),
+                       Kokkos::RangePolicy<ExecSpace>(space_, 0, local_rows()),
                        BuildPositions<decltype(x_at_build_), decltype(particles_.x)>{x_at_build_, particles_.x});
   mark_near_walls();
 }
@@ -171,7 +178,7 @@ void DemSystem<ExecSpace>::mark_near_walls() {
   // rebuild rule in step()), so a static wall further than r + skin from it cannot be touched
   // before the next build: the wall pass skips it. From the build positions (not the current
   // ones), so a run restarted from a checkpoint marks the same walls.
-  const int n = static_cast<int>(particles_.n);
+  const int n = local_rows();
   if (static_cast<int>(wall_near_.extent(0)) != n)
     wall_near_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_near", n);
   if (walls_.extent(0) == 0) return;
@@ -211,6 +218,12 @@ std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::rebuild(bool reorder) {
+  if (distributed_) {
+    redistribute(!dist_.built);
+    remember_build_positions();
+    ++rebuilds_;
+    return;
+  }
   const int n = static_cast<int>(particles_.n);
   auto x = particles_.x;
   const Box b = box_;
@@ -262,6 +275,16 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   }
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
+  if (distributed_) {
+    // The contact pass runs over the ghosts too (their forces are not used): they start at zero.
+    p.n = n_local_;
+    auto f = p.f;
+    auto t = p.t;
+    Kokkos::parallel_for(
+        "shoal::dem::ghost_forces", Kokkos::RangePolicy<ExecSpace>(space_, n, local_rows()), KOKKOS_LAMBDA(int i) {
+          for (int c = 0; c < 3; ++c) f(i, c) = t(i, c) = 0.0;
+        });
+  }
   // Walls and body forces start f and t; the wall forces are the pass's reduction, left on
   // the device (read at log times and by servo walls).
   Kokkos::parallel_reduce("shoal::dem::walls_and_gravity", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
@@ -269,7 +292,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const double dt = dt_;
 
   const ContactSweep<memory_space> sweep{p,          list_.offsets, list_.neighbors,       list_.history, grain_law_,
-                                         box_,       dt,            advance_springs,       list_.rolling_history,
+                                         distributed_ ? local_box_ : box_,       dt,            advance_springs,       list_.rolling_history,
                                          list_.rolling};
   ContactPassChoice choice;
   choice.slab_phases = strategy_.slab_phases;
@@ -341,6 +364,9 @@ void DemSystem<ExecSpace>::step() {
     rebuild(interval > 0 && rebuilds_ % interval == 0);
     shoal::fence(space_, "shoal::dem::rebuild");
     times_.neighbor += elapsed_and_reset(timer);
+  } else if (distributed_) {
+    refresh_ghosts();
+    times_.communicate += elapsed_and_reset(timer);
   }
   compute_forces(true);
   shoal::fence(space_, "shoal::dem::forces");
@@ -376,6 +402,17 @@ HostParticles DemSystem<ExecSpace>::to_host() {
     }
     h.radius[i] = hr(i);
     h.id[i] = hid(i);
+  }
+  if (distributed_) {
+    // Every process's grains on the first, in rank order (output is written there).
+    const auto& comm = parallel::world();
+    HostParticles all;
+    all.position = comm.gather(h.position);
+    all.velocity = comm.gather(h.velocity);
+    all.angular_velocity = comm.gather(h.angular_velocity);
+    all.radius = comm.gather(h.radius);
+    all.id = comm.gather(h.id);
+    return all;
   }
   return h;
 }

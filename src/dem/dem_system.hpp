@@ -19,6 +19,7 @@
 #include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "kernels/contact/wall.hpp"
+#include "parallel/decomposition.hpp"
 
 namespace shoal::dem {
 
@@ -50,6 +51,7 @@ struct HydroDiagnostics {
 /// Wall time spent in each phase [s] (kernels are fenced around the timers).
 struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
+  double communicate = 0;  // distributed runs: the ghosts' refresh between builds
 };
 
 /// Kinematics of the rigid group of grains (group 2, see DemSystem::assign_groups), set by
@@ -153,7 +155,24 @@ class DemSystem {
   };
   void set_strategy(const PassStrategy& strategy);
   const PassStrategy& strategy() const { return strategy_; }
+  /// This process's grains (all of them in a run of one process).
   std::size_t size() const { return particles_.n; }
+  /// Every process's grains (one reduction).
+  std::size_t global_size() const;
+  /// A run over several processes (parallel::world().size() > 1): each holds the grains of its
+  /// box (rows [0, size())) and ghost copies of the grains within a neighbour cutoff and a
+  /// skin of its faces (the rows after them), refreshed every step from their owners.
+  bool distributed() const { return distributed_; }
+  /// Distributed runs: max/mean grains per process at the last list build (1 in one process),
+  /// how often the cut planes moved, and this process's ghost rows.
+  double imbalance() const { return dist_.imbalance; }
+  int rebalances() const { return dist_.rebalances; }
+  std::size_t ghosts() const { return distributed_ ? n_local_ - particles_.n : 0; }
+  /// Rows of the per-grain arrays and of the neighbour list: size() owned rows, then ghosts().
+  std::size_t local_size() const { return particles_.n + ghosts(); }
+  /// The decomposition: processes per axis and the cut planes along each axis [m].
+  const parallel::RankGrid& rank_grid() const { return dist_.grid; }
+  const std::array<std::vector<double>, 3>& cuts() const { return dist_.cuts; }
   const std::vector<std::string>& wall_names() const { return wall_names_; }
   /// Replaces the grain-grain friction and rolling resistance (a specimen's preparation aids);
   /// the stored springs stay, capped by the new friction at the next force evaluation.
@@ -220,6 +239,47 @@ class DemSystem {
   Kokkos::View<float** [3], memory_space> wall_history() const { return wall_history_; }
 
  private:
+  // Distributed runs (distribution.cpp).
+  /// Rows of the local arrays: owned grains, then ghosts.
+  int local_rows() const { return distributed_ ? static_cast<int>(n_local_) : static_cast<int>(particles_.n); }
+  /// Every per-grain array of the engine (what migration carries), one call each.
+  template <class F>
+  void for_each_grain_array(F&& f) {
+    f(particles_.x);
+    f(particles_.v);
+    f(particles_.w);
+    f(particles_.f);
+    f(particles_.t);
+    f(particles_.radius);
+    f(particles_.id);
+    f(wall_mask_);
+    f(wall_history_);
+    f(wall_rolling_);
+    if (grouped_) f(group_);
+  }
+  /// At every list build: the cut planes (moved when the imbalance asks), the grains to their
+  /// owners with their springs, the ghosts from the processes around, the list over both.
+  /// `initial`: every process holds every grain (the constructor) and keeps its own.
+  void redistribute(bool initial);
+  /// Between builds, after each drift: the ghosts' positions and velocities from their owners.
+  void refresh_ghosts();
+  void update_cuts(bool initial);
+  struct Distribution {
+    parallel::RankGrid grid;
+    std::array<std::vector<double>, 3> cuts;  // dims[a] + 1 planes per axis
+    double width = 0;                          // ghost layer: cutoff + skin
+    Kokkos::View<int*, memory_space> send_rows;        // owned rows sent as ghosts, by destination
+    Kokkos::View<double* [3], memory_space> send_shift;  // periodic image shift of each
+    std::vector<int> send_count, recv_count;           // entries per destination / per source
+    double imbalance = 1;
+    int rebalances = 0;
+    bool built = false;  // the first build (every process holding every grain) is done
+  };
+  Distribution dist_;
+  bool distributed_ = false;
+  std::size_t n_local_ = 0;
+  Box local_box_;  // distributed: this process's box grown by the ghost layer (binning, pairs)
+
   // The step's phases; their kernels are functors (integrator.hpp, list_marks.hpp): CUDA
   // device lambdas may not live in private members.
   void kick(double fraction);

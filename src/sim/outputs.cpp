@@ -81,6 +81,8 @@ void FrameWriter<ExecSpace>::write(Sim& sim) {
     std::vector<double> flat(hs.extent(0) * 6);
     for (std::size_t i = 0; i < hs.extent(0); ++i)
       for (std::size_t c = 0; c < 6; ++c) flat[6 * i + c] = hs(i, c);
+    // Every process's rows on the first, in rank order: the order of to_host().
+    if (system.distributed()) flat = parallel::world().gather(flat);
     frame.reals.push_back({"stress_moment", 6, std::move(flat)});
   }
   if (root) {
@@ -155,6 +157,7 @@ Checkpointer<ExecSpace>::Checkpointer(const Sim& sim) : path_((sim.out() / "chec
 
 template <class ExecSpace>
 void Checkpointer<ExecSpace>::write(Sim& sim) {
+  if (sim.dem().distributed()) return;  // a distributed run's checkpoint format is not written yet
   Kokkos::Timer t;
   io::Checkpoint c;
   sim.save(c);
@@ -174,6 +177,10 @@ void Checkpointer<ExecSpace>::finish(Sim& sim) {
 
 template <class ExecSpace>
 void Checkpointer<ExecSpace>::summary(nlohmann::json& j, Sim& sim) {
+  if (sim.dem().distributed()) {
+    j["checkpoint"] = "none (runs over several processes write no checkpoint yet)";
+    return;
+  }
   j["checkpoint"] = sim.failed() ? "checkpoint.bin (the last good one)" : "checkpoint.bin";
 }
 

@@ -138,11 +138,13 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const bool restart = !options.restart.empty();
   const bool root = parallel::world().root();
   // The layout is checked first: a bad [parallel] exits 2 naming its key, on every process.
-  if (parallel::world().size() > 1) parallel::choose_grid(scene, parallel::world().size());
-  if (parallel::world().size() > 1)
-    throw core::SceneError("shoal: this run has " + std::to_string(parallel::world().size()) +
-                           " processes (mpirun -np); scenes run on one process so far (the DEM and the fluid "
-                           "are not decomposed over processes yet): start it without mpirun, or with -np 1");
+  if (parallel::world().size() > 1) {
+    parallel::choose_grid(scene, parallel::world().size());
+    if (!scene.has_particles)
+      throw core::SceneError("shoal::scene: " + scene.file +
+                             ": a fluid-only scene does not run over several processes yet (mpirun -np " +
+                             std::to_string(parallel::world().size()) + "); run it on one process");
+  }
   // A rerun into the same folder must not leave frames of the previous run beside the new ones
   // (a restart continues them).
   for (const auto& entry : fs::directory_iterator(out)) {

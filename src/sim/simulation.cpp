@@ -91,6 +91,21 @@ Simulation<ExecSpace>::Simulation(const core::Scene& scene, const RunOptions& op
     : scene_(scene), options_(options), out_(options.out_dir), restarted_(!options.restart.empty()) {
   Kokkos::Timer setup_timer;
   const bool root = parallel::world().root();
+  if (parallel::world().size() > 1) {
+    // What runs over several processes so far: DEM scenes with walls, gates and the runout.
+    std::string missing;
+    if (restarted_) missing = "--restart";
+    else if (scene.coupling.enabled || scene.fluid.enabled) missing = "[fluid] and [coupling]";
+    else if (scene.coarse_grain.enabled) missing = "[coarse_grain]";
+    else if (scene.shear_cell.enabled) missing = "[shear_cell]";
+    else if (scene.triaxial.enabled) missing = "[triaxial]";
+    else if (scene.preparation.enabled) missing = "[preparation]";
+    else if (scene.permeability.enabled) missing = "[permeability]";
+    if (!missing.empty())
+      throw core::SceneError("shoal::scene: " + scene.file + ": " + missing +
+                             " does not run over several processes yet (mpirun -np " +
+                             std::to_string(parallel::world().size()) + "); run it on one process");
+  }
   if (restarted_) checkpoint_ = io::read_checkpoint(options_.restart);
   // A packing file's grain-grain springs come with its grains (untiled packings only).
   io::ContactTable springs;
@@ -321,7 +336,8 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
   const auto& ts = scene_.time;
   nlohmann::json j = summary_head(scene_, setup_s, run_s, output_s_);
   const double stepping_s = j["stepping_time_s"].get<double>();
-  j["n_particles"] = system.size();
+  const std::size_t grains = system.global_size();
+  j["n_particles"] = grains;
   if (seeded_springs_ > 0) j["packing_contact_springs_loaded"] = seeded_springs_;
   j["steps"] = system.steps();
   j["dt_s"] = ts.dt;
@@ -329,7 +345,7 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
   j["simulated_time_s"] = system.time();
   // Over the steps this process made (a restarted run's earlier steps are not in stepping_s).
   j["particle_steps_per_second"] =
-      static_cast<double>(system.size()) * static_cast<double>(system.steps() - first_step_) / stepping_s;
+      static_cast<double>(grains) * static_cast<double>(system.steps() - first_step_) / stepping_s;
   j["time_split_s"] = {{"neighbor", system.phase_times().neighbor},
                        {"contact", system.phase_times().contact},
                        {"integrate", system.phase_times().integrate}};
@@ -337,6 +353,21 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
   j["neighbor_rebuilds"] = system.rebuilds();
   j["particle_reorders"] = system.reorders();
   j["force_list"] = system.half_list() ? "half" : "full";
+  {
+    const auto& world = parallel::world();
+    nlohmann::json par;
+    par["processes"] = world.size();
+    if (system.distributed()) {
+      const auto& g = system.rank_grid();
+      par["ranks"] = {g.dims[0], g.dims[1], g.dims[2]};
+      par["imbalance_max_over_mean"] = system.imbalance();
+      par["rebalances"] = system.rebalances();
+      par["cuts_m"] = {system.cuts()[0], system.cuts()[1], system.cuts()[2]};
+      par["ghosts_max"] = world.max(double(system.ghosts()));
+      par["communicate_s"] = world.max(system.phase_times().communicate);
+    }
+    j["parallel"] = par;
+  }
   j["stopped_by"] = stopped_by_;
   if (restarted_) {
     j["restarted_from"] = options_.restart;

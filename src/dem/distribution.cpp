@@ -1,0 +1,541 @@
+// DemSystem over several processes: the decomposition of the grains into process boxes, the
+// migration of grains (with their springs) at list builds, and the ghost copies around each box.
+//
+// Each process owns the grains whose centres lie in its box (rows [0, size())) and holds, after
+// them, ghost copies of every grain within the ghost layer (cutoff + skin) of its faces, shifted
+// to their periodic image where an axis wraps across processes. The neighbour list and the
+// contact pass run over owned and ghost rows alike: every contact of an owned grain is then
+// evaluated here from the same positions and velocities as on the ghost's owner, so an owned
+// grain's force is complete without sending forces back, and a pair's spring, held in the row of
+// its smaller id, evolves on both processes from the same operands. Only owned rows are
+// integrated; the ghosts take their owners' positions and velocities after every drift. At a
+// list build every grain goes to the owner of its box with every per-grain array and the live
+// springs of its list row keyed by the partner's global id; the new list finds them again by id.
+#include <stdexcept>
+
+#include "dem/dem_system.hpp"
+#include "dem/migration.hpp"
+#include "kernels/kokkos_compat.hpp"
+#include "parallel/communicator.hpp"
+
+namespace shoal::dem {
+
+namespace {
+
+/// Rows i < n with key(i) == value, in row order.
+template <class ExecSpace, class Keys>
+Kokkos::View<int*, typename ExecSpace::memory_space> rows_where(const ExecSpace& space, const Keys& key, int n,
+                                                                 int value) {
+  using memory_space = typename ExecSpace::memory_space;
+  int count = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::rows_where_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int i, int& c) { c += key(i) == value ? 1 : 0; }, count);
+  Kokkos::View<int*, memory_space> rows("shoal::dem::rows_where", count);
+  Kokkos::parallel_scan(
+      "shoal::dem::rows_where_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int i, int& at, bool final) {
+        if (key(i) != value) return;
+        if (final) rows(at) = i;
+        ++at;
+      });
+  return rows;
+}
+
+/// Small host array on the device (cut planes, grid dims).
+template <class MemorySpace>
+Kokkos::View<double*, MemorySpace> to_device(const std::vector<double>& v) {
+  Kokkos::View<double*, MemorySpace> d("shoal::dem::small", v.size());
+  auto h = Kokkos::create_mirror_view(d);
+  for (std::size_t k = 0; k < v.size(); ++k) h(k) = v[k];
+  Kokkos::deep_copy(d, h);
+  return d;
+}
+
+/// The cut planes of every axis in one array: axis a's dims[a] + 1 planes from start[a].
+struct CutTable {
+  int dims[3] = {1, 1, 1};
+  int start[3] = {0, 0, 0};
+};
+
+/// Owner of each of the first n grains: the process whose box holds its centre.
+template <class ExecSpace, class Positions, class Cuts>
+Kokkos::View<int*, typename ExecSpace::memory_space> owners(const ExecSpace& space, const Positions& x, int n,
+                                                            const Cuts& cuts, const CutTable t) {
+  Kokkos::View<int*, typename ExecSpace::memory_space> owner("shoal::dem::owner", n);
+  Kokkos::parallel_for(
+      "shoal::dem::owners", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        int c[3];
+        for (int a = 0; a < 3; ++a) {
+          int k = 0;
+          while (k < t.dims[a] - 1 && x(i, a) >= cuts(t.start[a] + k + 1)) ++k;
+          c[a] = k;
+        }
+        owner(i) = c[0] + t.dims[0] * (c[1] + t.dims[1] * c[2]);
+      });
+  return owner;
+}
+
+/// Ghost entries for process d: (row, image shift) of every owned grain whose image lies within
+/// the ghost layer of d's box, the unshifted image excluded when d is this process.
+struct GhostTest {
+  CutTable t;
+  int target[3] = {0, 0, 0};  // d's grid coordinates
+  double width = 0;
+  double length[3] = {0, 0, 0};
+  int wraps[3] = {0, 0, 0};  // periodic and split: images at -L, 0, +L
+  bool self = false;
+
+  template <class Cuts>
+  KOKKOS_INLINE_FUNCTION bool inside(const Cuts& cuts, const double y[3]) const {
+    for (int a = 0; a < 3; ++a) {
+      if (t.dims[a] == 1) continue;
+      const double lo = cuts(t.start[a] + target[a]) - width, hi = cuts(t.start[a] + target[a] + 1) + width;
+      if (y[a] < lo || y[a] >= hi) return false;
+    }
+    return true;
+  }
+  /// Visits every image of x (shift s) that d needs.
+  template <class Cuts, class Visit>
+  KOKKOS_INLINE_FUNCTION void images(const Cuts& cuts, const double x[3], Visit&& visit) const {
+    const int r0 = wraps[0] ? 1 : 0, r1 = wraps[1] ? 1 : 0, r2 = wraps[2] ? 1 : 0;
+    for (int s2 = -r2; s2 <= r2; ++s2)
+      for (int s1 = -r1; s1 <= r1; ++s1)
+        for (int s0 = -r0; s0 <= r0; ++s0) {
+          if (self && s0 == 0 && s1 == 0 && s2 == 0) continue;
+          const double shift[3] = {s0 * length[0], s1 * length[1], s2 * length[2]};
+          const double y[3] = {x[0] + shift[0], x[1] + shift[1], x[2] + shift[2]};
+          if (inside(cuts, y)) visit(shift);
+        }
+  }
+};
+
+template <class ExecSpace, class Positions, class Cuts>
+int ghost_entries(const ExecSpace& space, const Positions& x, int n, const Cuts& cuts, const GhostTest test,
+                  Kokkos::View<int*, typename ExecSpace::memory_space>& rows,
+                  Kokkos::View<double* [3], typename ExecSpace::memory_space>& shifts) {
+  using memory_space = typename ExecSpace::memory_space;
+  Kokkos::View<int*, memory_space> count("shoal::dem::ghost_count", n + 1);
+  Kokkos::parallel_for(
+      "shoal::dem::ghost_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        const double xi[3] = {x(i, 0), x(i, 1), x(i, 2)};
+        int c = 0;
+        test.images(cuts, xi, [&](const double*) { ++c; });
+        count(i + 1) = c;
+      });
+  int total = 0;
+  Kokkos::parallel_scan(
+      "shoal::dem::ghost_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
+      KOKKOS_LAMBDA(int i, int& sum, bool final) {
+        sum += i > 0 ? count(i) : 0;
+        if (final) count(i) = sum;
+      },
+      total);
+  rows = Kokkos::View<int*, memory_space>("shoal::dem::ghost_rows", total);
+  shifts = Kokkos::View<double* [3], memory_space>("shoal::dem::ghost_shifts", total);
+  auto r = rows;
+  auto s = shifts;
+  Kokkos::parallel_for(
+      "shoal::dem::ghost_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        const double xi[3] = {x(i, 0), x(i, 1), x(i, 2)};
+        int at = count(i);
+        test.images(cuts, xi, [&](const double* sh) {
+          r(at) = i;
+          for (int a = 0; a < 3; ++a) s(at, a) = sh[a];
+          ++at;
+        });
+      });
+  return total;
+}
+
+/// Carried springs of the listed rows out of a carried table (offsets, values) of all rows.
+template <class ExecSpace, class Rows>
+void select_carried(const ExecSpace& space, const Rows& rows, const Kokkos::View<int*, typename ExecSpace::memory_space>& off,
+                    const Kokkos::View<double*, typename ExecSpace::memory_space>& val,
+                    Kokkos::View<int*, typename ExecSpace::memory_space>& out_off,
+                    Kokkos::View<double*, typename ExecSpace::memory_space>& out_val) {
+  using memory_space = typename ExecSpace::memory_space;
+  const int n = static_cast<int>(rows.extent(0));
+  out_off = Kokkos::View<int*, memory_space>("shoal::dem::carried_offsets", n + 1);
+  auto o = out_off;
+  Kokkos::parallel_for(
+      "shoal::dem::select_carried_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int k) { o(k + 1) = off(rows(k) + 1) - off(rows(k)); });
+  int total = 0;
+  Kokkos::parallel_scan(
+      "shoal::dem::select_carried_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
+      KOKKOS_LAMBDA(int k, int& sum, bool final) {
+        sum += k > 0 ? o(k) : 0;
+        if (final) o(k) = sum;
+      },
+      total);
+  out_val = Kokkos::View<double*, memory_space>("shoal::dem::carried_values", std::size_t(total) * kCarriedWidth);
+  auto v = out_val;
+  Kokkos::parallel_for(
+      "shoal::dem::select_carried_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int k) {
+        const std::size_t from = std::size_t(off(rows(k))) * kCarriedWidth, to = std::size_t(o(k)) * kCarriedWidth;
+        const std::size_t m = std::size_t(o(k + 1) - o(k)) * kCarriedWidth;
+        for (std::size_t q = 0; q < m; ++q) v(to + q) = val(from + q);
+      });
+}
+
+/// Adds each entry's shift to the positions packed at the start of its record.
+template <class ExecSpace, class Buffer, class Shifts>
+void shift_packed_positions(const ExecSpace& space, const Buffer& buf, const Shifts& shift, int stride) {
+  Kokkos::parallel_for(
+      "shoal::dem::shift_packed", Kokkos::RangePolicy<ExecSpace>(space, 0, int(shift.extent(0))), KOKKOS_LAMBDA(int k) {
+        for (int a = 0; a < 3; ++a) buf(std::size_t(k) * std::size_t(stride) + std::size_t(a)) += shift(k, a);
+      });
+}
+
+/// Exclusive scan of per-row counts laid out as off(k + 1) = count_k, in place.
+template <class ExecSpace>
+int scan_counts(const ExecSpace& space, const Kokkos::View<int*, typename ExecSpace::memory_space>& off) {
+  const int n = static_cast<int>(off.extent(0));
+  int total = 0;
+  Kokkos::parallel_scan(
+      "shoal::dem::scan_counts", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int k, int& sum, bool final) {
+        sum += k > 0 ? off(k) : 0;
+        if (final) off(k) = sum;
+      },
+      total);
+  return total;
+}
+
+/// Histogram of the first n positions along axis a over bins spanning [lo, hi).
+template <class ExecSpace, class Positions>
+std::vector<double> axis_histogram(const ExecSpace& space, const Positions& x, int n, int a, double lo, double hi,
+                                   int bins) {
+  Kokkos::View<double*, typename ExecSpace::memory_space> h("shoal::dem::histogram", bins);
+  const double scale = bins / (hi - lo);
+  Kokkos::parallel_for(
+      "shoal::dem::histogram", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        int b = static_cast<int>(shoal::floor((x(i, a) - lo) * scale));
+        b = b < 0 ? 0 : (b >= bins ? bins - 1 : b);
+        Kokkos::atomic_add(&h(b), 1.0);
+      });
+  auto hh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), h);
+  return std::vector<double>(hh.data(), hh.data() + bins);
+}
+
+/// Host copy of a device buffer as a vector (what parallel::Communicator::exchange takes).
+template <class View>
+std::vector<double> host_vector(const View& v) {
+  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
+  return std::vector<double>(h.data(), h.data() + h.extent(0));
+}
+
+template <class MemorySpace>
+Kokkos::View<double*, MemorySpace> device_buffer(const std::vector<double>& v, const char* label) {
+  Kokkos::View<double*, MemorySpace> d(std::string(label), v.size());
+  Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(v.data(), v.size());
+  Kokkos::deep_copy(d, h);
+  return d;
+}
+
+}  // namespace
+
+template <class ExecSpace>
+std::size_t DemSystem<ExecSpace>::global_size() const {
+  return static_cast<std::size_t>(parallel::world().sum(static_cast<std::int64_t>(particles_.n)));
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::update_cuts(bool initial) {
+  const auto& comm = parallel::world();
+  auto& g = dist_.grid;
+  const int n = static_cast<int>(particles_.n);
+  std::vector<double> counts(std::size_t(comm.size()), 0.0);
+  counts[std::size_t(comm.rank())] = n;
+  if (!initial) comm.sum(counts.data(), int(counts.size()));
+  // In the constructor every process holds every grain: its own counts are everyone's.
+  std::vector<std::int64_t> c(counts.begin(), counts.end());
+  const bool first = dist_.cuts[0].empty();
+  dist_.imbalance = initial ? 1.0 : parallel::imbalance(c);
+  if (!first && dist_.imbalance <= scene_.parallel.rebalance_threshold) return;
+  const int bins = 1024;
+  for (int a = 0; a < 3; ++a) {
+    const double lo = box_.lo[a], hi = box_.lo[a] + box_.length[a];
+    if (g.dims[std::size_t(a)] == 1) {
+      dist_.cuts[std::size_t(a)] = {lo, hi};
+      continue;
+    }
+    std::vector<double> h = axis_histogram(space_, particles_.x, n, a, lo, hi, bins);
+    if (!initial) comm.sum(h.data(), bins);
+    dist_.cuts[std::size_t(a)] = parallel::balanced_cuts(h, lo, hi, g.dims[std::size_t(a)], dist_.width);
+  }
+  if (!first) ++dist_.rebalances;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::redistribute(bool initial) {
+  const auto& comm = parallel::world();
+  const int procs = comm.size(), me = comm.rank();
+  const int n = static_cast<int>(particles_.n);
+  // Owned positions back into the box along periodic axes.
+  {
+    auto x = particles_.x;
+    const Box b = box_;
+    Kokkos::parallel_for(
+        "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
+          for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
+        });
+  }
+  update_cuts(initial);
+  std::vector<double> flat_cuts;
+  CutTable table;
+  for (int a = 0; a < 3; ++a) {
+    table.dims[a] = dist_.grid.dims[std::size_t(a)];
+    table.start[a] = static_cast<int>(flat_cuts.size());
+    flat_cuts.insert(flat_cuts.end(), dist_.cuts[std::size_t(a)].begin(), dist_.cuts[std::size_t(a)].end());
+  }
+  const auto cuts = to_device<memory_space>(flat_cuts);
+
+  // The record of a grain: every per-grain array's row, positions first.
+  int stride = 0;
+  for_each_grain_array([&](auto& v) { stride += row_width(v); });
+
+  // Migration: each owned grain (in the constructor: each grain) to the owner of its box.
+  const auto owner = owners(space_, particles_.x, n, cuts, table);
+  Kokkos::View<int*, memory_space> all_rows("shoal::dem::all_rows", n);
+  {
+    auto r = all_rows;
+    Kokkos::parallel_for(
+        "shoal::dem::iota", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) { r(i) = i; });
+  }
+  Kokkos::View<int*, memory_space> carried_off;
+  Kokkos::View<double*, memory_space> carried_val;
+  carried_springs(space_, list_, particles_.id, all_rows, carried_off, carried_val);
+
+  // A message: [grains, springs, records (grains x stride), spring counts (grains), springs].
+  auto pack = [&](const Kokkos::View<int*, memory_space>& rows, const Kokkos::View<double* [3], memory_space>* shift) {
+    const int m = static_cast<int>(rows.extent(0));
+    Kokkos::View<double*, memory_space> rec("shoal::dem::records", std::size_t(m) * std::size_t(stride));
+    int at = 0;
+    for_each_grain_array([&](auto& v) {
+      pack_rows(space_, v, rows, rec, stride, at);
+      at += row_width(v);
+    });
+    if (shift) shift_packed_positions(space_, rec, *shift, stride);
+    Kokkos::View<int*, memory_space> so;
+    Kokkos::View<double*, memory_space> sv;
+    select_carried(space_, rows, carried_off, carried_val, so, sv);
+    std::vector<double> msg{double(m), double(sv.extent(0) / kCarriedWidth)};
+    const auto r = host_vector(rec);
+    msg.insert(msg.end(), r.begin(), r.end());
+    auto ho = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), so);
+    for (int k = 0; k < m; ++k) msg.push_back(double(ho(k + 1) - ho(k)));
+    const auto s = host_vector(sv);
+    msg.insert(msg.end(), s.begin(), s.end());
+    return msg;
+  };
+  std::vector<std::vector<double>> send(static_cast<std::size_t>(procs));
+  for (int d = 0; d < procs; ++d) {
+    if (initial && d != me) continue;  // everyone already holds every grain
+    send[std::size_t(d)] = pack(rows_where(space_, owner, n, d), nullptr);
+  }
+  const auto arrived = initial ? send : comm.exchange(send);
+
+  // Unpacks messages into rows [first, ...) of fresh arrays of `rows` rows; returns the per-row
+  // spring counts and the springs, in the order of the messages.
+  std::vector<double> counts_host, springs_host;
+  auto unpack = [&](const std::vector<std::vector<double>>& msgs, int first) {
+    int row = first;
+    for (const auto& m : msgs) {
+      if (m.empty()) continue;
+      const int g = static_cast<int>(m[0]);
+      const std::size_t springs = std::size_t(m[1]);
+      const std::size_t rec_at = 2, counts_at = rec_at + std::size_t(g) * std::size_t(stride);
+      const std::size_t springs_at = counts_at + std::size_t(g);
+      const std::vector<double> rec(m.begin() + long(rec_at), m.begin() + long(counts_at));
+      const auto buf = device_buffer<memory_space>(rec, "shoal::dem::records");
+      int at = 0;
+      for_each_grain_array([&](auto& v) {
+        unpack_rows(space_, v, row, g, buf, stride, at);
+        at += row_width(v);
+      });
+      counts_host.insert(counts_host.end(), m.begin() + long(counts_at), m.begin() + long(springs_at));
+      springs_host.insert(springs_host.end(), m.begin() + long(springs_at),
+                          m.begin() + long(springs_at + springs * kCarriedWidth));
+      row += g;
+    }
+    return row;
+  };
+  auto resize_all = [&](int rows, int keep) {
+    for_each_grain_array([&](auto& v) {
+      using V = std::decay_t<decltype(v)>;
+      V fresh;
+      if constexpr (V::rank_dynamic == 1) fresh = V(v.label(), std::size_t(rows));
+      else fresh = V(v.label(), std::size_t(rows), v.extent(1));
+      if (keep > 0) {
+        const auto range = std::make_pair(0, keep);
+        if constexpr (V::rank == 1) Kokkos::deep_copy(space_, Kokkos::subview(fresh, range), Kokkos::subview(v, range));
+        else if constexpr (V::rank == 2)
+          Kokkos::deep_copy(space_, Kokkos::subview(fresh, range, Kokkos::ALL), Kokkos::subview(v, range, Kokkos::ALL));
+        else
+          Kokkos::deep_copy(space_, Kokkos::subview(fresh, range, Kokkos::ALL, Kokkos::ALL),
+                            Kokkos::subview(v, range, Kokkos::ALL, Kokkos::ALL));
+      }
+      v = fresh;
+    });
+  };
+  int owned = 0;
+  for (const auto& m : arrived)
+    if (!m.empty()) owned += static_cast<int>(m[0]);
+  resize_all(owned, 0);
+  unpack(arrived, 0);
+  particles_.n = std::size_t(owned);
+  // The carried springs of the new owned rows, as a table the ghosts draw from.
+  carried_off = Kokkos::View<int*, memory_space>("shoal::dem::carried_offsets", owned + 1);
+  {
+    auto h = Kokkos::create_mirror_view(carried_off);
+    h(0) = 0;
+    for (int k = 0; k < owned; ++k) h(k + 1) = static_cast<int>(counts_host[std::size_t(k)]);
+    Kokkos::deep_copy(carried_off, h);
+  }
+  scan_counts(space_, carried_off);
+  carried_val = device_buffer<memory_space>(springs_host, "shoal::dem::carried_values");
+
+  // Ghosts: for every process (this one too, for periodic images), the owned grains within the
+  // ghost layer of its box.
+  GhostTest test;
+  test.t = table;
+  test.width = dist_.width;
+  for (int a = 0; a < 3; ++a) {
+    test.length[a] = box_.length[a];
+    test.wraps[a] = box_.periodic[a] && table.dims[a] > 1;
+  }
+  std::vector<std::vector<double>> ghost_send(static_cast<std::size_t>(procs));
+  std::vector<Kokkos::View<int*, memory_space>> entry_rows(static_cast<std::size_t>(procs));
+  std::vector<Kokkos::View<double* [3], memory_space>> entry_shift(static_cast<std::size_t>(procs));
+  dist_.send_count.assign(std::size_t(procs), 0);
+  int entries = 0;
+  for (int d = 0; d < procs; ++d) {
+    const auto c = dist_.grid.coords(d);
+    for (int a = 0; a < 3; ++a) test.target[a] = c[std::size_t(a)];
+    test.self = d == me;
+    const int e = ghost_entries(space_, particles_.x, owned, cuts, test, entry_rows[std::size_t(d)],
+                                entry_shift[std::size_t(d)]);
+    dist_.send_count[std::size_t(d)] = e;
+    entries += e;
+    if (e > 0) ghost_send[std::size_t(d)] = pack(entry_rows[std::size_t(d)], &entry_shift[std::size_t(d)]);
+  }
+  // The forward plan: every entry's row and shift, by destination.
+  dist_.send_rows = Kokkos::View<int*, memory_space>("shoal::dem::send_rows", entries);
+  dist_.send_shift = Kokkos::View<double* [3], memory_space>("shoal::dem::send_shift", entries);
+  for (int d = 0, at = 0; d < procs; ++d) {
+    const int e = dist_.send_count[std::size_t(d)];
+    if (e == 0) continue;
+    const auto range = std::make_pair(at, at + e);
+    Kokkos::deep_copy(space_, Kokkos::subview(dist_.send_rows, range), entry_rows[std::size_t(d)]);
+    Kokkos::deep_copy(space_, Kokkos::subview(dist_.send_shift, range, Kokkos::ALL), entry_shift[std::size_t(d)]);
+    at += e;
+  }
+  const auto ghost_arrived = comm.exchange(ghost_send);
+  dist_.recv_count.assign(std::size_t(procs), 0);
+  int ghosts = 0;
+  for (int s = 0; s < procs; ++s) {
+    const auto& m = ghost_arrived[std::size_t(s)];
+    dist_.recv_count[std::size_t(s)] = m.empty() ? 0 : static_cast<int>(m[0]);
+    ghosts += dist_.recv_count[std::size_t(s)];
+  }
+  resize_all(owned + ghosts, owned);
+  counts_host.clear();
+  springs_host.clear();
+  unpack(ghost_arrived, owned);
+  n_local_ = std::size_t(owned + ghosts);
+  // Carried springs of all local rows: the owned rows' table, then the ghosts'.
+  {
+    Kokkos::View<int*, memory_space> off("shoal::dem::carried_offsets", n_local_ + 1);
+    auto h = Kokkos::create_mirror_view(off);
+    auto ho = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), carried_off);
+    h(0) = 0;
+    for (int k = 0; k < owned; ++k) h(k + 1) = ho(k + 1) - ho(k);
+    for (int k = 0; k < ghosts; ++k) h(owned + k + 1) = static_cast<int>(counts_host[std::size_t(k)]);
+    Kokkos::deep_copy(off, h);
+    scan_counts(space_, off);
+    auto owned_springs = host_vector(carried_val);
+    owned_springs.insert(owned_springs.end(), springs_host.begin(), springs_host.end());
+    carried_off = off;
+    carried_val = device_buffer<memory_space>(owned_springs, "shoal::dem::carried_values");
+  }
+
+  // The local box: this process's box grown by the ghost layer and a skin, open along split axes.
+  local_box_ = box_;
+  const auto c = dist_.grid.coords(me);
+  for (int a = 0; a < 3; ++a) {
+    if (table.dims[a] == 1) continue;
+    const double lo = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)])] - dist_.width - list_.skin;
+    const double hi = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)]) + 1] + dist_.width + list_.skin;
+    local_box_.set(a, lo, hi - lo, false);
+  }
+  // The list over owned and ghost rows, its springs found again by partner id.
+  x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", n_local_);
+  auto all = particles_;
+  all.n = n_local_;
+  list_.entries = 0;
+  list_.offsets = typename NeighborList<ExecSpace>::int_view();
+  list_.build(space_, all, local_box_, max_radius_, Kokkos::View<int*, memory_space>());
+  load_carried_springs(space_, list_, particles_.id, static_cast<int>(n_local_), carried_off, carried_val);
+  ++layout_generation_;
+  dist_.built = true;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::refresh_ghosts() {
+  const auto& comm = parallel::world();
+  const int procs = comm.size();
+  const int entries = static_cast<int>(dist_.send_rows.extent(0));
+  constexpr int stride = 9;  // x (shifted), v, w
+  Kokkos::View<double*, memory_space> buf("shoal::dem::forward", std::size_t(entries) * stride);
+  {
+    auto rows = dist_.send_rows;
+    auto shift = dist_.send_shift;
+    auto p = particles_;
+    Kokkos::parallel_for(
+        "shoal::dem::forward_pack", Kokkos::RangePolicy<ExecSpace>(space_, 0, entries), KOKKOS_LAMBDA(int k) {
+          const int i = rows(k);
+          const std::size_t at = std::size_t(k) * stride;
+          for (int a = 0; a < 3; ++a) {
+            buf(at + std::size_t(a)) = p.x(i, a) + shift(k, a);
+            buf(at + 3 + std::size_t(a)) = p.v(i, a);
+            buf(at + 6 + std::size_t(a)) = p.w(i, a);
+          }
+        });
+  }
+  const auto flat = host_vector(buf);
+  std::vector<std::vector<double>> send(static_cast<std::size_t>(procs));
+  for (int d = 0, at = 0; d < procs; ++d) {
+    const int e = dist_.send_count[std::size_t(d)];
+    send[std::size_t(d)].assign(flat.begin() + long(at) * stride, flat.begin() + long(at + e) * stride);
+    at += e;
+  }
+  const auto arrived = comm.exchange(send);
+  std::vector<double> in;
+  for (const auto& m : arrived) in.insert(in.end(), m.begin(), m.end());
+  const auto recv = device_buffer<memory_space>(in, "shoal::dem::forward_in");
+  const int ghosts = static_cast<int>(in.size() / stride);
+  if (ghosts != static_cast<int>(n_local_ - particles_.n))
+    throw std::logic_error("shoal::dem: ghost refresh out of step with the last build");
+  auto p = particles_;
+  const int first = static_cast<int>(particles_.n);
+  Kokkos::parallel_for(
+      "shoal::dem::forward_unpack", Kokkos::RangePolicy<ExecSpace>(space_, 0, ghosts), KOKKOS_LAMBDA(int k) {
+        const std::size_t at = std::size_t(k) * stride;
+        for (int a = 0; a < 3; ++a) {
+          p.x(first + k, a) = recv(at + std::size_t(a));
+          p.v(first + k, a) = recv(at + 3 + std::size_t(a));
+          p.w(first + k, a) = recv(at + 6 + std::size_t(a));
+        }
+      });
+}
+
+#define SHOAL_INSTANTIATE_DEM_DISTRIBUTION(SPACE)                   \
+  template std::size_t DemSystem<SPACE>::global_size() const;       \
+  template void DemSystem<SPACE>::update_cuts(bool);                \
+  template void DemSystem<SPACE>::redistribute(bool);               \
+  template void DemSystem<SPACE>::refresh_ghosts();
+SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_DISTRIBUTION)
+
+}  // namespace shoal::dem
