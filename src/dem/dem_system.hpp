@@ -19,6 +19,7 @@
 #include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "kernels/contact/wall.hpp"
+#include "parallel/communicator.hpp"
 #include "parallel/decomposition.hpp"
 
 namespace shoal::dem {
@@ -167,6 +168,8 @@ class DemSystem {
   /// how often the cut planes moved, and this process's ghost rows.
   double imbalance() const { return dist_.imbalance; }
   int rebalances() const { return dist_.rebalances; }
+  /// Grains that moved to another process at list builds, over every process (one reduction).
+  std::int64_t migrated() const { return parallel::world().sum(dist_.migrated); }
   std::size_t ghosts() const { return distributed_ ? n_local_ - particles_.n : 0; }
   /// Rows of the per-grain arrays and of the neighbour list: size() owned rows, then ghosts().
   std::size_t local_size() const { return particles_.n + ghosts(); }
@@ -273,6 +276,7 @@ class DemSystem {
     std::vector<int> send_count, recv_count;           // entries per destination / per source
     double imbalance = 1;
     int rebalances = 0;
+    std::int64_t migrated = 0;  // this process's grains received from others
     bool built = false;  // the first build (every process holding every grain) is done
   };
   Distribution dist_;

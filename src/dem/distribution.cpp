@@ -381,8 +381,12 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
     });
   };
   int owned = 0;
-  for (const auto& m : arrived)
-    if (!m.empty()) owned += static_cast<int>(m[0]);
+  for (int s = 0; s < procs; ++s) {
+    const auto& m = arrived[std::size_t(s)];
+    if (m.empty()) continue;
+    owned += static_cast<int>(m[0]);
+    if (s != me && !initial) dist_.migrated += static_cast<std::int64_t>(m[0]);
+  }
   resize_all(owned, 0);
   unpack(arrived, 0);
   particles_.n = std::size_t(owned);

@@ -9,7 +9,9 @@ of hanging it. On 2 processes (the machines' 2 cores):
 * `shoal info` reports 2 ranks, once;
 * a [parallel] layout whose product is not the process count, and one whose boxes are thinner
   than a neighbour cutoff, exit 2 on every process with the key named;
-* a valid layout exits 2 with the reason (scenes are not decomposed over processes yet);
+* the settling demo on 2 processes: the same grains, and its log rows those of one process to
+  round-off (the sums over contacts run in another order), one set of output files;
+* scenes with what does not run over several processes yet (a fluid, CFD-DEM) exit 2 naming it;
 * the same scene on one process (mpiexec -n 1) runs as without mpiexec.
 """
 
@@ -60,10 +62,37 @@ class MpiCli(unittest.TestCase):
         self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
         self.assertIn("neighbour cutoff", p.stderr)
 
-    def test_valid_layout_is_refused_with_the_reason(self):
-        p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "c"), "-q")
+    def test_two_processes_give_the_run_of_one(self):
+        rows = {}
+        for n in (1, 2):
+            out = os.path.join(self.tmp, "np%d" % n)
+            p = mpirun(n, "run", self.scene, "-o", out, "-q", "--set", "time.t_end=0.01")
+            self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+            self.assertEqual(s["n_particles"], 2000)
+            self.assertEqual(s["parallel"]["processes"], n)
+            with open(os.path.join(out, "timeseries.csv")) as f:
+                rows[n] = [line.strip().split(",") for line in f][1:]
+            if n == 2:
+                self.assertEqual(s["parallel"]["ranks"], [1, 2, 1])  # "auto": slabs along y, the longest
+                self.assertGreater(s["parallel"]["ghosts_max"], 0)
+                self.assertLess(s["parallel"]["imbalance_max_over_mean"], 1.1)
+                self.assertTrue(os.path.exists(os.path.join(out, "particles.xmf")))
+        self.assertEqual(len(rows[1]), len(rows[2]))
+        # Columns: time, step, energies (5), coordination, contacts, overlap, speed, rebuilds,
+        # wall forces: every number within 1e-6 relative of one process's (measured: the first
+        # difference shows after 0.03 s, in the 10th digit of a wall force).
+        for a, b in zip(rows[1], rows[2]):
+            for x, y in zip(a, b):
+                x, y = float(x), float(y)
+                self.assertLessEqual(abs(x - y), 1e-6 * max(abs(x), abs(y)) + 1e-12, (a[0], x, y))
+
+    def test_fluid_scenes_are_refused_with_the_reason(self):
+        scene = os.path.join(SOURCE, "cases", "verification", "cavity_re100.toml")
+        p = mpirun(2, "run", scene, "-o", os.path.join(self.tmp, "c"), "-q")
         self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
-        self.assertIn("not decomposed", p.stderr)
+        self.assertIn("does not run over several processes yet", p.stderr)
 
     def test_one_process_runs_as_without_mpiexec(self):
         out = os.path.join(self.tmp, "d")
