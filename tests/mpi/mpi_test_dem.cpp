@@ -81,6 +81,37 @@ t_end = 1.0
 impact_velocity = 1.0
 )";
 
+// One layer of grains dropped onto the frictional floor while moving at 0.3 m/s along x
+// (gravity 100 m/s^2: they land within 1.5 ms), periodic along x: grains cross the cut planes
+// and the wrap while sliding; the floor's tangential springs travel with them.
+const char* kSlide = R"(
+[scene]
+name = "mpi_slide"
+reference_diameter = 1e-3
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = ["24 d", "4 d", "4 d"]
+periodic = [true, false, true]
+gravity = [0.0, -100.0, 0.0]
+[particles]
+count = 40
+diameter = "1 d"
+diameter_std = 0.1
+region_lo = [0.0, 0.0, 0.0]
+region_hi = ["24 d", "1.2 d", "4 d"]
+spacing_factor = 1.0
+velocity = [0.3, 0.0, 0.0]
+seed = 2
+[particles.material]
+youngs_modulus = 1.0e7
+[contact]
+restitution = 0.3
+friction = 0.5
+[time]
+t_end = 1.0
+impact_velocity = 0.3
+)";
+
 /// Per grain (by id): x, v, f, t, radius (13 values); gathered on the first process.
 std::map<std::int64_t, std::array<double, 13>> state(DemSystem<Space>& dem) {
   auto& p = dem.particles();
@@ -209,6 +240,27 @@ TEST(MpiDem, PeriodicBoxConservesMomentumAndMatchesOneProcess) {
     for (int c = 0; c < 3; ++c) EXPECT_LT(std::fabs(p1[c] - p0[c]) / scale, 1e-12) << "momentum component " << c;
   }
   expect_same(one, many, 1e-3, 1e-9);
+}
+
+TEST(MpiDem, GrainsSlidingThroughTheCutsKeepTheirSprings) {
+  const core::Scene scene = core::load_scene_text(kSlide, "mpi_slide.toml", {});
+  // 4000 steps: 0.3 m/s over about 5 d of travel per 0.016 s... every grain slides across at
+  // least one cut plane; friction decelerates them through the floor's tangential springs.
+  const Outcome one = serial_run(scene, 4000);
+  const Outcome many = run(scene, 4000);
+  EXPECT_EQ(many.count, one.count);
+  if (parallel::world().size() > 1) EXPECT_GT(many.migrated, 0);
+  expect_same(one, many, 1e-3, 1e-9);
+  if (parallel::world().root()) {
+    // The layer slid and slowed: the springs did their work (a lost spring restarts at zero
+    // and gives another trajectory, far outside round-off).
+    double vx = 0;
+    for (const auto& [id, g] : one.grains) vx += g[3] / double(one.grains.size());
+    EXPECT_GT(vx, 0.0);
+    EXPECT_LT(vx, 0.3);
+    std::printf("[ slide    ] mean vx %.4f m/s after 4000 steps, %lld grains changed process\n", vx,
+                static_cast<long long>(many.migrated));
+  }
 }
 
 }  // namespace
