@@ -234,6 +234,51 @@ Kokkos::View<double*, MemorySpace> device_buffer(const std::vector<double>& v, c
   return d;
 }
 
+/// Positions of the first n grains back into the box along periodic axes.
+template <class ExecSpace, class Positions>
+void wrap_rows(const ExecSpace& space, const Positions& x, int n, const Box b) {
+  Kokkos::parallel_for(
+      "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
+      });
+}
+
+template <class ExecSpace>
+Kokkos::View<int*, typename ExecSpace::memory_space> iota(const ExecSpace& space, int n) {
+  Kokkos::View<int*, typename ExecSpace::memory_space> r("shoal::dem::all_rows", n);
+  Kokkos::parallel_for(
+      "shoal::dem::iota", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) { r(i) = i; });
+  return r;
+}
+
+/// Forward communication: x (shifted to the image), v, w of each send entry, 9 values each.
+template <class ExecSpace, class Particles, class Rows, class Shifts, class Buffer>
+void forward_pack(const ExecSpace& space, const Particles& p, const Rows& rows, const Shifts& shift, const Buffer& buf) {
+  Kokkos::parallel_for(
+      "shoal::dem::forward_pack", Kokkos::RangePolicy<ExecSpace>(space, 0, int(rows.extent(0))), KOKKOS_LAMBDA(int k) {
+        const int i = rows(k);
+        const std::size_t at = std::size_t(k) * 9;
+        for (int a = 0; a < 3; ++a) {
+          buf(at + std::size_t(a)) = p.x(i, a) + shift(k, a);
+          buf(at + 3 + std::size_t(a)) = p.v(i, a);
+          buf(at + 6 + std::size_t(a)) = p.w(i, a);
+        }
+      });
+}
+
+template <class ExecSpace, class Particles, class Buffer>
+void forward_unpack(const ExecSpace& space, const Particles& p, int first, int count, const Buffer& recv) {
+  Kokkos::parallel_for(
+      "shoal::dem::forward_unpack", Kokkos::RangePolicy<ExecSpace>(space, 0, count), KOKKOS_LAMBDA(int k) {
+        const std::size_t at = std::size_t(k) * 9;
+        for (int a = 0; a < 3; ++a) {
+          p.x(first + k, a) = recv(at + std::size_t(a));
+          p.v(first + k, a) = recv(at + 3 + std::size_t(a));
+          p.w(first + k, a) = recv(at + 6 + std::size_t(a));
+        }
+      });
+}
+
 }  // namespace
 
 template <class ExecSpace>
@@ -273,15 +318,7 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
   const auto& comm = parallel::world();
   const int procs = comm.size(), me = comm.rank();
   const int n = static_cast<int>(particles_.n);
-  // Owned positions back into the box along periodic axes.
-  {
-    auto x = particles_.x;
-    const Box b = box_;
-    Kokkos::parallel_for(
-        "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-          for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
-        });
-  }
+  wrap_rows(space_, particles_.x, n, box_);  // owned positions back into the box
   update_cuts(initial);
   std::vector<double> flat_cuts;
   CutTable table;
@@ -298,12 +335,7 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
 
   // Migration: each owned grain (in the constructor: each grain) to the owner of its box.
   const auto owner = owners(space_, particles_.x, n, cuts, table);
-  Kokkos::View<int*, memory_space> all_rows("shoal::dem::all_rows", n);
-  {
-    auto r = all_rows;
-    Kokkos::parallel_for(
-        "shoal::dem::iota", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) { r(i) = i; });
-  }
+  const auto all_rows = iota(space_, n);
   Kokkos::View<int*, memory_space> carried_off;
   Kokkos::View<double*, memory_space> carried_val;
   carried_springs(space_, list_, particles_.id, all_rows, carried_off, carried_val);
@@ -493,21 +525,7 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
   const int entries = static_cast<int>(dist_.send_rows.extent(0));
   constexpr int stride = 9;  // x (shifted), v, w
   Kokkos::View<double*, memory_space> buf("shoal::dem::forward", std::size_t(entries) * stride);
-  {
-    auto rows = dist_.send_rows;
-    auto shift = dist_.send_shift;
-    auto p = particles_;
-    Kokkos::parallel_for(
-        "shoal::dem::forward_pack", Kokkos::RangePolicy<ExecSpace>(space_, 0, entries), KOKKOS_LAMBDA(int k) {
-          const int i = rows(k);
-          const std::size_t at = std::size_t(k) * stride;
-          for (int a = 0; a < 3; ++a) {
-            buf(at + std::size_t(a)) = p.x(i, a) + shift(k, a);
-            buf(at + 3 + std::size_t(a)) = p.v(i, a);
-            buf(at + 6 + std::size_t(a)) = p.w(i, a);
-          }
-        });
-  }
+  forward_pack(space_, particles_, dist_.send_rows, dist_.send_shift, buf);
   const auto flat = host_vector(buf);
   std::vector<std::vector<double>> send(static_cast<std::size_t>(procs));
   for (int d = 0, at = 0; d < procs; ++d) {
@@ -522,17 +540,7 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
   const int ghosts = static_cast<int>(in.size() / stride);
   if (ghosts != static_cast<int>(n_local_ - particles_.n))
     throw std::logic_error("shoal::dem: ghost refresh out of step with the last build");
-  auto p = particles_;
-  const int first = static_cast<int>(particles_.n);
-  Kokkos::parallel_for(
-      "shoal::dem::forward_unpack", Kokkos::RangePolicy<ExecSpace>(space_, 0, ghosts), KOKKOS_LAMBDA(int k) {
-        const std::size_t at = std::size_t(k) * stride;
-        for (int a = 0; a < 3; ++a) {
-          p.x(first + k, a) = recv(at + std::size_t(a));
-          p.v(first + k, a) = recv(at + 3 + std::size_t(a));
-          p.w(first + k, a) = recv(at + 6 + std::size_t(a));
-        }
-      });
+  forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, recv);
 }
 
 #define SHOAL_INSTANTIATE_DEM_DISTRIBUTION(SPACE)                   \
