@@ -167,6 +167,12 @@ class DemSystem {
   /// Distributed runs: max/mean grains per process at the last list build (1 in one process),
   /// how often the cut planes moved, and this process's ghost rows.
   double imbalance() const { return dist_.imbalance; }
+  /// max/mean grains per process now (two reductions; 1 in one process).
+  double current_imbalance() const {
+    const auto& w = parallel::world();
+    const double n = static_cast<double>(particles_.n), total = w.sum(n);
+    return total > 0 ? w.max(n) * w.size() / total : 1.0;
+  }
   int rebalances() const { return dist_.rebalances; }
   /// Grains that moved to another process at list builds, over every process (one reduction).
   std::int64_t migrated() const { return parallel::world().sum(dist_.migrated); }

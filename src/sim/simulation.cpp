@@ -231,6 +231,7 @@ std::string Simulation<ExecSpace>::timeseries_header() const {
   if (coupled_)
     s += ",drag_mean_N,drag_max_N,pressure_force_mean_N,pressure_force_max_N,contact_force_mean_N,"
          "contact_force_max_N,fluid_kinetic_energy_J";
+  if (dem_->distributed()) s += ",imbalance_max_over_mean";
   return s + "\n";
 }
 
@@ -253,6 +254,7 @@ void Simulation<ExecSpace>::log_row(LogRow& row) {
     row.text << ',' << hd.drag_mean << ',' << hd.drag_max << ',' << hd.pressure_mean << ',' << hd.pressure_max
              << ',' << hd.contact_mean << ',' << hd.contact_max << ',' << fluid()->kinetic_energy();
   }
+  if (system.distributed()) row.text << ',' << system.current_imbalance();
   row.text << '\n';
   if (timeseries_.is_open()) {
     timeseries_ << row.text.str();
