@@ -47,7 +47,7 @@ class MpiCommunicator final : public Communicator {
       sdispl[r + 1] = sdispl[r] + send_counts[r];
       rdispl[r + 1] = rdispl[r] + recv_counts[r];
     }
-    std::vector<double> out(std::size_t(sdispl[size_])), in(std::size_t(rdispl[size_]));
+    std::vector<double> out(static_cast<std::size_t>(sdispl[size_])), in(static_cast<std::size_t>(rdispl[size_]));
     for (int r = 0; r < size_; ++r) std::copy(send[r].begin(), send[r].end(), out.begin() + sdispl[r]);
     MPI_Alltoallv(out.data(), send_counts.data(), sdispl.data(), MPI_DOUBLE, in.data(), recv_counts.data(),
                   rdispl.data(), MPI_DOUBLE, MPI_COMM_WORLD);
