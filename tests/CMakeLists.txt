@@ -128,5 +128,5 @@ if(SHOAL_HAVE_MPI)
   endforeach()
   add_test(NAME mpi.cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_mpi_cli.py
                                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR} ${SHOAL_MPIEXEC})
-  set_tests_properties(mpi.cli PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${SHOAL_MPI_ENV}")
+  set_tests_properties(mpi.cli PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2 ENVIRONMENT "${SHOAL_MPI_ENV}")
 endif()

@@ -7,6 +7,7 @@
 #include "dem/dem_system.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "io/checkpoint_views.hpp"
+#include "parallel/communicator.hpp"
 
 namespace shoal::dem {
 
@@ -72,6 +73,10 @@ std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& t
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
+  if (distributed_) {
+    save_portable(c);
+    return;
+  }
   synchronize();
   c.set("dem.time", time_);
   c.set_int("dem.steps", steps_);
@@ -119,6 +124,119 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   }
 }
 
+// A distributed run's checkpoint: every process's grains on the first (rows in rank order) with
+// their per-grain state, and the grain-grain springs as a table by global ids (each pair from
+// the process owning the row that holds it, so once). It restarts on any process count: each
+// process takes its grains by id and loads the springs of the pairs its list holds. The list
+// is built anew, so the restarted run goes on to round-off, not bit for bit.
+template <class ExecSpace>
+void DemSystem<ExecSpace>::save_portable(io::Checkpoint& c) {
+  synchronize();
+  const auto& comm = parallel::world();
+  c.set("dem.time", time_);
+  c.set_int("dem.steps", steps_);
+  c.set_int("dem.rebuilds", rebuilds_);
+  c.set_int("dem.reorders", reorders_);
+  c.set_int("dem.portable", 1);
+  const auto owned = std::make_pair(std::size_t(0), particles_.n);
+  auto rows3 = [&](const auto& v) { return comm.gather(io::flat_reals(Kokkos::subview(v, owned, Kokkos::ALL))); };
+  c.reals["dem.x"] = rows3(particles_.x);
+  c.reals["dem.v"] = rows3(particles_.v);
+  c.reals["dem.w"] = rows3(particles_.w);
+  c.reals["dem.f"] = rows3(particles_.f);
+  c.reals["dem.t"] = rows3(particles_.t);
+  c.reals["dem.radius"] = comm.gather(io::flat_reals(Kokkos::subview(particles_.radius, owned)));
+  c.ints["dem.id"] = comm.gather(io::flat_ints(Kokkos::subview(particles_.id, owned)));
+  c.ints["dem.wall_mask"] = comm.gather(io::flat_ints(Kokkos::subview(wall_mask_, owned)));
+  c.reals["dem.wall_history"] =
+      comm.gather(io::flat_reals(Kokkos::subview(wall_history_, owned, Kokkos::ALL, Kokkos::ALL)));
+  if (rolling_springs_)
+    c.reals["dem.wall_rolling_history"] =
+        comm.gather(io::flat_reals(Kokkos::subview(wall_rolling_, owned, Kokkos::ALL, Kokkos::ALL)));
+  const auto springs = contact_springs();
+  c.ints["dem.springs.ids"] = comm.gather(springs.ids);
+  c.reals["dem.springs.values"] = comm.gather(springs.spring);
+  {
+    const auto wall_force = wall_forces();  // summed over processes
+    std::vector<double> flat;
+    for (const auto& f : wall_force) flat.insert(flat.end(), f.begin(), f.end());
+    c.reals["dem.wall_force"] = flat;
+    std::vector<double> walls;
+    for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
+    c.reals["dem.wall_positions"] = walls;
+  }
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::restore_portable(const io::Checkpoint& c) {
+  time_ = c.real("dem.time");
+  steps_ = c.integer("dem.steps");
+  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
+  reorders_ = static_cast<int>(c.integer("dem.reorders"));
+  // The checkpoint's row of every id, and this process's local rows (owned and ghosts) by id.
+  const auto& ids = c.int_array("dem.id");
+  std::unordered_map<std::int64_t, std::size_t> saved_row;
+  saved_row.reserve(ids.size());
+  for (std::size_t k = 0; k < ids.size(); ++k) saved_row[ids[k]] = k;
+  const int rows = local_rows();
+  auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
+  std::vector<std::size_t> from(static_cast<std::size_t>(rows));
+  for (int i = 0; i < rows; ++i) {
+    const auto it = saved_row.find(hid(i));
+    if (it == saved_row.end()) throw std::runtime_error("shoal::io: checkpoint and system grains differ (ids)");
+    from[std::size_t(i)] = it->second;
+  }
+  // Per-grain arrays of width w per row, row i from the checkpoint's row from[i].
+  auto fill = [&](auto& view, const auto& flat, int width) {
+    using V = std::decay_t<decltype(view)>;
+    using T = typename V::non_const_value_type;
+    auto h = Kokkos::create_mirror_view(view);
+    if (flat.size() != ids.size() * std::size_t(width)) throw std::runtime_error("shoal::io: checkpoint array size");
+    for (int i = 0; i < rows; ++i)
+      for (int q = 0; q < width; ++q) {
+        const T value = static_cast<T>(flat[from[std::size_t(i)] * std::size_t(width) + std::size_t(q)]);
+        if constexpr (V::rank == 1) h(i) = value;
+        else if constexpr (V::rank == 2) h(i, q) = value;
+        else h(i, q / 3, q % 3) = value;
+      }
+    Kokkos::deep_copy(view, h);
+  };
+  fill(particles_.f, c.array("dem.f"), 3);
+  fill(particles_.t, c.array("dem.t"), 3);
+  const int nw = static_cast<int>(host_walls_.size());
+  fill(wall_history_, c.array("dem.wall_history"), 3 * nw);
+  fill(wall_mask_, c.int_array("dem.wall_mask"), 1);
+  if (rolling_springs_ && c.has("dem.wall_rolling_history")) fill(wall_rolling_, c.array("dem.wall_rolling_history"), 3 * nw);
+  if (c.has("dem.wall_positions")) {
+    const auto& wp = c.array("dem.wall_positions");
+    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
+      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
+  }
+  // The grain-grain springs: the table of a portable checkpoint, or the list of a
+  // one-process one (its rows are those of dem.id).
+  io::ContactTable table;
+  if (c.has("dem.springs.ids")) {
+    table.ids = c.int_array("dem.springs.ids");
+    table.spring = c.array("dem.springs.values");
+  } else {
+    const auto& off = c.int_array("dem.list.offsets");
+    const auto& nbr = c.int_array("dem.list.neighbors");
+    const auto& hist = c.array("dem.list.history");
+    for (std::size_t i = 0; i + 1 < off.size(); ++i)
+      for (auto k = off[i]; k < off[i + 1]; ++k) {
+        const auto code = nbr[std::size_t(k)];
+        if (code >= 0) continue;  // not touching
+        const std::size_t j = std::size_t(~code);
+        const auto a = ids[i], b = ids[j];
+        if (a > b) continue;  // a full list holds the pair twice
+        const double sign = a < b ? 1.0 : -1.0;
+        table.ids.insert(table.ids.end(), {std::min(a, b), std::max(a, b)});
+        for (int q = 0; q < 3; ++q) table.spring.push_back(sign * hist[3 * std::size_t(k) + std::size_t(q)]);
+      }
+  }
+  seed_contact_springs(table);  // and the forces of the next kick with them
+}
+
 template <class ExecSpace>
 HostParticles DemSystem<ExecSpace>::checkpoint_particles(const io::Checkpoint& c) {
   HostParticles h;
@@ -136,6 +254,10 @@ HostParticles DemSystem<ExecSpace>::checkpoint_particles(const io::Checkpoint& c
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
+  if (distributed_ || c.has("dem.portable")) {
+    restore_portable(c);
+    return;
+  }
   const auto& saved_id = c.int_array("dem.id");
   const int n = static_cast<int>(particles_.n);
   if (static_cast<int>(saved_id.size()) != n)
@@ -241,7 +363,9 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   template std::size_t DemSystem<SPACE>::seed_contact_springs(const io::ContactTable&); \
   template void DemSystem<SPACE>::save_state(io::Checkpoint&);                         \
   template HostParticles DemSystem<SPACE>::checkpoint_particles(const io::Checkpoint&); \
-  template void DemSystem<SPACE>::restore_state(const io::Checkpoint&);
+  template void DemSystem<SPACE>::restore_state(const io::Checkpoint&);              \
+  template void DemSystem<SPACE>::save_portable(io::Checkpoint&);                   \
+  template void DemSystem<SPACE>::restore_portable(const io::Checkpoint&);
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_CHECKPOINT)
 
 }  // namespace shoal::dem

@@ -273,6 +273,9 @@ class DemSystem {
   /// Between builds, after each drift: the ghosts' positions and velocities from their owners.
   void refresh_ghosts();
   void update_cuts(bool initial);
+  /// A checkpoint any process count restarts from (checkpoint.cpp): a distributed run's.
+  void save_portable(io::Checkpoint& c);
+  void restore_portable(const io::Checkpoint& c);
   struct Distribution {
     parallel::RankGrid grid;
     std::array<std::vector<double>, 3> cuts;  // dims[a] + 1 planes per axis

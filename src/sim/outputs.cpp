@@ -157,7 +157,6 @@ Checkpointer<ExecSpace>::Checkpointer(const Sim& sim) : path_((sim.out() / "chec
 
 template <class ExecSpace>
 void Checkpointer<ExecSpace>::write(Sim& sim) {
-  if (sim.dem().distributed()) return;  // a distributed run's checkpoint format is not written yet
   Kokkos::Timer t;
   io::Checkpoint c;
   sim.save(c);
@@ -177,10 +176,6 @@ void Checkpointer<ExecSpace>::finish(Sim& sim) {
 
 template <class ExecSpace>
 void Checkpointer<ExecSpace>::summary(nlohmann::json& j, Sim& sim) {
-  if (sim.dem().distributed()) {
-    j["checkpoint"] = "none (runs over several processes write no checkpoint yet)";
-    return;
-  }
   j["checkpoint"] = sim.failed() ? "checkpoint.bin (the last good one)" : "checkpoint.bin";
 }
 

@@ -94,8 +94,7 @@ Simulation<ExecSpace>::Simulation(const core::Scene& scene, const RunOptions& op
   if (parallel::world().size() > 1) {
     // What runs over several processes so far: DEM scenes with walls, gates and the runout.
     std::string missing;
-    if (restarted_) missing = "--restart";
-    else if (scene.coupling.enabled || scene.fluid.enabled) missing = "[fluid] and [coupling]";
+    if (scene.coupling.enabled || scene.fluid.enabled) missing = "[fluid] and [coupling]";
     else if (scene.coarse_grain.enabled) missing = "[coarse_grain]";
     else if (scene.shear_cell.enabled) missing = "[shear_cell]";
     else if (scene.triaxial.enabled) missing = "[triaxial]";

@@ -11,6 +11,7 @@ of hanging it. On 2 processes (the machines' 2 cores):
   than a neighbour cutoff, exit 2 on every process with the key named;
 * the settling demo on 2 processes: the same grains, and its log rows those of one process to
   round-off (the sums over contacts run in another order), one set of output files;
+* a checkpoint written on 2 processes restarts on 1 and on 3;
 * scenes with what does not run over several processes yet (a fluid, CFD-DEM) exit 2 naming it;
 * the same scene on one process (mpiexec -n 1) runs as without mpiexec.
 """
@@ -24,11 +25,12 @@ import tempfile
 import unittest
 
 SHOAL = MPIEXEC = SOURCE = None
-TIMEOUT = 60
+TIMEOUT = 120
 
 
 def mpirun(n, *args):
-    cmd = [MPIEXEC, "--oversubscribe", "-n", str(n), SHOAL] + list(args)
+    # Oversubscribed processes yield while they wait (OpenMPI polls otherwise).
+    cmd = [MPIEXEC, "--oversubscribe", "--mca", "mpi_yield_when_idle", "1", "-n", str(n), SHOAL] + list(args)
     return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
 
 
@@ -87,6 +89,33 @@ class MpiCli(unittest.TestCase):
             for x, y in zip(a, b):
                 x, y = float(x), float(y)
                 self.assertLessEqual(abs(x - y), 1e-6 * max(abs(x), abs(y)) + 1e-12, (a[0], x, y))
+
+    def test_checkpoint_restarts_on_another_process_count(self):
+        # 2 processes to 0.01 s, then restarted on 1 and on 3 to 0.011 s (about 500 steps),
+        # against one process straight to 0.011 s. A restart builds its list anew and re-evaluates the forces from
+        # the saved springs (not bit for bit): measured, the restarts agree with each other
+        # in every printed digit and with the straight run to 2e-5 (elastic energy) and 1.3e-5
+        # (rotational kinetic energy) relative, 500 steps on.
+        first = os.path.join(self.tmp, "first")
+        p = mpirun(2, "run", self.scene, "-o", first, "-q", "--set", "time.t_end=0.01")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        ends = {}
+        for n in (1, 3):
+            out = os.path.join(self.tmp, "restart%d" % n)
+            shutil.copytree(first, out)
+            p = mpirun(n, "run", self.scene, "--restart", os.path.join(out, "checkpoint.bin"), "-q",
+                       "--set", "time.t_end=0.011")
+            self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+            with open(os.path.join(out, "timeseries.csv")) as f:
+                ends[n] = [float(x) for x in f.read().strip().splitlines()[-1].split(",")[:12]]
+        straight = os.path.join(self.tmp, "straight")
+        p = mpirun(1, "run", self.scene, "-o", straight, "-q", "--set", "time.t_end=0.011")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        with open(os.path.join(straight, "timeseries.csv")) as f:
+            ref = [float(x) for x in f.read().strip().splitlines()[-1].split(",")[:12]]
+        for a, b, c in zip(ends[1], ends[3], ref):
+            self.assertLessEqual(abs(a - b), 1e-9 * max(abs(a), abs(b)) + 1e-15)
+            self.assertLessEqual(abs(a - c), 1e-3 * max(abs(a), abs(c)) + 1e-15)
 
     def test_fluid_scenes_are_refused_with_the_reason(self):
         scene = os.path.join(SOURCE, "cases", "verification", "cavity_re100.toml")
