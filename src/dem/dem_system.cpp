@@ -297,6 +297,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   ContactPassChoice choice;
   choice.slab_phases = strategy_.slab_phases;
   choice.lanes = strategy_.lanes;
+  choice.one_thread_direct = distributed_;
   const ContactPassTaken taken = contact_pass(space_, p, list_, sweep, choice, scatter_, layout_generation_);
   phased_contacts_ = taken.phased;
   contact_lanes_used_ = taken.lanes;

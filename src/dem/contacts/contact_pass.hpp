@@ -37,6 +37,10 @@ struct ContactScatter {
 struct ContactPassChoice {
   bool slab_phases = true;  // host half lists: phases where the slabs allow
   bool lanes = true;        // host rows: lanes where the law allows
+  /// Host half lists without slabs on one thread: every row in one pass writing partners
+  /// directly (one thread cannot race itself) instead of through a ScatterView. Distributed
+  /// runs, whose ghost rows keep the rows out of cell order (one process keeps its old path).
+  bool one_thread_direct = false;
 };
 
 struct ContactPassTaken {
@@ -116,11 +120,23 @@ void contacts_half_phased(const ExecSpace& space, ParticleSet<typename ExecSpace
   }
 }
 
+/// One thread: every row in one pass, reactions written straight into the partners.
+template <class ExecSpace, class Rows>
+void contacts_half_direct(const ExecSpace& space, ParticleSet<typename ExecSpace::memory_space>& p, const Rows& rows,
+                          int n) {
+  const AddToGrain<decltype(p.f), decltype(p.t)> own{p.f, p.t};
+  Kokkos::parallel_for(
+      "shoal::dem::contacts_half_direct", Kokkos::RangePolicy<ExecSpace>(space, 0, 1), KOKKOS_LAMBDA(int) {
+        auto reaction = [&](int j, const PairResult& r) { own.react(j, r); };
+        rows.rows(0, n, reaction, own);
+      });
+}
+
 /// The host strategy with the rows `rows` (scalar or lanes).
 template <class ExecSpace, class Rows>
 bool host_contact_rows(const ExecSpace& space, ParticleSet<typename ExecSpace::memory_space>& p,
                        const NeighborList<ExecSpace>& list, const Rows& rows, int per_item, bool slab_phases,
-                       ContactScatter<ExecSpace>& scatter, int layout_generation) {
+                       ContactScatter<ExecSpace>& scatter, int layout_generation, bool one_thread_direct = false) {
   const int n = static_cast<int>(p.n);
   // Phases need the grains in cell order at this build (slabs > 0) and a slab per thread in
   // each phase; otherwise the ScatterView.
@@ -132,6 +148,11 @@ bool host_contact_rows(const ExecSpace& space, ParticleSet<typename ExecSpace::m
   if (slabs > 0) {
     if (scatter.generation != 0) scatter.release();  // the per-thread copies of an earlier fallback
     contacts_half_phased(space, p, list, rows, slabs);
+    return true;
+  }
+  if (list.half && one_thread_direct && space.concurrency() == 1) {
+    if (scatter.generation != 0) scatter.release();
+    contacts_half_direct(space, p, rows, n);
     return true;
   }
   if (list.half) contacts_half_scatter(space, p, rows, per_item, scatter, layout_generation);
@@ -151,13 +172,16 @@ ContactPassTaken contact_pass(const ExecSpace& space, ParticleSet<typename ExecS
     // Host execution. Lanes: 64 rows per work item, enough for the lanes to fill across rows.
     taken.lanes = choice.lanes && lanes_apply(sweep.law);
     if (!taken.lanes) {
-      taken.phased = host_contact_rows(space, p, list, sweep, 1, choice.slab_phases, scatter, layout_generation);
+      taken.phased = host_contact_rows(space, p, list, sweep, 1, choice.slab_phases, scatter, layout_generation,
+                                       choice.one_thread_direct);
     } else if (list.half) {
       const LaneRows<memory_space, true> rows(sweep);
-      taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation);
+      taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation,
+                                       choice.one_thread_direct);
     } else {
       const LaneRows<memory_space, false> rows(sweep);
-      taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation);
+      taken.phased = host_contact_rows(space, p, list, rows, 64, choice.slab_phases, scatter, layout_generation,
+                                       choice.one_thread_direct);
     }
   } else {
     (void)choice;
