@@ -533,7 +533,9 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
     send[std::size_t(d)].assign(flat.begin() + long(at) * stride, flat.begin() + long(at + e) * stride);
     at += e;
   }
-  const auto arrived = comm.exchange(send);
+  std::vector<int> expect(static_cast<std::size_t>(procs));
+  for (int r = 0; r < procs; ++r) expect[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
+  const auto arrived = comm.exchange_known(send, expect);
   std::vector<double> in;
   for (const auto& m : arrived) in.insert(in.end(), m.begin(), m.end());
   const auto recv = device_buffer<memory_space>(in, "shoal::dem::forward_in");

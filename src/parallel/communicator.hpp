@@ -36,6 +36,11 @@ class Communicator {
   /// Point to point: send[r] goes to process r (send.size() == size()); returns recv, recv[r]
   /// what process r sent to this one. Every process calls it (a collective).
   virtual std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const = 0;
+  /// The same when each process already knows what it receives (recv_counts[r] values from
+  /// process r): messages go only between processes that have something to say (no collective
+  /// over all processes: the ghosts' refresh of every step).
+  virtual std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
+                                                          const std::vector<int>& recv_counts) const = 0;
   /// Ends every process of the run with `message` on this one's standard error (an error on
   /// one process must not leave the others waiting at a collective).
   virtual void abort(const std::string& message) const = 0;
@@ -62,6 +67,10 @@ class SerialCommunicator final : public Communicator {
   std::vector<double> gather(const std::vector<double>& local) const override { return local; }
   std::vector<std::int64_t> gather(const std::vector<std::int64_t>& local) const override { return local; }
   std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const override {
+    return send;
+  }
+  std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
+                                                  const std::vector<int>&) const override {
     return send;
   }
   void abort(const std::string&) const override {}

@@ -56,6 +56,31 @@ class MpiCommunicator final : public Communicator {
     return recv;
   }
 
+  std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
+                                                  const std::vector<int>& recv_counts) const override {
+    if (static_cast<int>(send.size()) != size_ || static_cast<int>(recv_counts.size()) != size_)
+      throw std::logic_error("shoal::parallel: exchange_known needs one buffer and one count per process");
+    std::vector<std::vector<double>> recv(static_cast<std::size_t>(size_));
+    std::vector<MPI_Request> requests;
+    requests.reserve(2 * static_cast<std::size_t>(size_));
+    for (int r = 0; r < size_; ++r) {
+      recv[std::size_t(r)].resize(std::size_t(recv_counts[std::size_t(r)]));
+      if (r == rank_ || recv_counts[std::size_t(r)] == 0) continue;
+      requests.emplace_back();
+      MPI_Irecv(recv[std::size_t(r)].data(), recv_counts[std::size_t(r)], MPI_DOUBLE, r, 7, MPI_COMM_WORLD,
+                &requests.back());
+    }
+    for (int r = 0; r < size_; ++r) {
+      if (r == rank_ || send[std::size_t(r)].empty()) continue;
+      requests.emplace_back();
+      MPI_Isend(send[std::size_t(r)].data(), static_cast<int>(send[std::size_t(r)].size()), MPI_DOUBLE, r, 7,
+                MPI_COMM_WORLD, &requests.back());
+    }
+    recv[std::size_t(rank_)] = send[std::size_t(rank_)];  // periodic images of this process's own grains
+    MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+    return recv;
+  }
+
   void abort(const std::string& message) const override {
     std::fprintf(stderr, "%s (process %d of %d; ending the run on every process)\n", message.c_str(), rank_, size_);
     std::fflush(stderr);

@@ -65,6 +65,28 @@ TEST(MpiCommunicator, ExchangeDeliversEachBufferToItsProcess) {
   }
 }
 
+TEST(MpiCommunicator, KnownSizeExchangeTalksOnlyToNeighbours) {
+  // A ring: each process sends k + 1 values to its right neighbour and to itself, nothing else.
+  const auto& w = world();
+  const int right = (w.rank() + 1) % w.size(), left = (w.rank() + w.size() - 1) % w.size();
+  std::vector<std::vector<double>> send(std::size_t(w.size()));
+  send[std::size_t(right)] = {double(w.rank()), 0.5};
+  send[std::size_t(w.rank())].push_back(-1.0 - w.rank());
+  std::vector<int> expect(std::size_t(w.size()), 0);
+  expect[std::size_t(left)] += 2;
+  expect[std::size_t(w.rank())] += 1;
+  const auto recv = w.exchange_known(send, expect);
+  if (w.size() == 1) {
+    ASSERT_EQ(recv[0].size(), 3u);  // one process: its own buffer, both messages in it
+    return;
+  }
+  ASSERT_EQ(recv[std::size_t(left)].size(), 2u);
+  EXPECT_EQ(recv[std::size_t(left)][0], double(left));
+  EXPECT_EQ(recv[std::size_t(left)][1], 0.5);
+  ASSERT_EQ(recv[std::size_t(w.rank())].size(), 1u);
+  EXPECT_EQ(recv[std::size_t(w.rank())][0], -1.0 - w.rank());
+}
+
 }  // namespace
 }  // namespace shoal::parallel
 
