@@ -36,7 +36,7 @@ template <class ExecSpace>
 std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& table) {
   std::unordered_map<std::int64_t, int> row_of;  // global id -> row
   auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
-  const int n = local_rows();  // a distributed run's ghost rows hold springs too
+  const int n = static_cast<int>(local_size());  // a distributed run's ghost rows hold springs too
   row_of.reserve(std::size_t(n));
   for (int i = 0; i < n; ++i) row_of[id(i)] = i;
   auto off = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.offsets);
@@ -72,16 +72,37 @@ std::size_t DemSystem<ExecSpace>::seed_contact_springs(const io::ContactTable& t
 }
 
 template <class ExecSpace>
+void DemSystem<ExecSpace>::save_clock_and_walls(io::Checkpoint& c) const {
+  c.set("dem.time", time_);
+  c.set_int("dem.steps", steps_);
+  c.set_int("dem.rebuilds", rebuilds_);
+  c.set_int("dem.reorders", reorders_);
+  std::vector<double> walls;
+  for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
+  c.reals["dem.wall_positions"] = walls;
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::restore_clock_and_walls(const io::Checkpoint& c) {
+  time_ = c.real("dem.time");
+  steps_ = c.integer("dem.steps");
+  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
+  reorders_ = static_cast<int>(c.integer("dem.reorders"));
+  if (c.has("dem.wall_positions")) {
+    const auto& wp = c.array("dem.wall_positions");
+    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
+      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
+  }
+}
+
+template <class ExecSpace>
 void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   if (distributed_) {
     save_portable(c);
     return;
   }
   synchronize();
-  c.set("dem.time", time_);
-  c.set_int("dem.steps", steps_);
-  c.set_int("dem.rebuilds", rebuilds_);
-  c.set_int("dem.reorders", reorders_);
+  save_clock_and_walls(c);
   c.reals["dem.x"] = io::flat_reals(particles_.x);
   c.reals["dem.v"] = io::flat_reals(particles_.v);
   c.reals["dem.w"] = io::flat_reals(particles_.w);
@@ -105,11 +126,6 @@ void DemSystem<ExecSpace>::save_state(io::Checkpoint& c) {
   c.reals["dem.x_at_build"] = io::flat_reals(x_at_build_);
   c.set_int("dem.list.slabs", list_.slabs);
   if (list_.slabs > 0) c.ints["dem.list.slab_start"] = io::flat_ints(list_.slab_start);
-  {
-    std::vector<double> walls;
-    for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
-    c.reals["dem.wall_positions"] = walls;
-  }
   if (grouped_) {
     c.ints["dem.group"] = io::flat_ints(group_);
     c.reals["dem.group_motion"] = {motion_.velocity[0], motion_.velocity[1], motion_.velocity[2],
@@ -133,10 +149,7 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::save_portable(io::Checkpoint& c) {
   synchronize();
   const auto& comm = parallel::world();
-  c.set("dem.time", time_);
-  c.set_int("dem.steps", steps_);
-  c.set_int("dem.rebuilds", rebuilds_);
-  c.set_int("dem.reorders", reorders_);
+  save_clock_and_walls(c);
   c.set_int("dem.portable", 1);
   const auto owned = std::make_pair(std::size_t(0), particles_.n);
   auto rows3 = [&](const auto& v) { return comm.gather(io::flat_reals(Kokkos::subview(v, owned, Kokkos::ALL))); };
@@ -161,24 +174,18 @@ void DemSystem<ExecSpace>::save_portable(io::Checkpoint& c) {
     std::vector<double> flat;
     for (const auto& f : wall_force) flat.insert(flat.end(), f.begin(), f.end());
     c.reals["dem.wall_force"] = flat;
-    std::vector<double> walls;
-    for (const auto& w : host_walls_) walls.insert(walls.end(), {w.position, w.drift[w.axis]});
-    c.reals["dem.wall_positions"] = walls;
   }
 }
 
 template <class ExecSpace>
 void DemSystem<ExecSpace>::restore_portable(const io::Checkpoint& c) {
-  time_ = c.real("dem.time");
-  steps_ = c.integer("dem.steps");
-  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
-  reorders_ = static_cast<int>(c.integer("dem.reorders"));
+  restore_clock_and_walls(c);
   // The checkpoint's row of every id, and this process's local rows (owned and ghosts) by id.
   const auto& ids = c.int_array("dem.id");
   std::unordered_map<std::int64_t, std::size_t> saved_row;
   saved_row.reserve(ids.size());
   for (std::size_t k = 0; k < ids.size(); ++k) saved_row[ids[k]] = k;
-  const int rows = local_rows();
+  const int rows = static_cast<int>(local_size());
   auto hid = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), particles_.id);
   std::vector<std::size_t> from(static_cast<std::size_t>(rows));
   for (int i = 0; i < rows; ++i) {
@@ -207,11 +214,6 @@ void DemSystem<ExecSpace>::restore_portable(const io::Checkpoint& c) {
   fill(wall_history_, c.array("dem.wall_history"), 3 * nw);
   fill(wall_mask_, c.int_array("dem.wall_mask"), 1);
   if (rolling_springs_ && c.has("dem.wall_rolling_history")) fill(wall_rolling_, c.array("dem.wall_rolling_history"), 3 * nw);
-  if (c.has("dem.wall_positions")) {
-    const auto& wp = c.array("dem.wall_positions");
-    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
-      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
-  }
   // The grain-grain springs: the table of a portable checkpoint, or the list of a
   // one-process one (its rows are those of dem.id).
   io::ContactTable table;
@@ -262,8 +264,7 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   const int n = static_cast<int>(particles_.n);
   if (static_cast<int>(saved_id.size()) != n)
     throw std::runtime_error("shoal::io: the checkpoint holds another number of grains than the system");
-  time_ = c.real("dem.time");
-  steps_ = c.integer("dem.steps");
+  restore_clock_and_walls(c);
   // The run is continued exactly: the grains go back to the checkpoint's rows (the
   // constructor sorted them by cell now, the run had them in the order of its last reorder)
   // and keep its list, springs, build positions and slabs, so every sum runs in the same
@@ -307,8 +308,6 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
     list_.slab_start = typename NeighborList<ExecSpace>::int_view("shoal::dem::slab_start", ss.size());
     io::fill_from(list_.slab_start, ss, "dem.list.slab_start");
   }
-  rebuilds_ = static_cast<int>(c.integer("dem.rebuilds"));
-  reorders_ = static_cast<int>(c.integer("dem.reorders"));
   // Per-grain arrays, in the checkpoint's rows (ours now), into fresh views.
   auto restore_rows = [&](auto& view, const std::string& key, bool integer) {
     using V = std::decay_t<decltype(view)>;
@@ -326,11 +325,6 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   else if (rolling_springs_)
     Kokkos::deep_copy(space_, wall_rolling_, 0.0f);  // the constructor's force pass loaded them
   restore_rows(wall_mask_, "dem.wall_mask", true);
-  if (c.has("dem.wall_positions")) {
-    const auto& wp = c.array("dem.wall_positions");
-    for (std::size_t k = 0; k < host_walls_.size() && 2 * k + 1 < wp.size(); ++k)
-      move_wall(int(k), wp[2 * k], wp[2 * k + 1]);
-  }
   if (c.has("dem.group")) {
     group_ = Kokkos::View<int*, memory_space>("shoal::dem::group", particles_.n);
     restore_rows(group_, "dem.group", true);
@@ -365,6 +359,8 @@ void DemSystem<ExecSpace>::restore_state(const io::Checkpoint& c) {
   template HostParticles DemSystem<SPACE>::checkpoint_particles(const io::Checkpoint&); \
   template void DemSystem<SPACE>::restore_state(const io::Checkpoint&);              \
   template void DemSystem<SPACE>::save_portable(io::Checkpoint&);                   \
+  template void DemSystem<SPACE>::save_clock_and_walls(io::Checkpoint&) const;      \
+  template void DemSystem<SPACE>::restore_clock_and_walls(const io::Checkpoint&);   \
   template void DemSystem<SPACE>::restore_portable(const io::Checkpoint&);
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_CHECKPOINT)
 

@@ -142,20 +142,7 @@ void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old
 template <class ExecSpace>
 void DemSystem<ExecSpace>::apply_row_map(const Kokkos::View<int*, memory_space>& old_of_new) {
   auto& p = particles_;
-  for (auto* v : {&p.x, &p.v, &p.w, &p.f, &p.t}) permute_rows(space_, *v, old_of_new);
-  permute_rows(space_, p.radius, old_of_new);
-  permute_rows(space_, p.id, old_of_new);
-  permute_rows(space_, wall_mask_, old_of_new);
-  permute_rows(space_, wall_history_, old_of_new);
-  permute_rows(space_, wall_rolling_, old_of_new);
-  if (grouped_) permute_rows(space_, group_, old_of_new);
-  if (hydro_enabled_) {
-    permute_rows(space_, hydro_.force, old_of_new);
-    permute_rows(space_, hydro_.fluid_velocity, old_of_new);
-    permute_rows(space_, hydro_.drag, old_of_new);
-    permute_rows(space_, hydro_.impulse, old_of_new);
-    permute_rows(space_, hydro_.fluid_fraction, old_of_new);
-  }
+  for_each_grain_array([&](auto& v) { permute_rows(space_, v, old_of_new); });
   if (old_of_new.extent(0) != p.n) {
     p.n = old_of_new.extent(0);
     x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", p.n);
@@ -167,7 +154,7 @@ template <class ExecSpace>
 void DemSystem<ExecSpace>::remember_build_positions() {
   // Single precision suffices: the build position only enters a comparison with skin/2.
   Kokkos::parallel_for("shoal::dem::remember_build_position",
-                       Kokkos::RangePolicy<ExecSpace>(space_, 0, local_rows()),
+                       Kokkos::RangePolicy<ExecSpace>(space_, 0, static_cast<int>(local_size())),
                        BuildPositions<decltype(x_at_build_), decltype(particles_.x)>{x_at_build_, particles_.x});
   mark_near_walls();
 }
@@ -178,7 +165,7 @@ void DemSystem<ExecSpace>::mark_near_walls() {
   // rebuild rule in step()), so a static wall further than r + skin from it cannot be touched
   // before the next build: the wall pass skips it. From the build positions (not the current
   // ones), so a run restarted from a checkpoint marks the same walls.
-  const int n = local_rows();
+  const int n = static_cast<int>(local_size());
   if (static_cast<int>(wall_near_.extent(0)) != n)
     wall_near_ = Kokkos::View<int*, memory_space>("shoal::dem::wall_near", n);
   if (walls_.extent(0) == 0) return;
@@ -224,13 +211,7 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
     ++rebuilds_;
     return;
   }
-  const int n = static_cast<int>(particles_.n);
-  auto x = particles_.x;
-  const Box b = box_;
-  Kokkos::parallel_for(
-      "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space_, 0, n), KOKKOS_LAMBDA(int i) {
-        for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
-      });
+  wrap_positions(space_, particles_.x, static_cast<int>(particles_.n), box_);
   Kokkos::View<int*, memory_space> old_of_new;
   if (reorder || wants_slab_phases()) reorder_by_cell(old_of_new);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
@@ -281,7 +262,7 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
     auto f = p.f;
     auto t = p.t;
     Kokkos::parallel_for(
-        "shoal::dem::ghost_forces", Kokkos::RangePolicy<ExecSpace>(space_, n, local_rows()), KOKKOS_LAMBDA(int i) {
+        "shoal::dem::ghost_forces", Kokkos::RangePolicy<ExecSpace>(space_, n, static_cast<int>(local_size())), KOKKOS_LAMBDA(int i) {
           for (int c = 0; c < 3; ++c) f(i, c) = t(i, c) = 0.0;
         });
   }

@@ -249,9 +249,7 @@ class DemSystem {
 
  private:
   // Distributed runs (distribution.cpp).
-  /// Rows of the local arrays: owned grains, then ghosts.
-  int local_rows() const { return distributed_ ? static_cast<int>(n_local_) : static_cast<int>(particles_.n); }
-  /// Every per-grain array of the engine (what migration carries), one call each.
+  /// Every per-grain array of the engine (what re-rowing and migration carry), one call each.
   template <class F>
   void for_each_grain_array(F&& f) {
     f(particles_.x);
@@ -265,6 +263,13 @@ class DemSystem {
     f(wall_history_);
     f(wall_rolling_);
     if (grouped_) f(group_);
+    if (hydro_enabled_) {
+      f(hydro_.force);
+      f(hydro_.fluid_velocity);
+      f(hydro_.drag);
+      f(hydro_.impulse);
+      f(hydro_.fluid_fraction);
+    }
   }
   /// At every list build: the cut planes (moved when the imbalance asks), the grains to their
   /// owners with their springs, the ghosts from the processes around, the list over both.
@@ -276,6 +281,9 @@ class DemSystem {
   /// A checkpoint any process count restarts from (checkpoint.cpp): a distributed run's.
   void save_portable(io::Checkpoint& c);
   void restore_portable(const io::Checkpoint& c);
+  /// The checkpoint keys both formats share: time, step and build counts, wall positions.
+  void save_clock_and_walls(io::Checkpoint& c) const;
+  void restore_clock_and_walls(const io::Checkpoint& c);
   struct Distribution {
     parallel::RankGrid grid;
     std::array<std::vector<double>, 3> cuts;  // dims[a] + 1 planes per axis

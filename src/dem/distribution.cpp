@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "dem/dem_system.hpp"
+#include "dem/list_marks.hpp"
 #include "dem/migration.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
@@ -123,14 +124,7 @@ int ghost_entries(const ExecSpace& space, const Positions& x, int n, const Cuts&
         test.images(cuts, xi, [&](const double*) { ++c; });
         count(i + 1) = c;
       });
-  int total = 0;
-  Kokkos::parallel_scan(
-      "shoal::dem::ghost_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
-      KOKKOS_LAMBDA(int i, int& sum, bool final) {
-        sum += i > 0 ? count(i) : 0;
-        if (final) count(i) = sum;
-      },
-      total);
+  const int total = scan_counts(space, count);
   rows = Kokkos::View<int*, memory_space>("shoal::dem::ghost_rows", total);
   shifts = Kokkos::View<double* [3], memory_space>("shoal::dem::ghost_shifts", total);
   auto r = rows;
@@ -161,14 +155,7 @@ void select_carried(const ExecSpace& space, const Rows& rows, const Kokkos::View
   Kokkos::parallel_for(
       "shoal::dem::select_carried_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
       KOKKOS_LAMBDA(int k) { o(k + 1) = off(rows(k) + 1) - off(rows(k)); });
-  int total = 0;
-  Kokkos::parallel_scan(
-      "shoal::dem::select_carried_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
-      KOKKOS_LAMBDA(int k, int& sum, bool final) {
-        sum += k > 0 ? o(k) : 0;
-        if (final) o(k) = sum;
-      },
-      total);
+  const int total = scan_counts(space, o);
   out_val = Kokkos::View<double*, memory_space>("shoal::dem::carried_values", std::size_t(total) * kCarriedWidth);
   auto v = out_val;
   Kokkos::parallel_for(
@@ -188,19 +175,17 @@ void shift_packed_positions(const ExecSpace& space, const Buffer& buf, const Shi
       });
 }
 
-/// Exclusive scan of per-row counts laid out as off(k + 1) = count_k, in place.
+/// Offsets (the exclusive scan) of per-row counts held on the host, on the device.
 template <class ExecSpace>
-int scan_counts(const ExecSpace& space, const Kokkos::View<int*, typename ExecSpace::memory_space>& off) {
-  const int n = static_cast<int>(off.extent(0));
-  int total = 0;
-  Kokkos::parallel_scan(
-      "shoal::dem::scan_counts", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-      KOKKOS_LAMBDA(int k, int& sum, bool final) {
-        sum += k > 0 ? off(k) : 0;
-        if (final) off(k) = sum;
-      },
-      total);
-  return total;
+Kokkos::View<int*, typename ExecSpace::memory_space> offsets_of(const ExecSpace& space,
+                                                                const std::vector<double>& counts) {
+  Kokkos::View<int*, typename ExecSpace::memory_space> off("shoal::dem::carried_offsets", counts.size() + 1);
+  auto h = Kokkos::create_mirror_view(off);
+  h(0) = 0;
+  for (std::size_t k = 0; k < counts.size(); ++k) h(k + 1) = static_cast<int>(counts[k]);
+  Kokkos::deep_copy(off, h);
+  scan_counts(space, off);
+  return off;
 }
 
 /// Histogram of the first n positions along axis a over bins spanning [lo, hi).
@@ -232,15 +217,6 @@ Kokkos::View<double*, MemorySpace> device_buffer(const std::vector<double>& v, c
   Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(v.data(), v.size());
   Kokkos::deep_copy(d, h);
   return d;
-}
-
-/// Positions of the first n grains back into the box along periodic axes.
-template <class ExecSpace, class Positions>
-void wrap_rows(const ExecSpace& space, const Positions& x, int n, const Box b) {
-  Kokkos::parallel_for(
-      "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
-        for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
-      });
 }
 
 template <class ExecSpace>
@@ -291,13 +267,9 @@ void DemSystem<ExecSpace>::update_cuts(bool initial) {
   const auto& comm = parallel::world();
   auto& g = dist_.grid;
   const int n = static_cast<int>(particles_.n);
-  std::vector<double> counts(std::size_t(comm.size()), 0.0);
-  counts[std::size_t(comm.rank())] = n;
-  if (!initial) comm.sum(counts.data(), int(counts.size()));
-  // In the constructor every process holds every grain: its own counts are everyone's.
-  std::vector<std::int64_t> c(counts.begin(), counts.end());
   const bool first = dist_.cuts[0].empty();
-  dist_.imbalance = initial ? 1.0 : parallel::imbalance(c);
+  // In the constructor every process holds every grain: its histogram is everyone's.
+  dist_.imbalance = initial ? 1.0 : current_imbalance();
   if (!first && dist_.imbalance <= scene_.parallel.rebalance_threshold) return;
   const int bins = 1024;
   for (int a = 0; a < 3; ++a) {
@@ -318,7 +290,7 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
   const auto& comm = parallel::world();
   const int procs = comm.size(), me = comm.rank();
   const int n = static_cast<int>(particles_.n);
-  wrap_rows(space_, particles_.x, n, box_);  // owned positions back into the box
+  wrap_positions(space_, particles_.x, n, box_);  // owned positions back into the box
   update_cuts(initial);
   std::vector<double> flat_cuts;
   CutTable table;
@@ -369,8 +341,8 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
   }
   const auto arrived = initial ? send : comm.exchange(send);
 
-  // Unpacks messages into rows [first, ...) of fresh arrays of `rows` rows; returns the per-row
-  // spring counts and the springs, in the order of the messages.
+  // Unpacks messages into rows [first, ...) of the arrays and appends their per-row spring
+  // counts and springs to counts_host and springs_host, in the order of the messages.
   std::vector<double> counts_host, springs_host;
   auto unpack = [&](const std::vector<std::vector<double>>& msgs, int first) {
     int row = first;
@@ -423,14 +395,7 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
   unpack(arrived, 0);
   particles_.n = std::size_t(owned);
   // The carried springs of the new owned rows, as a table the ghosts draw from.
-  carried_off = Kokkos::View<int*, memory_space>("shoal::dem::carried_offsets", owned + 1);
-  {
-    auto h = Kokkos::create_mirror_view(carried_off);
-    h(0) = 0;
-    for (int k = 0; k < owned; ++k) h(k + 1) = static_cast<int>(counts_host[std::size_t(k)]);
-    Kokkos::deep_copy(carried_off, h);
-  }
-  scan_counts(space_, carried_off);
+  carried_off = offsets_of(space_, counts_host);
   carried_val = device_buffer<memory_space>(springs_host, "shoal::dem::carried_values");
 
   // Ghosts: for every process (this one too, for periodic images), the owned grains within the
@@ -477,25 +442,11 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
     ghosts += dist_.recv_count[std::size_t(s)];
   }
   resize_all(owned + ghosts, owned);
-  counts_host.clear();
-  springs_host.clear();
-  unpack(ghost_arrived, owned);
+  unpack(ghost_arrived, owned);  // appends the ghosts' counts and springs to the owned rows'
   n_local_ = std::size_t(owned + ghosts);
   // Carried springs of all local rows: the owned rows' table, then the ghosts'.
-  {
-    Kokkos::View<int*, memory_space> off("shoal::dem::carried_offsets", n_local_ + 1);
-    auto h = Kokkos::create_mirror_view(off);
-    auto ho = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), carried_off);
-    h(0) = 0;
-    for (int k = 0; k < owned; ++k) h(k + 1) = ho(k + 1) - ho(k);
-    for (int k = 0; k < ghosts; ++k) h(owned + k + 1) = static_cast<int>(counts_host[std::size_t(k)]);
-    Kokkos::deep_copy(off, h);
-    scan_counts(space_, off);
-    auto owned_springs = host_vector(carried_val);
-    owned_springs.insert(owned_springs.end(), springs_host.begin(), springs_host.end());
-    carried_off = off;
-    carried_val = device_buffer<memory_space>(owned_springs, "shoal::dem::carried_values");
-  }
+  carried_off = offsets_of(space_, counts_host);
+  carried_val = device_buffer<memory_space>(springs_host, "shoal::dem::carried_values");
 
   // The local box: this process's box grown by the ghost layer and a skin, open along split axes.
   local_box_ = box_;

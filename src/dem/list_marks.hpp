@@ -1,10 +1,24 @@
-// What a neighbour-list build remembers per grain beside the list: its position (the rebuild
-// rule's reference) and the static walls within reach of it (the wall pass's culling).
+// What a neighbour-list build does per grain beside the list: it wraps the position into the
+// box, and remembers it (the rebuild rule's reference) and the static walls within reach of it
+// (the wall pass's culling).
 #pragma once
 
+#include <Kokkos_Core.hpp>
+
+#include "dem/box.hpp"
 #include "dem/grain_access.hpp"
 
 namespace shoal::dem {
+
+/// Positions of the first n grains back into the box along periodic axes (a free function:
+/// CUDA forbids device lambdas in private members).
+template <class ExecSpace, class Positions>
+void wrap_positions(const ExecSpace& space, const Positions& x, int n, const Box b) {
+  Kokkos::parallel_for(
+      "shoal::dem::wrap_periodic", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int a = 0; a < 3; ++a) x(i, a) = b.wrap(a, x(i, a));
+      });
+}
 
 /// The build position, in single precision: it only enters a comparison with skin/2.
 template <class Out, class Positions>

@@ -65,6 +65,22 @@ void unpack_rows(const ExecSpace& space, const View& v, int first, int count, co
       });
 }
 
+/// Exclusive scan of per-row counts laid out as off(k + 1) = count_k, in place; returns the
+/// total.
+template <class ExecSpace>
+int scan_counts(const ExecSpace& space, const Kokkos::View<int*, typename ExecSpace::memory_space>& off) {
+  const int n = static_cast<int>(off.extent(0));
+  int total = 0;
+  Kokkos::parallel_scan(
+      "shoal::dem::scan_counts", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int k, int& sum, bool final) {
+        sum += k > 0 ? off(k) : 0;
+        if (final) off(k) = sum;
+      },
+      total);
+  return total;
+}
+
 /// Contact values carried per live spring: partner id, tangential spring (3), rolling (3).
 constexpr int kCarriedWidth = 7;
 
@@ -92,15 +108,7 @@ int carried_springs(const ExecSpace& space, const NeighborList<ExecSpace>& list,
         for (int q = lo(i); q < lo(i + 1); ++q) c += neighbor_touching(nb(q)) ? 1 : 0;
         off(k + 1) = c;
       });
-  int total = 0;
-  Kokkos::parallel_scan(
-      "shoal::dem::carried_scan", Kokkos::RangePolicy<ExecSpace>(space, 0, n + 1),
-      KOKKOS_LAMBDA(int k, int& sum, bool final) {
-        const int c = k > 0 ? off(k) : 0;
-        sum += c;
-        if (final) off(k) = sum;
-      },
-      total);
+  const int total = scan_counts(space, off);
   values = Kokkos::View<double*, memory_space>("shoal::dem::carried_values", std::size_t(total) * kCarriedWidth);
   auto val = values;
   auto hist = list.history;

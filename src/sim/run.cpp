@@ -137,12 +137,21 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   fs::create_directories(out);
   const bool restart = !options.restart.empty();
   const bool root = parallel::world().root();
-  // The layout is checked first: a bad [parallel] exits 2 naming its key, on every process.
   if (parallel::world().size() > 1) {
+    // The layout first, then what runs over several processes so far: DEM scenes with walls,
+    // gates and the runout. Either exits 2, naming the key or the section, on every process.
     parallel::choose_grid(scene, parallel::world().size());
-    if (!scene.has_particles)
-      throw core::SceneError("shoal::scene: " + scene.file +
-                             ": a fluid-only scene does not run over several processes yet (mpirun -np " +
+    std::string missing;
+    if (!scene.has_particles) missing = "a fluid-only scene";
+    else if (scene.coupling.enabled || scene.fluid.enabled) missing = "[fluid] and [coupling]";
+    else if (scene.coarse_grain.enabled) missing = "[coarse_grain]";
+    else if (scene.shear_cell.enabled) missing = "[shear_cell]";
+    else if (scene.triaxial.enabled) missing = "[triaxial]";
+    else if (scene.preparation.enabled) missing = "[preparation]";
+    else if (scene.permeability.enabled) missing = "[permeability]";
+    if (!missing.empty())
+      throw core::SceneError("shoal::scene: " + scene.file + ": " + missing +
+                             " does not run over several processes yet (mpirun -np " +
                              std::to_string(parallel::world().size()) + "); run it on one process");
   }
   // A rerun into the same folder must not leave frames of the previous run beside the new ones

@@ -91,20 +91,6 @@ Simulation<ExecSpace>::Simulation(const core::Scene& scene, const RunOptions& op
     : scene_(scene), options_(options), out_(options.out_dir), restarted_(!options.restart.empty()) {
   Kokkos::Timer setup_timer;
   const bool root = parallel::world().root();
-  if (parallel::world().size() > 1) {
-    // What runs over several processes so far: DEM scenes with walls, gates and the runout.
-    std::string missing;
-    if (scene.coupling.enabled || scene.fluid.enabled) missing = "[fluid] and [coupling]";
-    else if (scene.coarse_grain.enabled) missing = "[coarse_grain]";
-    else if (scene.shear_cell.enabled) missing = "[shear_cell]";
-    else if (scene.triaxial.enabled) missing = "[triaxial]";
-    else if (scene.preparation.enabled) missing = "[preparation]";
-    else if (scene.permeability.enabled) missing = "[permeability]";
-    if (!missing.empty())
-      throw core::SceneError("shoal::scene: " + scene.file + ": " + missing +
-                             " does not run over several processes yet (mpirun -np " +
-                             std::to_string(parallel::world().size()) + "); run it on one process");
-  }
   if (restarted_) checkpoint_ = io::read_checkpoint(options_.restart);
   // A packing file's grain-grain springs come with its grains (untiled packings only).
   io::ContactTable springs;
