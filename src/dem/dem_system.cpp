@@ -401,8 +401,9 @@ HostParticles DemSystem<ExecSpace>::to_host() {
 
 template <class ExecSpace>
 double DemSystem<ExecSpace>::bytes_per_particle() const {
+  // Per owned grain, the ghost rows' arrays included (a distributed run's arrays hold both).
   const double n = static_cast<double>(std::max<std::size_t>(particles_.n, 1));
-  double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * n;
+  double bytes = static_cast<double>(ParticleSet<memory_space>::bytes_per_particle()) * double(local_size());
   bytes += static_cast<double>(x_at_build_.span() * sizeof(float));
   bytes += static_cast<double>((wall_history_.span() + wall_rolling_.span()) * sizeof(float) +
                                (wall_mask_.span() + wall_near_.span()) * sizeof(int));

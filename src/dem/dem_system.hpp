@@ -52,7 +52,8 @@ struct HydroDiagnostics {
 /// Wall time spent in each phase [s] (kernels are fenced around the timers).
 struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
-  double communicate = 0;  // distributed runs: the ghosts' refresh between builds
+  double communicate = 0;   // distributed runs: the ghosts' refresh between builds
+  double redistribute = 0;  // distributed runs: migration and ghost exchange at builds (in neighbor)
 };
 
 /// Kinematics of the rigid group of grains (group 2, see DemSystem::assign_groups), set by
@@ -177,6 +178,10 @@ class DemSystem {
   /// Grains that moved to another process at list builds, over every process (one reduction).
   std::int64_t migrated() const { return parallel::world().sum(dist_.migrated); }
   std::size_t ghosts() const { return distributed_ ? n_local_ - particles_.n : 0; }
+  /// Bytes and messages this process sent to others (migration and ghosts at builds, the
+  /// ghosts' refresh every step), since the start of the run.
+  double bytes_sent() const { return dist_.bytes_sent; }
+  std::int64_t messages_sent() const { return dist_.messages_sent; }
   /// Rows of the per-grain arrays and of the neighbour list: size() owned rows, then ghosts().
   std::size_t local_size() const { return particles_.n + ghosts(); }
   /// The decomposition: processes per axis and the cut planes along each axis [m].
@@ -287,10 +292,15 @@ class DemSystem {
   struct Distribution {
     parallel::RankGrid grid;
     std::array<std::vector<double>, 3> cuts;  // dims[a] + 1 planes per axis
-    double width = 0;                          // ghost layer: cutoff + skin
+    double width = 0;                          // ghost layer: a pair's cutoff and a skin of travel
     Kokkos::View<int*, memory_space> send_rows;        // owned rows sent as ghosts, by destination
     Kokkos::View<double* [3], memory_space> send_shift;  // periodic image shift of each
     std::vector<int> send_count, recv_count;           // entries per destination / per source
+    std::vector<int> adjacent;                         // processes whose boxes touch this one's
+    Kokkos::View<int*, memory_space> near;             // near(p) = 1 for the adjacent processes
+    Kokkos::View<double*, memory_space> forward_out, forward_in;  // the ghosts' refresh buffers
+    double bytes_sent = 0;                             // to other processes, builds and refreshes
+    std::int64_t messages_sent = 0;
     double imbalance = 1;
     int rebalances = 0;
     std::int64_t migrated = 0;  // this process's grains received from others

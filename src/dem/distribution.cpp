@@ -11,6 +11,7 @@
 // integrated; the ghosts take their owners' positions and velocities after every drift. At a
 // list build every grain goes to the owner of its box with every per-grain array and the live
 // springs of its list row keyed by the partner's global id; the new list finds them again by id.
+#include <algorithm>
 #include <stdexcept>
 
 #include "dem/dem_system.hpp"
@@ -18,6 +19,7 @@
 #include "dem/migration.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
+#include "parallel/view_exchange.hpp"
 
 namespace shoal::dem {
 
@@ -175,19 +177,6 @@ void shift_packed_positions(const ExecSpace& space, const Buffer& buf, const Shi
       });
 }
 
-/// Offsets (the exclusive scan) of per-row counts held on the host, on the device.
-template <class ExecSpace>
-Kokkos::View<int*, typename ExecSpace::memory_space> offsets_of(const ExecSpace& space,
-                                                                const std::vector<double>& counts) {
-  Kokkos::View<int*, typename ExecSpace::memory_space> off("shoal::dem::carried_offsets", counts.size() + 1);
-  auto h = Kokkos::create_mirror_view(off);
-  h(0) = 0;
-  for (std::size_t k = 0; k < counts.size(); ++k) h(k + 1) = static_cast<int>(counts[k]);
-  Kokkos::deep_copy(off, h);
-  scan_counts(space, off);
-  return off;
-}
-
 /// Histogram of the first n positions along axis a over bins spanning [lo, hi).
 template <class ExecSpace, class Positions>
 std::vector<double> axis_histogram(const ExecSpace& space, const Positions& x, int n, int a, double lo, double hi,
@@ -204,19 +193,58 @@ std::vector<double> axis_histogram(const ExecSpace& space, const Positions& x, i
   return std::vector<double>(hh.data(), hh.data() + bins);
 }
 
-/// Host copy of a device buffer as a vector (what parallel::Communicator::exchange takes).
-template <class View>
-std::vector<double> host_vector(const View& v) {
-  auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
-  return std::vector<double>(h.data(), h.data() + h.extent(0));
+/// Row offsets (the exclusive scan) of per-row spring counts held in pieces of device buffers
+/// (one piece per message, counts stored as doubles), concatenated in order.
+template <class ExecSpace, class Piece>
+Kokkos::View<int*, typename ExecSpace::memory_space> offsets_of(const ExecSpace& space, const std::vector<Piece>& pieces) {
+  std::size_t rows = 0;
+  for (const auto& p : pieces) rows += p.extent(0);
+  Kokkos::View<int*, typename ExecSpace::memory_space> off("shoal::dem::carried_offsets", rows + 1);
+  int at = 0;
+  for (const auto& p : pieces) {
+    const int first = at;
+    Kokkos::parallel_for(
+        "shoal::dem::carried_counts", Kokkos::RangePolicy<ExecSpace>(space, 0, int(p.extent(0))),
+        KOKKOS_LAMBDA(int k) { off(first + k + 1) = static_cast<int>(p(k)); });
+    at += int(p.extent(0));
+  }
+  scan_counts(space, off);
+  return off;
 }
 
-template <class MemorySpace>
-Kokkos::View<double*, MemorySpace> device_buffer(const std::vector<double>& v, const char* label) {
-  Kokkos::View<double*, MemorySpace> d(std::string(label), v.size());
-  Kokkos::View<const double*, Kokkos::HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> h(v.data(), v.size());
-  Kokkos::deep_copy(d, h);
-  return d;
+/// The pieces concatenated in order.
+template <class ExecSpace, class Piece>
+Kokkos::View<double*, typename ExecSpace::memory_space> concatenate(const ExecSpace& space, const std::vector<Piece>& pieces) {
+  std::size_t total = 0;
+  for (const auto& p : pieces) total += p.extent(0);
+  Kokkos::View<double*, typename ExecSpace::memory_space> all("shoal::dem::carried_values", total);
+  std::size_t at = 0;
+  for (const auto& p : pieces) {
+    if (p.extent(0) == 0) continue;
+    Kokkos::deep_copy(space, Kokkos::subview(all, std::make_pair(at, at + p.extent(0))), p);
+    at += p.extent(0);
+  }
+  return all;
+}
+
+/// buf(at + k) = the spring count of listed row k (offsets o: o(k + 1) - o(k)).
+template <class ExecSpace, class Buffer>
+void pack_spring_counts(const ExecSpace& space, const Kokkos::View<int*, typename ExecSpace::memory_space>& o,
+                        const Buffer& buf) {
+  Kokkos::parallel_for(
+      "shoal::dem::pack_spring_counts", Kokkos::RangePolicy<ExecSpace>(space, 0, int(o.extent(0)) - 1),
+      KOKKOS_LAMBDA(int k) { buf(k) = static_cast<double>(o(k + 1) - o(k)); });
+}
+
+/// Whether any of the first n grains has an owner outside `near` (near(p) != 0 for the near
+/// processes).
+template <class ExecSpace, class Owners>
+bool any_far(const ExecSpace& space, const Owners& owner, int n, const Kokkos::View<int*, typename ExecSpace::memory_space>& near) {
+  int far = 0;
+  Kokkos::parallel_reduce(
+      "shoal::dem::any_far", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
+      KOKKOS_LAMBDA(int i, int& c) { c += near(owner(i)) ? 0 : 1; }, far);
+  return far > 0;
 }
 
 template <class ExecSpace>
@@ -290,82 +318,34 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
   const auto& comm = parallel::world();
   const int procs = comm.size(), me = comm.rank();
   const int n = static_cast<int>(particles_.n);
+  Kokkos::Timer timer;
   wrap_positions(space_, particles_.x, n, box_);  // owned positions back into the box
+  const int rebalances_before = dist_.rebalances;
   update_cuts(initial);
   std::vector<double> flat_cuts;
   CutTable table;
   for (int a = 0; a < 3; ++a) {
     table.dims[a] = dist_.grid.dims[std::size_t(a)];
     table.start[a] = static_cast<int>(flat_cuts.size());
-    flat_cuts.insert(flat_cuts.end(), dist_.cuts[std::size_t(a)].begin(), dist_.cuts[std::size_t(a)].end());
+    const auto& c = dist_.cuts[std::size_t(a)];
+    for (std::size_t k = 0; k + 1 < c.size(); ++k)
+      if (table.dims[a] > 1 && c[k + 1] - c[k] < dist_.width * (1 - 1e-12))
+        throw std::logic_error("shoal::dem: a process box is thinner than the ghost layer");
+    flat_cuts.insert(flat_cuts.end(), c.begin(), c.end());
   }
   const auto cuts = to_device<memory_space>(flat_cuts);
+  if (dist_.adjacent.empty()) {
+    dist_.adjacent = parallel::adjacent_processes(dist_.grid, me, {box_.periodic[0] != 0, box_.periodic[1] != 0, box_.periodic[2] != 0});
+    dist_.near = Kokkos::View<int*, memory_space>("shoal::dem::near_processes", procs);
+    auto h = Kokkos::create_mirror_view(dist_.near);
+    for (int r : dist_.adjacent) h(r) = 1;
+    Kokkos::deep_copy(dist_.near, h);
+  }
 
   // The record of a grain: every per-grain array's row, positions first.
   int stride = 0;
   for_each_grain_array([&](auto& v) { stride += row_width(v); });
 
-  // Migration: each owned grain (in the constructor: each grain) to the owner of its box.
-  const auto owner = owners(space_, particles_.x, n, cuts, table);
-  const auto all_rows = iota(space_, n);
-  Kokkos::View<int*, memory_space> carried_off;
-  Kokkos::View<double*, memory_space> carried_val;
-  carried_springs(space_, list_, particles_.id, all_rows, carried_off, carried_val);
-
-  // A message: [grains, springs, records (grains x stride), spring counts (grains), springs].
-  auto pack = [&](const Kokkos::View<int*, memory_space>& rows, const Kokkos::View<double* [3], memory_space>* shift) {
-    const int m = static_cast<int>(rows.extent(0));
-    Kokkos::View<double*, memory_space> rec("shoal::dem::records", std::size_t(m) * std::size_t(stride));
-    int at = 0;
-    for_each_grain_array([&](auto& v) {
-      pack_rows(space_, v, rows, rec, stride, at);
-      at += row_width(v);
-    });
-    if (shift) shift_packed_positions(space_, rec, *shift, stride);
-    Kokkos::View<int*, memory_space> so;
-    Kokkos::View<double*, memory_space> sv;
-    select_carried(space_, rows, carried_off, carried_val, so, sv);
-    std::vector<double> msg{double(m), double(sv.extent(0) / kCarriedWidth)};
-    const auto r = host_vector(rec);
-    msg.insert(msg.end(), r.begin(), r.end());
-    auto ho = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), so);
-    for (int k = 0; k < m; ++k) msg.push_back(double(ho(k + 1) - ho(k)));
-    const auto s = host_vector(sv);
-    msg.insert(msg.end(), s.begin(), s.end());
-    return msg;
-  };
-  std::vector<std::vector<double>> send(static_cast<std::size_t>(procs));
-  for (int d = 0; d < procs; ++d) {
-    if (initial && d != me) continue;  // everyone already holds every grain
-    send[std::size_t(d)] = pack(rows_where(space_, owner, n, d), nullptr);
-  }
-  const auto arrived = initial ? send : comm.exchange(send);
-
-  // Unpacks messages into rows [first, ...) of the arrays and appends their per-row spring
-  // counts and springs to counts_host and springs_host, in the order of the messages.
-  std::vector<double> counts_host, springs_host;
-  auto unpack = [&](const std::vector<std::vector<double>>& msgs, int first) {
-    int row = first;
-    for (const auto& m : msgs) {
-      if (m.empty()) continue;
-      const int g = static_cast<int>(m[0]);
-      const std::size_t springs = std::size_t(m[1]);
-      const std::size_t rec_at = 2, counts_at = rec_at + std::size_t(g) * std::size_t(stride);
-      const std::size_t springs_at = counts_at + std::size_t(g);
-      const std::vector<double> rec(m.begin() + long(rec_at), m.begin() + long(counts_at));
-      const auto buf = device_buffer<memory_space>(rec, "shoal::dem::records");
-      int at = 0;
-      for_each_grain_array([&](auto& v) {
-        unpack_rows(space_, v, row, g, buf, stride, at);
-        at += row_width(v);
-      });
-      counts_host.insert(counts_host.end(), m.begin() + long(counts_at), m.begin() + long(springs_at));
-      springs_host.insert(springs_host.end(), m.begin() + long(springs_at),
-                          m.begin() + long(springs_at + springs * kCarriedWidth));
-      row += g;
-    }
-    return row;
-  };
   auto resize_all = [&](int rows, int keep) {
     for_each_grain_array([&](auto& v) {
       using V = std::decay_t<decltype(v)>;
@@ -384,22 +364,124 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
       v = fresh;
     });
   };
-  int owned = 0;
-  for (int s = 0; s < procs; ++s) {
-    const auto& m = arrived[std::size_t(s)];
-    if (m.empty()) continue;
-    owned += static_cast<int>(m[0]);
-    if (s != me && !initial) dist_.migrated += static_cast<std::int64_t>(m[0]);
+
+  // The springs every row carries (partner id, springs), and, per message received, the
+  // spring counts and springs of the rows it brought (device buffers), in row order.
+  Kokkos::View<int*, memory_space> carried_off;
+  Kokkos::View<double*, memory_space> carried_val;
+  using Piece = Kokkos::View<double*, memory_space>;
+  std::vector<Piece> count_pieces, spring_pieces;
+  std::vector<int> arrived_from(static_cast<std::size_t>(procs));  // grains from each process, last transfer
+
+  // Sends rows[d] (with the image shift shift[d] where given) to each process d, `peers` the
+  // processes that may talk (empty: all). A message: [records (grains x stride), spring counts
+  // (grains), springs]; its sizes go first, as a header. The rows that arrive are appended
+  // after the first `keep` rows. Returns how many arrived.
+  using Rows = Kokkos::View<int*, memory_space>;
+  using Shifts = Kokkos::View<double* [3], memory_space>;
+  auto transfer = [&](const std::vector<Rows>& rows, const std::vector<Shifts>* shift, const std::vector<int>& peers,
+                      int keep, bool migration) {
+    std::vector<int> header(std::size_t(2 * procs), 0);
+    std::vector<Rows> so(static_cast<std::size_t>(procs));
+    std::vector<Piece> sv(static_cast<std::size_t>(procs));
+    for (int d = 0; d < procs; ++d) {
+      const auto& r = rows[std::size_t(d)];
+      if (r.extent(0) == 0) continue;
+      select_carried(space_, r, carried_off, carried_val, so[std::size_t(d)], sv[std::size_t(d)]);
+      header[std::size_t(2 * d)] = int(r.extent(0));
+      header[std::size_t(2 * d + 1)] = int(sv[std::size_t(d)].extent(0) / kCarriedWidth);
+    }
+    const auto in = comm.exchange_counts(header, 2, peers);
+    for (int r = 0; r < procs; ++r) arrived_from[std::size_t(r)] = in[std::size_t(2 * r)];
+    auto size_of = [&](const std::vector<int>& h, int r) {
+      return h[std::size_t(2 * r)] * (stride + 1) + h[std::size_t(2 * r + 1)] * kCarriedWidth;
+    };
+    std::vector<int> send_count(static_cast<std::size_t>(procs)), recv_count(static_cast<std::size_t>(procs));
+    std::size_t send_total = 0, recv_total = 0;
+    for (int r = 0; r < procs; ++r) {
+      send_count[std::size_t(r)] = size_of(header, r);
+      recv_count[std::size_t(r)] = size_of(in, r);
+      send_total += std::size_t(send_count[std::size_t(r)]);
+      recv_total += std::size_t(recv_count[std::size_t(r)]);
+      if (r != me && send_count[std::size_t(r)] > 0) {
+        dist_.bytes_sent += static_cast<double>(send_count[std::size_t(r)]) * sizeof(double);
+        ++dist_.messages_sent;
+      }
+    }
+    Piece out("shoal::dem::grains_out", send_total), arrived("shoal::dem::grains_in", recv_total);
+    std::size_t base = 0;
+    for (int d = 0; d < procs; ++d) {
+      const int m = header[std::size_t(2 * d)];
+      if (m == 0) continue;
+      const std::size_t records = std::size_t(m) * std::size_t(stride);
+      const auto rec = Kokkos::subview(out, std::make_pair(base, base + records));
+      int at = 0;
+      for_each_grain_array([&](auto& v) {
+        pack_rows(space_, v, rows[std::size_t(d)], rec, stride, at);
+        at += row_width(v);
+      });
+      if (shift) shift_packed_positions(space_, rec, (*shift)[std::size_t(d)], stride);
+      pack_spring_counts(space_, so[std::size_t(d)],
+                         Kokkos::subview(out, std::make_pair(base + records, base + records + std::size_t(m))));
+      const auto& springs = sv[std::size_t(d)];
+      const std::size_t from = base + records + std::size_t(m);
+      if (springs.extent(0) > 0)
+        Kokkos::deep_copy(space_, Kokkos::subview(out, std::make_pair(from, from + springs.extent(0))), springs);
+      base += std::size_t(send_count[std::size_t(d)]);
+    }
+    parallel::exchange_views(space_, comm, out, send_count, arrived, recv_count);
+    int received = 0;
+    for (int s = 0; s < procs; ++s) received += in[std::size_t(2 * s)];
+    resize_all(keep + received, keep);
+    int row = keep;
+    base = 0;
+    for (int s = 0; s < procs; ++s) {
+      const int g = in[std::size_t(2 * s)];
+      const std::size_t springs = std::size_t(in[std::size_t(2 * s + 1)]) * kCarriedWidth;
+      if (g == 0) continue;
+      const std::size_t records = std::size_t(g) * std::size_t(stride);
+      const auto rec = Kokkos::subview(arrived, std::make_pair(base, base + records));
+      int at = 0;
+      for_each_grain_array([&](auto& v) {
+        unpack_rows(space_, v, row, g, rec, stride, at);
+        at += row_width(v);
+      });
+      count_pieces.push_back(Kokkos::subview(arrived, std::make_pair(base + records, base + records + std::size_t(g))));
+      const std::size_t from = base + records + std::size_t(g);
+      spring_pieces.push_back(Kokkos::subview(arrived, std::make_pair(from, from + springs)));
+      if (migration && s != me) dist_.migrated += g;
+      row += g;
+      base += std::size_t(recv_count[std::size_t(s)]);
+    }
+    return received;
+  };
+
+  // Migration: each owned grain (in the constructor: each grain) to the owner of its box. A grain
+  // moves less than a skin between builds and every box is a ghost layer wide, so its owner is
+  // adjacent, unless the cuts moved (a rebalance) or a grain outran the skin: then every process
+  // may send to every other.
+  const auto owner = owners(space_, particles_.x, n, cuts, table);
+  carried_springs(space_, list_, particles_.id, iota(space_, n), carried_off, carried_val);
+  std::vector<Rows> leaving(static_cast<std::size_t>(procs));
+  std::vector<int> peers;
+  if (initial) {
+    leaving[std::size_t(me)] = rows_where(space_, owner, n, me);  // everyone already holds every grain
+    peers = {me};
+  } else {
+    const bool everywhere = dist_.rebalances != rebalances_before || comm.any(any_far(space_, owner, n, dist_.near));
+    if (!everywhere) peers = dist_.adjacent;
+    for (int d = 0; d < procs; ++d)
+      if (everywhere || std::binary_search(dist_.adjacent.begin(), dist_.adjacent.end(), d))
+        leaving[std::size_t(d)] = rows_where(space_, owner, n, d);
   }
-  resize_all(owned, 0);
-  unpack(arrived, 0);
+  const int owned = transfer(leaving, nullptr, peers, 0, !initial);
   particles_.n = std::size_t(owned);
   // The carried springs of the new owned rows, as a table the ghosts draw from.
-  carried_off = offsets_of(space_, counts_host);
-  carried_val = device_buffer<memory_space>(springs_host, "shoal::dem::carried_values");
+  carried_off = offsets_of(space_, count_pieces);
+  carried_val = concatenate(space_, spring_pieces);
 
-  // Ghosts: for every process (this one too, for periodic images), the owned grains within the
-  // ghost layer of its box.
+  // Ghosts: for every adjacent process (this one too, for periodic images), the owned grains
+  // within the ghost layer of its box.
   GhostTest test;
   test.t = table;
   test.width = dist_.width;
@@ -407,12 +489,11 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
     test.length[a] = box_.length[a];
     test.wraps[a] = box_.periodic[a] && table.dims[a] > 1;
   }
-  std::vector<std::vector<double>> ghost_send(static_cast<std::size_t>(procs));
-  std::vector<Kokkos::View<int*, memory_space>> entry_rows(static_cast<std::size_t>(procs));
-  std::vector<Kokkos::View<double* [3], memory_space>> entry_shift(static_cast<std::size_t>(procs));
+  std::vector<Rows> entry_rows(static_cast<std::size_t>(procs));
+  std::vector<Shifts> entry_shift(static_cast<std::size_t>(procs));
   dist_.send_count.assign(std::size_t(procs), 0);
   int entries = 0;
-  for (int d = 0; d < procs; ++d) {
+  for (int d : dist_.adjacent) {
     const auto c = dist_.grid.coords(d);
     for (int a = 0; a < 3; ++a) test.target[a] = c[std::size_t(a)];
     test.self = d == me;
@@ -420,11 +501,10 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
                                 entry_shift[std::size_t(d)]);
     dist_.send_count[std::size_t(d)] = e;
     entries += e;
-    if (e > 0) ghost_send[std::size_t(d)] = pack(entry_rows[std::size_t(d)], &entry_shift[std::size_t(d)]);
   }
   // The forward plan: every entry's row and shift, by destination.
-  dist_.send_rows = Kokkos::View<int*, memory_space>("shoal::dem::send_rows", entries);
-  dist_.send_shift = Kokkos::View<double* [3], memory_space>("shoal::dem::send_shift", entries);
+  dist_.send_rows = Rows("shoal::dem::send_rows", entries);
+  dist_.send_shift = Shifts("shoal::dem::send_shift", entries);
   for (int d = 0, at = 0; d < procs; ++d) {
     const int e = dist_.send_count[std::size_t(d)];
     if (e == 0) continue;
@@ -433,20 +513,13 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
     Kokkos::deep_copy(space_, Kokkos::subview(dist_.send_shift, range, Kokkos::ALL), entry_shift[std::size_t(d)]);
     at += e;
   }
-  const auto ghost_arrived = comm.exchange(ghost_send);
-  dist_.recv_count.assign(std::size_t(procs), 0);
-  int ghosts = 0;
-  for (int s = 0; s < procs; ++s) {
-    const auto& m = ghost_arrived[std::size_t(s)];
-    dist_.recv_count[std::size_t(s)] = m.empty() ? 0 : static_cast<int>(m[0]);
-    ghosts += dist_.recv_count[std::size_t(s)];
-  }
-  resize_all(owned + ghosts, owned);
-  unpack(ghost_arrived, owned);  // appends the ghosts' counts and springs to the owned rows'
+  const int ghosts = transfer(entry_rows, &entry_shift, dist_.adjacent, owned, false);
+  dist_.recv_count = arrived_from;
   n_local_ = std::size_t(owned + ghosts);
   // Carried springs of all local rows: the owned rows' table, then the ghosts'.
-  carried_off = offsets_of(space_, counts_host);
-  carried_val = device_buffer<memory_space>(springs_host, "shoal::dem::carried_values");
+  carried_off = offsets_of(space_, count_pieces);
+  carried_val = concatenate(space_, spring_pieces);
+  times_.redistribute += timer.seconds();
 
   // The local box: this process's box grown by the ghost layer and a skin, open along split axes.
   local_box_ = box_;
@@ -472,28 +545,26 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
 template <class ExecSpace>
 void DemSystem<ExecSpace>::refresh_ghosts() {
   const auto& comm = parallel::world();
-  const int procs = comm.size();
+  const int procs = comm.size(), me = comm.rank();
   const int entries = static_cast<int>(dist_.send_rows.extent(0));
   constexpr int stride = 9;  // x (shifted), v, w
-  Kokkos::View<double*, memory_space> buf("shoal::dem::forward", std::size_t(entries) * stride);
-  forward_pack(space_, particles_, dist_.send_rows, dist_.send_shift, buf);
-  const auto flat = host_vector(buf);
-  std::vector<std::vector<double>> send(static_cast<std::size_t>(procs));
-  for (int d = 0, at = 0; d < procs; ++d) {
-    const int e = dist_.send_count[std::size_t(d)];
-    send[std::size_t(d)].assign(flat.begin() + long(at) * stride, flat.begin() + long(at + e) * stride);
-    at += e;
+  const int ghosts = static_cast<int>(n_local_ - particles_.n);
+  if (dist_.forward_out.extent(0) != std::size_t(entries) * stride)
+    dist_.forward_out = Kokkos::View<double*, memory_space>("shoal::dem::forward_out", std::size_t(entries) * stride);
+  if (dist_.forward_in.extent(0) != std::size_t(ghosts) * stride)
+    dist_.forward_in = Kokkos::View<double*, memory_space>("shoal::dem::forward_in", std::size_t(ghosts) * stride);
+  forward_pack(space_, particles_, dist_.send_rows, dist_.send_shift, dist_.forward_out);
+  std::vector<int> send(static_cast<std::size_t>(procs)), recv(static_cast<std::size_t>(procs));
+  for (int r = 0; r < procs; ++r) {
+    send[std::size_t(r)] = dist_.send_count[std::size_t(r)] * stride;
+    recv[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
+    if (r != me && send[std::size_t(r)] > 0) {
+      dist_.bytes_sent += static_cast<double>(send[std::size_t(r)]) * sizeof(double);
+      ++dist_.messages_sent;
+    }
   }
-  std::vector<int> expect(static_cast<std::size_t>(procs));
-  for (int r = 0; r < procs; ++r) expect[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
-  const auto arrived = comm.exchange_known(send, expect);
-  std::vector<double> in;
-  for (const auto& m : arrived) in.insert(in.end(), m.begin(), m.end());
-  const auto recv = device_buffer<memory_space>(in, "shoal::dem::forward_in");
-  const int ghosts = static_cast<int>(in.size() / stride);
-  if (ghosts != static_cast<int>(n_local_ - particles_.n))
-    throw std::logic_error("shoal::dem: ghost refresh out of step with the last build");
-  forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, recv);
+  parallel::exchange_views(space_, comm, dist_.forward_out, send, dist_.forward_in, recv);
+  forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, dist_.forward_in);
 }
 
 #define SHOAL_INSTANTIATE_DEM_DISTRIBUTION(SPACE)                   \

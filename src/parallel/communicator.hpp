@@ -33,14 +33,21 @@ class Communicator {
   /// host output (frames, packings, checkpoints) written by one process.
   virtual std::vector<double> gather(const std::vector<double>& local) const = 0;
   virtual std::vector<std::int64_t> gather(const std::vector<std::int64_t>& local) const = 0;
-  /// Point to point: send[r] goes to process r (send.size() == size()); returns recv, recv[r]
-  /// what process r sent to this one. Every process calls it (a collective).
-  virtual std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const = 0;
-  /// The same when each process already knows what it receives (recv_counts[r] values from
-  /// process r): messages go only between processes that have something to say (no collective
-  /// over all processes: the ghosts' refresh of every step).
-  virtual std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
-                                                          const std::vector<int>& recv_counts) const = 0;
+  /// Point to point over flat buffers: `send` holds the values for process 0, then those for
+  /// process 1, ... (send_count[r] for process r); `recv` gets recv_count[s] values from each
+  /// process s, in the same order. A message goes only where a count is non-zero, so processes
+  /// that share nothing exchange nothing; this process's own segment is left to the caller
+  /// (parallel::exchange_views copies it). Every process whose counts are non-zero takes part.
+  /// The pointers are host memory, or device memory where device_aware_mpi() holds.
+  virtual void exchange(const double* send, const std::vector<int>& send_count, double* recv,
+                        const std::vector<int>& recv_count) const = 0;
+  /// `width` integers for each process (send: size() x width, process r's at r x width): returns
+  /// what each process sent to this one (size() x width). With `peers` empty every process
+  /// talks to every other (a collective); otherwise only the listed processes do (each must
+  /// list the other, and every entry for a process not listed reads 0). This process's own
+  /// entry is copied.
+  virtual std::vector<int> exchange_counts(const std::vector<int>& send, int width,
+                                           const std::vector<int>& peers) const = 0;
   /// Ends every process of the run with `message` on this one's standard error (an error on
   /// one process must not leave the others waiting at a collective).
   virtual void abort(const std::string& message) const = 0;
@@ -66,11 +73,8 @@ class SerialCommunicator final : public Communicator {
   void max(double*, int) const override {}
   std::vector<double> gather(const std::vector<double>& local) const override { return local; }
   std::vector<std::int64_t> gather(const std::vector<std::int64_t>& local) const override { return local; }
-  std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const override {
-    return send;
-  }
-  std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
-                                                  const std::vector<int>&) const override {
+  void exchange(const double*, const std::vector<int>&, double*, const std::vector<int>&) const override {}
+  std::vector<int> exchange_counts(const std::vector<int>& send, int, const std::vector<int>&) const override {
     return send;
   }
   void abort(const std::string&) const override {}
@@ -98,6 +102,15 @@ class MpiSession {
 std::unique_ptr<Communicator> make_world_communicator();
 /// Whether this build has MPI.
 bool built_with_mpi();
+/// Whether this build hands device pointers to MPI (CMake SHOAL_DEVICE_AWARE_MPI: a CUDA- or
+/// ROCm-aware MPI); otherwise buffers in device memory go through host copies.
+constexpr bool device_aware_mpi() {
+#ifdef SHOAL_DEVICE_AWARE_MPI
+  return true;
+#else
+  return false;
+#endif
+}
 
 /// The communicator of this process's run (serial unless the application installed another).
 const Communicator& world();

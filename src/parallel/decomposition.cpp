@@ -33,15 +33,41 @@ RankGrid choose_grid(const core::Scene& scene, int processes) {
                               " (mpirun -np); make their product the process count, or write \"auto\"");
   }
   if (scene.has_particles) {
-    const double cutoff = scene.particles.max_diameter() + scene.neighbors.skin;
+    const double cutoff = scene.particles.max_diameter() + 2 * scene.neighbors.skin;
     for (std::size_t a = 0; a < 3; ++a)
       if (g.dims[a] > 1 && length[a] / g.dims[a] < cutoff)
         layout_error(scene, std::to_string(g.dims[a]) + " processes along " + std::string(1, char('x' + a)) +
                                 " leave boxes " + std::to_string(length[a] / g.dims[a]) +
-                                " m wide, less than one neighbour cutoff (" + std::to_string(cutoff) +
-                                " m: the largest diameter plus the skin); use fewer processes along that axis");
+                                " m wide, less than one ghost layer (" + std::to_string(cutoff) +
+                                " m: the largest diameter plus two skins); use fewer processes along that axis");
   }
   return g;
+}
+
+std::vector<int> adjacent_processes(const RankGrid& grid, int rank, const std::array<bool, 3>& periodic) {
+  const auto c = grid.coords(rank);
+  std::vector<int> out;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int d[3] = {dx, dy, dz};
+        std::array<int, 3> q{};
+        bool inside = true;
+        for (std::size_t a = 0; a < 3; ++a) {
+          const int n = grid.dims[a];
+          int k = c[a] + d[a];
+          if (n == 1 && d[a] != 0) inside = false;  // one box along a: its own images only
+          if (k < 0 || k >= n) {
+            if (periodic[a]) k = (k + n) % n;
+            else inside = false;
+          }
+          q[a] = k;
+        }
+        if (inside) out.push_back(grid.rank_of(q));
+      }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
 }
 
 std::vector<double> balanced_cuts(const std::vector<double>& histogram, double lo, double hi, int parts,

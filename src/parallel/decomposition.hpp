@@ -25,11 +25,17 @@ struct RankGrid {
   int rank_of(const std::array<int, 3>& c) const { return c[0] + dims[0] * (c[1] + dims[1] * c[2]); }
 };
 
+/// The processes whose boxes touch process `rank`'s (the 3 x 3 x 3 block of boxes around it,
+/// wrapping along the periodic axes), `rank` included, ascending. With every box at least one
+/// ghost layer wide, every ghost a box needs, and every grain that moved less than a skin since
+/// the last list build, comes from these.
+std::vector<int> adjacent_processes(const RankGrid& grid, int rank, const std::array<bool, 3>& periodic);
+
 /// The grid for `processes` processes: [parallel] ranks as given (their product must equal
 /// `processes`), or "auto": slabs along the longest axis of the domain. Throws core::SceneError
 /// naming parallel.ranks when the layout does not match the process count, or when a process
-/// box would be thinner than one neighbour cutoff (the largest grain diameter plus the skin)
-/// along an axis.
+/// box would be thinner than one ghost layer (the largest grain diameter plus two skins: a
+/// pair's cutoff and a skin of travel) along an axis.
 RankGrid choose_grid(const core::Scene& scene, int processes);
 
 /// parts + 1 cut positions from lo to hi along one axis (cuts[0] = lo, cuts[parts] = hi) such

@@ -38,45 +38,58 @@ class MpiCommunicator final : public Communicator {
     return gather_as(local, MPI_INT64_T);
   }
 
-  std::vector<std::vector<double>> exchange(const std::vector<std::vector<double>>& send) const override {
-    if (static_cast<int>(send.size()) != size_) throw std::logic_error("shoal::parallel: exchange needs one buffer per process");
-    std::vector<int> send_counts(size_), recv_counts(size_), sdispl(size_ + 1, 0), rdispl(size_ + 1, 0);
-    for (int r = 0; r < size_; ++r) send_counts[r] = static_cast<int>(send[r].size());
-    MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
-    for (int r = 0; r < size_; ++r) {
-      sdispl[r + 1] = sdispl[r] + send_counts[r];
-      rdispl[r + 1] = rdispl[r] + recv_counts[r];
-    }
-    std::vector<double> out(static_cast<std::size_t>(sdispl[size_])), in(static_cast<std::size_t>(rdispl[size_]));
-    for (int r = 0; r < size_; ++r) std::copy(send[r].begin(), send[r].end(), out.begin() + sdispl[r]);
-    MPI_Alltoallv(out.data(), send_counts.data(), sdispl.data(), MPI_DOUBLE, in.data(), recv_counts.data(),
-                  rdispl.data(), MPI_DOUBLE, MPI_COMM_WORLD);
-    std::vector<std::vector<double>> recv(static_cast<std::size_t>(size_));
-    for (int r = 0; r < size_; ++r) recv[r].assign(in.begin() + rdispl[r], in.begin() + rdispl[r + 1]);
-    return recv;
-  }
-
-  std::vector<std::vector<double>> exchange_known(const std::vector<std::vector<double>>& send,
-                                                  const std::vector<int>& recv_counts) const override {
-    if (static_cast<int>(send.size()) != size_ || static_cast<int>(recv_counts.size()) != size_)
-      throw std::logic_error("shoal::parallel: exchange_known needs one buffer and one count per process");
-    std::vector<std::vector<double>> recv(static_cast<std::size_t>(size_));
+  void exchange(const double* send, const std::vector<int>& send_count, double* recv,
+                const std::vector<int>& recv_count) const override {
+    if (static_cast<int>(send_count.size()) != size_ || static_cast<int>(recv_count.size()) != size_)
+      throw std::logic_error("shoal::parallel: exchange needs one count per process");
     std::vector<MPI_Request> requests;
     requests.reserve(2 * static_cast<std::size_t>(size_));
+    std::size_t at = 0;
     for (int r = 0; r < size_; ++r) {
-      recv[std::size_t(r)].resize(std::size_t(recv_counts[std::size_t(r)]));
-      if (r == rank_ || recv_counts[std::size_t(r)] == 0) continue;
+      const int c = recv_count[std::size_t(r)];
+      if (r != rank_ && c > 0) {
+        requests.emplace_back();
+        MPI_Irecv(recv + at, c, MPI_DOUBLE, r, kTag, MPI_COMM_WORLD, &requests.back());
+      }
+      at += std::size_t(c);
+    }
+    at = 0;
+    for (int r = 0; r < size_; ++r) {
+      const int c = send_count[std::size_t(r)];
+      if (r != rank_ && c > 0) {
+        requests.emplace_back();
+        MPI_Isend(send + at, c, MPI_DOUBLE, r, kTag, MPI_COMM_WORLD, &requests.back());
+      }
+      at += std::size_t(c);
+    }
+    MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+  }
+
+  std::vector<int> exchange_counts(const std::vector<int>& send, int width,
+                                   const std::vector<int>& peers) const override {
+    if (static_cast<int>(send.size()) != size_ * width)
+      throw std::logic_error("shoal::parallel: exchange_counts needs width values per process");
+    std::vector<int> recv(send.size(), 0);
+    if (peers.empty()) {
+      MPI_Alltoall(send.data(), width, MPI_INT, recv.data(), width, MPI_INT, MPI_COMM_WORLD);
+      return recv;
+    }
+    std::vector<MPI_Request> requests;
+    requests.reserve(2 * peers.size());
+    for (int r : peers) {
+      if (r == rank_) continue;
       requests.emplace_back();
-      MPI_Irecv(recv[std::size_t(r)].data(), recv_counts[std::size_t(r)], MPI_DOUBLE, r, 7, MPI_COMM_WORLD,
+      MPI_Irecv(recv.data() + std::size_t(r) * std::size_t(width), width, MPI_INT, r, kTag + 1, MPI_COMM_WORLD,
                 &requests.back());
     }
-    for (int r = 0; r < size_; ++r) {
-      if (r == rank_ || send[std::size_t(r)].empty()) continue;
+    for (int r : peers) {
+      if (r == rank_) continue;
       requests.emplace_back();
-      MPI_Isend(send[std::size_t(r)].data(), static_cast<int>(send[std::size_t(r)].size()), MPI_DOUBLE, r, 7,
-                MPI_COMM_WORLD, &requests.back());
+      MPI_Isend(send.data() + std::size_t(r) * std::size_t(width), width, MPI_INT, r, kTag + 1, MPI_COMM_WORLD,
+                &requests.back());
     }
-    recv[std::size_t(rank_)] = send[std::size_t(rank_)];  // periodic images of this process's own grains
+    for (int k = 0; k < width; ++k)
+      recv[std::size_t(rank_) * std::size_t(width) + std::size_t(k)] = send[std::size_t(rank_) * std::size_t(width) + std::size_t(k)];
     MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
     return recv;
   }
@@ -118,6 +131,7 @@ class MpiCommunicator final : public Communicator {
     return out;
   }
 
+  static constexpr int kTag = 7;
   int rank_ = 0, size_ = 1;
 };
 

@@ -352,6 +352,10 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
       par["cuts_m"] = {system.cuts()[0], system.cuts()[1], system.cuts()[2]};
       par["ghosts_max"] = world.max(double(system.ghosts()));
       par["communicate_s"] = world.max(system.phase_times().communicate);
+      par["redistribute_s"] = world.max(system.phase_times().redistribute);
+      const double steps = std::max<double>(1.0, double(system.steps() - first_step_));
+      par["bytes_sent_per_step_max"] = world.max(system.bytes_sent()) / steps;
+      par["messages_sent_per_step_max"] = world.max(double(system.messages_sent())) / steps;
     }
     j["parallel"] = par;
   }

@@ -1,12 +1,17 @@
 // parallel::Communicator over MPI (run under mpiexec -n 1..4 by CTest): every process holds the
 // same bits after a sum, and they are the rank-order sum; minima, maxima, gathers in rank
-// order, the point-to-point exchange, and the rank grid's coordinates on every process.
+// order, the point-to-point exchange of host buffers and of Kokkos Views (the own segment
+// copied, the counts only between neighbours).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
+#include <Kokkos_Core.hpp>
+
 #include "parallel/communicator.hpp"
+#include "parallel/view_exchange.hpp"
 
 namespace shoal::parallel {
 namespace {
@@ -52,39 +57,69 @@ TEST(MpiCommunicator, GatherConcatenatesInRankOrderOnTheRoot) {
   EXPECT_EQ(all, expected);
 }
 
-TEST(MpiCommunicator, ExchangeDeliversEachBufferToItsProcess) {
+TEST(MpiCommunicator, ExchangeDeliversEachSegmentToItsProcess) {
+  // To process d: d + 1 values encoding (from, to, k); every pair talks, the own segment is the
+  // caller's (exchange_views copies it).
   const auto& w = world();
-  std::vector<std::vector<double>> send(std::size_t(w.size()));
-  for (int d = 0; d < w.size(); ++d)  // to d: (d + 1) values encoding (from, to, k)
-    for (int k = 0; k <= d; ++k) send[std::size_t(d)].push_back(1000.0 * w.rank() + 10.0 * d + k);
-  const auto recv = w.exchange(send);
-  ASSERT_EQ(int(recv.size()), w.size());
-  for (int s = 0; s < w.size(); ++s) {
-    ASSERT_EQ(int(recv[std::size_t(s)].size()), w.rank() + 1) << "from " << s;
-    for (int k = 0; k <= w.rank(); ++k) EXPECT_EQ(recv[std::size_t(s)][std::size_t(k)], 1000.0 * s + 10.0 * w.rank() + k);
+  const int p = w.size(), me = w.rank();
+  std::vector<int> send_count(static_cast<std::size_t>(p)), recv_count(static_cast<std::size_t>(p), me + 1);
+  std::vector<double> send;
+  for (int d = 0; d < p; ++d) {
+    send_count[std::size_t(d)] = d + 1;
+    for (int k = 0; k <= d; ++k) send.push_back(1000.0 * me + 10.0 * d + k);
   }
+  std::vector<double> recv(std::size_t(p) * std::size_t(me + 1), -1.0);
+  w.exchange(send.data(), send_count, recv.data(), recv_count);
+  for (int s = 0; s < p; ++s)
+    for (int k = 0; k <= me; ++k) {
+      const double got = recv[std::size_t(s) * std::size_t(me + 1) + std::size_t(k)];
+      EXPECT_EQ(got, s == me ? -1.0 : 1000.0 * s + 10.0 * me + k) << "from " << s;
+    }
 }
 
-TEST(MpiCommunicator, KnownSizeExchangeTalksOnlyToNeighbours) {
-  // A ring: each process sends k + 1 values to its right neighbour and to itself, nothing else.
+TEST(MpiCommunicator, ViewExchangeCopiesTheOwnSegmentAndTalksOnlyToNeighbours) {
+  // A ring: each process sends 2 values to its right neighbour and 1 to itself, nothing else;
+  // the counts go only between ring neighbours.
   const auto& w = world();
-  const int right = (w.rank() + 1) % w.size(), left = (w.rank() + w.size() - 1) % w.size();
-  std::vector<std::vector<double>> send(std::size_t(w.size()));
-  send[std::size_t(right)] = {double(w.rank()), 0.5};
-  send[std::size_t(w.rank())].push_back(-1.0 - w.rank());
-  std::vector<int> expect(std::size_t(w.size()), 0);
-  expect[std::size_t(left)] += 2;
-  expect[std::size_t(w.rank())] += 1;
-  const auto recv = w.exchange_known(send, expect);
-  if (w.size() == 1) {
-    ASSERT_EQ(recv[0].size(), 3u);  // one process: its own buffer, both messages in it
-    return;
+  const int p = w.size(), me = w.rank();
+  const int right = (me + 1) % p, left = (me + p - 1) % p;
+  std::vector<int> header(static_cast<std::size_t>(p), 0);
+  header[std::size_t(right)] += 2;
+  header[std::size_t(me)] += 1;
+  std::vector<int> peers{left, me, right};
+  std::sort(peers.begin(), peers.end());
+  peers.erase(std::unique(peers.begin(), peers.end()), peers.end());
+  const auto expect = w.exchange_counts(header, 1, peers);
+  ASSERT_EQ(int(expect.size()), p);
+  for (int s = 0; s < p; ++s) {
+    const int want = (s == left ? 2 : 0) + (s == me ? 1 : 0);
+    EXPECT_EQ(expect[std::size_t(s)], want) << "from " << s;
   }
-  ASSERT_EQ(recv[std::size_t(left)].size(), 2u);
-  EXPECT_EQ(recv[std::size_t(left)][0], double(left));
-  EXPECT_EQ(recv[std::size_t(left)][1], 0.5);
-  ASSERT_EQ(recv[std::size_t(w.rank())].size(), 1u);
-  EXPECT_EQ(recv[std::size_t(w.rank())][0], -1.0 - w.rank());
+  // The payloads, in process order.
+  std::vector<double> out;
+  for (int d = 0; d < p; ++d) {
+    if (d == me) out.push_back(-1.0 - me);
+    if (d == right) {
+      out.push_back(double(me));
+      out.push_back(0.5);
+    }
+  }
+  using Space = Kokkos::DefaultExecutionSpace;
+  Kokkos::View<double*, Space::memory_space> send("send", out.size()), recv("recv", 3);
+  auto hs = Kokkos::create_mirror_view(send);
+  for (std::size_t k = 0; k < out.size(); ++k) hs(k) = out[k];
+  Kokkos::deep_copy(send, hs);
+  exchange_views(Space(), w, send, header, recv, expect);
+  auto hr = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), recv);
+  std::vector<double> want;
+  for (int s = 0; s < p; ++s) {
+    if (s == me) want.push_back(-1.0 - me);
+    if (s == left) {
+      want.push_back(double(left));
+      want.push_back(0.5);
+    }
+  }
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(hr(k), want[k]) << k;
 }
 
 }  // namespace
@@ -93,6 +128,7 @@ TEST(MpiCommunicator, KnownSizeExchangeTalksOnlyToNeighbours) {
 int main(int argc, char** argv) {
   shoal::parallel::MpiSession mpi(argc, argv);
   shoal::parallel::set_world(shoal::parallel::make_world_communicator());
+  Kokkos::ScopeGuard kokkos(argc, argv);
   ::testing::InitGoogleTest(&argc, argv);
   // Only the root reports; every process runs every test (the collectives need them all).
   if (!shoal::parallel::world().root()) {

@@ -58,13 +58,30 @@ TEST(Decomposition, GivenLayoutMustMatchTheProcessCount) {
   }
 }
 
-TEST(Decomposition, BoxesThinnerThanOneCutoffAreRefused) {
-  // Along z, 4 d: 1.2 mm + 0.2 mm = 1.4 mm cutoff; 3 boxes of 1.33 mm are too thin, 2 are not.
+TEST(Decomposition, BoxesThinnerThanOneGhostLayerAreRefused) {
+  // Along z, 4 d: 1.2 mm + 2 x 0.2 mm = 1.6 mm ghost layer; 3 boxes of 1.33 mm are too thin,
+  // 2 are not.
   EXPECT_NO_THROW(choose_grid(box({"parallel.ranks=[1, 1, 2]"}), 2));
   EXPECT_THROW(choose_grid(box({"parallel.ranks=[1, 1, 3]"}), 3), core::SceneError);
-  // "auto" on 40 d along x: 28 slabs of 1.43 mm fit, 29 of 1.38 mm do not.
-  EXPECT_NO_THROW(choose_grid(box(), 28));
-  EXPECT_THROW(choose_grid(box(), 29), core::SceneError);
+  // "auto" on 40 d along x: 24 slabs of 1.67 mm fit, 26 of 1.54 mm do not.
+  EXPECT_NO_THROW(choose_grid(box(), 24));
+  EXPECT_THROW(choose_grid(box(), 26), core::SceneError);
+}
+
+TEST(Decomposition, AdjacentProcessesAreTheBlockAroundABoxWrappingWherePeriodic) {
+  RankGrid g;
+  g.dims = {4, 3, 1};
+  // Process 0 at (0, 0): walls on every side, its 2 x 2 corner block.
+  EXPECT_EQ(adjacent_processes(g, 0, {false, false, false}), (std::vector<int>{0, 1, 4, 5}));
+  // Periodic x: the block wraps to column 3 (processes 3 and 7).
+  EXPECT_EQ(adjacent_processes(g, 0, {true, false, false}), (std::vector<int>{0, 1, 3, 4, 5, 7}));
+  // An inner box (1, 1): all 9 of its 3 x 3 block; z has one box, periodic or not.
+  EXPECT_EQ(adjacent_processes(g, 5, {false, false, true}), (std::vector<int>{0, 1, 2, 4, 5, 6, 8, 9, 10}));
+  // Two boxes along a periodic axis: the left and right neighbour are the same process.
+  RankGrid two;
+  two.dims = {2, 1, 1};
+  EXPECT_EQ(adjacent_processes(two, 1, {true, false, false}), (std::vector<int>{0, 1}));
+  EXPECT_EQ(adjacent_processes(RankGrid{}, 0, {true, true, true}), (std::vector<int>{0}));
 }
 
 TEST(Decomposition, BadRanksValuesAreSceneErrors) {
