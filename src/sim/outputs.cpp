@@ -1,7 +1,9 @@
 #include "sim/outputs.hpp"
 
 #include <Kokkos_Timer.hpp>
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <cstdio>
 #include <filesystem>
 
@@ -36,6 +38,27 @@ io::ParticleFrame make_frame(const dem::HostParticles& h, double time, std::int6
   f.attributes["scene"] = scene_name;
   f.attributes["shoal_version"] = shoal::version_string;
   return f;
+}
+
+/// Every per-grain field of `f` with its rows in ascending grain id: a frame's rows do not
+/// depend on how the run orders its grains (cell sorting, process boxes), so the frames of a
+/// run on any process count hold the same rows in the same order.
+void order_rows_by_id(io::ParticleFrame& f) {
+  const auto id = std::find_if(f.ints.begin(), f.ints.end(), [](const io::IntField& x) { return x.name == "id"; });
+  if (id == f.ints.end() || id->data.size() != f.n) return;
+  std::vector<std::size_t> order(f.n);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return id->data[a] < id->data[b]; });
+  auto permute = [&](auto& data, int width) {
+    auto old = data;
+    const std::size_t w = std::size_t(width);
+    for (std::size_t k = 0; k < f.n; ++k)
+      std::copy_n(old.begin() + long(order[k] * w), w, data.begin() + long(k * w));
+  };
+  for (auto& r : f.reals)
+    if (r.data.size() == f.n * std::size_t(r.components)) permute(r.data, r.components);
+  for (auto& r : f.ints)
+    if (r.data.size() == f.n * std::size_t(r.components)) permute(r.data, r.components);
 }
 
 std::string field_frame_name(int k) {
@@ -86,6 +109,7 @@ void FrameWriter<ExecSpace>::write(Sim& sim) {
     frame.reals.push_back({"stress_moment", 6, std::move(flat)});
   }
   if (root) {
+    order_rows_by_id(frame);
     io::write_particle_frame((sim.out() / name).string(), frame);
     xdmf_.add(name, frame);
     xdmf_.write();

@@ -36,6 +36,10 @@ nlohmann::json runtime_info() {
   j["device"] = host ? "host (CPU)" : std::string(ExecSpace::memory_space::name());
   j["mpi"] = parallel::built_with_mpi();
   j["ranks"] = parallel::world().size();
+  // Where MPI reads a distributed run's send and receive buffers (parallel/view_exchange.hpp).
+  j["mpi_buffers"] = host ? "host memory, in place"
+                          : (parallel::device_aware_mpi() ? "device memory, direct (SHOAL_DEVICE_AWARE_MPI)"
+                                                          : "device memory, through host copies");
   return j;
 }
 

@@ -8,10 +8,14 @@ Every case runs with a timeout: a process left waiting at a collective fails the
 of hanging it. On 2 processes (the machines' 2 cores):
 * `shoal info` reports 2 ranks, once;
 * a [parallel] layout whose product is not the process count, and one whose boxes are thinner
-  than a neighbour cutoff, exit 2 on every process with the key named;
+  than a ghost layer (a pair cutoff and a skin), exit 2 on every process with the key named;
 * the settling demo on 2 processes: the same grains, and its log rows those of one process to
   round-off (the sums over contacts run in another order), one set of output files;
 * a checkpoint written on 2 processes restarts on 1 and on 3;
+* the tiny dry dense column (python/shoal_post/tiny_columns.py) collapses on 3 processes, and
+  on 2 restarted on 3 halfway, to the runout and final height of one process within the
+  scatter of a chaotic collapse (the cut planes follow the grains: rebalanced);
+* a process killed mid-run takes the run down with a message, no hang;
 * scenes with what does not run over several processes yet (a fluid, CFD-DEM) exit 2 naming it;
 * the same scene on one process (mpiexec -n 1) runs as without mpiexec.
 """
@@ -19,19 +23,42 @@ of hanging it. On 2 processes (the machines' 2 cores):
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 SHOAL = MPIEXEC = SOURCE = None
 TIMEOUT = 120
+# The tiny column's bands against one process (see test_tiny_column_collapses_as_on_one_process).
+ONE_THREAD = dict(os.environ, OMP_NUM_THREADS="1")
+LF_FLOOR = 0.13
+H_BAND = 0.03
 
 
 def mpirun(n, *args):
-    # Oversubscribed processes yield while they wait (OpenMPI polls otherwise).
+    # Oversubscribed processes yield while they wait (OpenMPI polls otherwise), one thread each
+    # (processes x threads beyond the cores slow a run tenfold).
     cmd = [MPIEXEC, "--oversubscribe", "--mca", "mpi_yield_when_idle", "1", "-n", str(n), SHOAL] + list(args)
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, env=ONE_THREAD)
+
+
+def children(pid):
+    """The process ids whose parent is pid (from /proc)."""
+    kids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open("/proc/%s/stat" % entry) as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(entry))
+    return kids
 
 
 class MpiCli(unittest.TestCase):
@@ -56,13 +83,13 @@ class MpiCli(unittest.TestCase):
         self.assertIn("mpirun", p.stderr)
         self.assertEqual(p.stderr.count("parallel.ranks"), 1, "one message, from the root: " + p.stderr)
 
-    def test_boxes_thinner_than_a_cutoff_exit_2(self):
+    def test_boxes_thinner_than_a_ghost_layer_exit_2(self):
         # The demo box is 10 d deep along z: 2 processes along z leave 5 d (fine), so ask for
-        # a cutoff wider than 5 d through the skin.
+        # a ghost layer wider than 5 d through the skin.
         p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "b"), "-q", "--set", "parallel.ranks=[1, 1, 2]",
                    "--set", "neighbors.skin=\"6 d\"")
         self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
-        self.assertIn("neighbour cutoff", p.stderr)
+        self.assertIn("ghost layer", p.stderr)
 
     def test_two_processes_give_the_run_of_one(self):
         rows = {}
@@ -116,6 +143,82 @@ class MpiCli(unittest.TestCase):
         for a, b, c in zip(ends[1], ends[3], ref):
             self.assertLessEqual(abs(a - b), 1e-9 * max(abs(a), abs(b)) + 1e-15)
             self.assertLessEqual(abs(a - c), 1e-3 * max(abs(a), abs(c)) + 1e-15)
+
+    def test_tiny_column_collapses_as_on_one_process(self):
+        # The tiny dense column (474 grains after the trim, 60 d x 12 d x 6 d, gate at 10 d):
+        # prepared on one process, collapsed on 1 and 3 processes (3 slabs along x: the column
+        # fills the first sixth, so the cuts must move to it), and on 2 to t = 0.15 s restarted
+        # on 3. Measured (OMP_NUM_THREADS=1): one process L_f/L_i 2.5, H_f/H_i 0.847 (the same on
+        # 2 threads, and unsorted); 2 processes 2.6 / 0.833, 3 processes 2.6 / 0.841. Preparation
+        # seeds 6 and 7 of the same protocol on one process give 2.5 / 0.801 and 2.2 / 0.877: the
+        # physical scatter is +-0.15 L_i and +-0.04 H_i. The processes change the order of the
+        # sums over contacts, so the runs part at round-off and the collapse amplifies it: the
+        # band is the thread-count floor of the quick columns (docs/validation.md: +-0.13 L_i,
+        # one 1 d bin of the front at this size) and, for the height, 0.03 (twice the largest
+        # difference measured, inside the seeds' spread).
+        sys.path.insert(0, os.path.join(SOURCE, "python"))
+        from shoal_post import tiny_columns as tc
+        prep_scene = os.path.join(self.tmp, "prepare.toml")
+        with open(prep_scene, "w") as f:
+            f.write(tc.PREPARE.format(kind="dense", **tc.PROTOCOLS["dense"]))
+        prep = os.path.join(self.tmp, "prepare")
+        p = subprocess.run([SHOAL, "run", prep_scene, "-o", prep, "-q"], capture_output=True, text=True, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        scene = os.path.join(self.tmp, "collapse.toml")
+        with open(scene, "w") as f:
+            f.write(tc.COLLAPSE.format(kind="dense", packing=os.path.join(prep, "packing.h5"), t_end=tc.T_END))
+        ends = {}
+        for name, n in (("np1", 1), ("np3", 3)):
+            out = os.path.join(self.tmp, name)
+            p = mpirun(n, "run", scene, "-o", out, "-q", "--set", "parallel.ranks=[%d, 1, 1]" % n)
+            self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+            with open(os.path.join(out, "summary.json")) as f:
+                ends[name] = json.load(f)
+        first = os.path.join(self.tmp, "np2to3")
+        p = mpirun(2, "run", scene, "-o", first, "-q", "--set", "time.t_end=0.15")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        p = mpirun(3, "run", scene, "--restart", os.path.join(first, "checkpoint.bin"), "-q",
+                   "--set", "parallel.ranks=[3, 1, 1]")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        with open(os.path.join(first, "summary.json")) as f:
+            ends["np2to3"] = json.load(f)
+        self.assertEqual(ends["np2to3"]["parallel"]["processes"], 3)
+        self.assertGreater(ends["np3"]["parallel"]["rebalances"], 0)
+        self.assertLess(ends["np3"]["parallel"]["imbalance_max_over_mean"], 1.5)
+        one = ends["np1"]
+        self.assertGreater(one["runout_Lf_over_Li"], 1.5)  # it collapsed
+        for name in ("np3", "np2to3"):
+            s = ends[name]
+            self.assertEqual(s["n_particles"], one["n_particles"], name)
+            self.assertLessEqual(abs(s["runout_Lf_over_Li"] - one["runout_Lf_over_Li"]), LF_FLOOR + 1e-9,
+                                 (name, s["runout_Lf_over_Li"], one["runout_Lf_over_Li"]))
+            self.assertLessEqual(abs(s["height_Hf_over_Hi"] - one["height_Hf_over_Hi"]), H_BAND,
+                                 (name, s["height_Hf_over_Hi"], one["height_Hf_over_Hi"]))
+
+    def test_a_killed_process_takes_the_run_down(self):
+        # The settling demo runs for far longer than the test waits; one of its processes is
+        # killed after the first seconds: mpiexec must end the others and say so.
+        out = os.path.join(self.tmp, "killed")
+        cmd = [MPIEXEC, "--oversubscribe", "--mca", "mpi_yield_when_idle", "1", "-n", "2", SHOAL, "run", self.scene,
+               "-o", out, "-q", "--set", "time.t_end=100"]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ONE_THREAD)
+        try:
+            victim = None
+            deadline = time.time() + 60
+            while victim is None and time.time() < deadline:
+                time.sleep(1.0)
+                kids = children(proc.pid)
+                if len(kids) >= 2 and os.path.exists(os.path.join(out, "timeseries.csv")):
+                    victim = max(kids)
+            self.assertIsNotNone(victim, "the run's processes did not start")
+            os.kill(victim, signal.SIGKILL)
+            _, err = proc.communicate(timeout=TIMEOUT)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+        self.assertNotEqual(proc.returncode, 0)
+        self.assertIn("signal 9", err)
 
     def test_fluid_scenes_are_refused_with_the_reason(self):
         scene = os.path.join(SOURCE, "cases", "verification", "cavity_re100.toml")
