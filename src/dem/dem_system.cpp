@@ -72,8 +72,12 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   }
   wall_sums_ = Kokkos::View<double*, memory_space>("shoal::dem::wall_force", 3 * host_walls_.size() + 3);
 
-  // Particles
-  const std::size_t n = initial.size();
+  // Particles. Over several processes each takes a contiguous share of the rows; the first
+  // list build sends every grain to the owner of its box.
+  const auto& comm = parallel::world();
+  const std::size_t all = initial.size(), procs = std::size_t(comm.size()), me = std::size_t(comm.rank());
+  const std::size_t first = all * me / procs, n = all * (me + 1) / procs - first;
+  for (std::size_t i = 0; i < all; ++i) max_radius_ = std::max(max_radius_, initial.radius[i]);
   particles_.allocate(n, mat.density);
   {
     auto hx = Kokkos::create_mirror_view(particles_.x);
@@ -81,17 +85,16 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     auto hw = Kokkos::create_mirror_view(particles_.w);
     auto hr = Kokkos::create_mirror_view(particles_.radius);
     auto hid = Kokkos::create_mirror_view(particles_.id);
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t i = first + k;
       for (int c = 0; c < 3; ++c) {
-        hx(i, c) = initial.position[3 * i + static_cast<std::size_t>(c)];
+        hx(k, c) = initial.position[3 * i + static_cast<std::size_t>(c)];
         const bool moves = !scene.particles.fixed;  // a fixed bed is at rest
-        hv(i, c) = moves ? initial.velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
-        hw(i, c) = moves ? initial.angular_velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
+        hv(k, c) = moves ? initial.velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
+        hw(k, c) = moves ? initial.angular_velocity[3 * i + static_cast<std::size_t>(c)] : 0.0;
       }
-      const double r = initial.radius[i];
-      hr(i) = r;
-      hid(i) = initial.id[i];
-      max_radius_ = std::max(max_radius_, r);
+      hr(k) = initial.radius[i];
+      hid(k) = initial.id[i];
     }
     Kokkos::deep_copy(space_, particles_.x, hx);
     Kokkos::deep_copy(space_, particles_.v, hv);
@@ -117,7 +120,7 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   list_.skin = scene.neighbors.skin;
   distributed_ = parallel::world().size() > 1;
   if (distributed_) {
-    // Every process holds every grain here; the first build keeps each its own (redistribute).
+    // Each process holds a share of the rows here; the first build sends each grain to its owner.
     dist_.grid = parallel::choose_grid(scene, parallel::world().size());
     dist_.width = 2 * max_radius_ + 2 * list_.skin;  // a pair's cutoff, and a skin of travel
     strategy_.slab_phases = false;  // ghost rows follow the owned ones, not the cells' order
@@ -206,7 +209,7 @@ std::size_t DemSystem<ExecSpace>::remove_above(int axis, double height) {
 template <class ExecSpace>
 void DemSystem<ExecSpace>::rebuild(bool reorder) {
   if (distributed_) {
-    redistribute(!dist_.built);
+    redistribute();
     remember_build_positions();
     ++rebuilds_;
     return;

@@ -278,11 +278,11 @@ class DemSystem {
   }
   /// At every list build: the cut planes (moved when the imbalance asks), the grains to their
   /// owners with their springs, the ghosts from the processes around, the list over both.
-  /// `initial`: every process holds every grain (the constructor) and keeps its own.
-  void redistribute(bool initial);
+  /// The first (the constructor's) starts from each process's share of the rows.
+  void redistribute();
   /// Between builds, after each drift: the ghosts' positions and velocities from their owners.
   void refresh_ghosts();
-  void update_cuts(bool initial);
+  void update_cuts();
   /// A checkpoint any process count restarts from (checkpoint.cpp): a distributed run's.
   void save_portable(io::Checkpoint& c);
   void restore_portable(const io::Checkpoint& c);
@@ -304,7 +304,7 @@ class DemSystem {
     double imbalance = 1;
     int rebalances = 0;
     std::int64_t migrated = 0;  // this process's grains received from others
-    bool built = false;  // the first build (every process holding every grain) is done
+    bool built = false;  // the first build (from each process's share of the rows) is done
   };
   Distribution dist_;
   bool distributed_ = false;

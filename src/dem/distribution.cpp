@@ -291,13 +291,12 @@ std::size_t DemSystem<ExecSpace>::global_size() const {
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::update_cuts(bool initial) {
+void DemSystem<ExecSpace>::update_cuts() {
   const auto& comm = parallel::world();
   auto& g = dist_.grid;
   const int n = static_cast<int>(particles_.n);
   const bool first = dist_.cuts[0].empty();
-  // In the constructor every process holds every grain: its histogram is everyone's.
-  dist_.imbalance = initial ? 1.0 : current_imbalance();
+  dist_.imbalance = current_imbalance();
   if (!first && dist_.imbalance <= scene_.parallel.rebalance_threshold) return;
   const int bins = 1024;
   for (int a = 0; a < 3; ++a) {
@@ -307,21 +306,22 @@ void DemSystem<ExecSpace>::update_cuts(bool initial) {
       continue;
     }
     std::vector<double> h = axis_histogram(space_, particles_.x, n, a, lo, hi, bins);
-    if (!initial) comm.sum(h.data(), bins);
+    comm.sum(h.data(), bins);
     dist_.cuts[std::size_t(a)] = parallel::balanced_cuts(h, lo, hi, g.dims[std::size_t(a)], dist_.width);
   }
   if (!first) ++dist_.rebalances;
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::redistribute(bool initial) {
+void DemSystem<ExecSpace>::redistribute() {
   const auto& comm = parallel::world();
   const int procs = comm.size(), me = comm.rank();
   const int n = static_cast<int>(particles_.n);
   Kokkos::Timer timer;
   wrap_positions(space_, particles_.x, n, box_);  // owned positions back into the box
   const int rebalances_before = dist_.rebalances;
-  update_cuts(initial);
+  const bool first = !dist_.built;
+  update_cuts();
   std::vector<double> flat_cuts;
   CutTable table;
   for (int a = 0; a < 3; ++a) {
@@ -456,25 +456,20 @@ void DemSystem<ExecSpace>::redistribute(bool initial) {
     return received;
   };
 
-  // Migration: each owned grain (in the constructor: each grain) to the owner of its box. A grain
-  // moves less than a skin between builds and every box is a ghost layer wide, so its owner is
-  // adjacent, unless the cuts moved (a rebalance) or a grain outran the skin: then every process
-  // may send to every other.
+  // Migration: each owned grain (at the first build: each of this process's share of the rows)
+  // to the owner of its box. A grain moves less than a skin between builds and every box is a
+  // ghost layer wide, so its owner is adjacent, unless the cuts moved (a rebalance) or a grain
+  // outran the skin: then, as at the first build, every process may send to every other.
   const auto owner = owners(space_, particles_.x, n, cuts, table);
   carried_springs(space_, list_, particles_.id, iota(space_, n), carried_off, carried_val);
   std::vector<Rows> leaving(static_cast<std::size_t>(procs));
-  std::vector<int> peers;
-  if (initial) {
-    leaving[std::size_t(me)] = rows_where(space_, owner, n, me);  // everyone already holds every grain
-    peers = {me};
-  } else {
-    const bool everywhere = dist_.rebalances != rebalances_before || comm.any(any_far(space_, owner, n, dist_.near));
-    if (!everywhere) peers = dist_.adjacent;
-    for (int d = 0; d < procs; ++d)
-      if (everywhere || std::binary_search(dist_.adjacent.begin(), dist_.adjacent.end(), d))
-        leaving[std::size_t(d)] = rows_where(space_, owner, n, d);
-  }
-  const int owned = transfer(leaving, nullptr, peers, 0, !initial);
+  const bool everywhere =
+      first || dist_.rebalances != rebalances_before || comm.any(any_far(space_, owner, n, dist_.near));
+  const std::vector<int> peers = everywhere ? std::vector<int>{} : dist_.adjacent;
+  for (int d = 0; d < procs; ++d)
+    if (everywhere || std::binary_search(dist_.adjacent.begin(), dist_.adjacent.end(), d))
+      leaving[std::size_t(d)] = rows_where(space_, owner, n, d);
+  const int owned = transfer(leaving, nullptr, peers, 0, !first);
   particles_.n = std::size_t(owned);
   // The carried springs of the new owned rows, as a table the ghosts draw from.
   carried_off = offsets_of(space_, count_pieces);
@@ -569,8 +564,8 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
 
 #define SHOAL_INSTANTIATE_DEM_DISTRIBUTION(SPACE)                   \
   template std::size_t DemSystem<SPACE>::global_size() const;       \
-  template void DemSystem<SPACE>::update_cuts(bool);                \
-  template void DemSystem<SPACE>::redistribute(bool);               \
+  template void DemSystem<SPACE>::update_cuts();                    \
+  template void DemSystem<SPACE>::redistribute();                   \
   template void DemSystem<SPACE>::refresh_ghosts();
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_DISTRIBUTION)
 
