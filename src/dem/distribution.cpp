@@ -25,19 +25,20 @@ namespace shoal::dem {
 
 namespace {
 
-/// Rows i < n with key(i) == value, in row order.
-template <class ExecSpace, class Keys>
-Kokkos::View<int*, typename ExecSpace::memory_space> rows_where(const ExecSpace& space, const Keys& key, int n,
-                                                                 int value) {
+/// The rows order(k), k < n, with key(order(k)) == value, in the order of k.
+template <class ExecSpace, class Order, class Keys>
+Kokkos::View<int*, typename ExecSpace::memory_space> rows_where(const ExecSpace& space, const Order& order,
+                                                                 const Keys& key, int n, int value) {
   using memory_space = typename ExecSpace::memory_space;
   int count = 0;
   Kokkos::parallel_reduce(
       "shoal::dem::rows_where_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-      KOKKOS_LAMBDA(int i, int& c) { c += key(i) == value ? 1 : 0; }, count);
+      KOKKOS_LAMBDA(int k, int& c) { c += key(order(k)) == value ? 1 : 0; }, count);
   Kokkos::View<int*, memory_space> rows("shoal::dem::rows_where", count);
   Kokkos::parallel_scan(
       "shoal::dem::rows_where_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n),
-      KOKKOS_LAMBDA(int i, int& at, bool final) {
+      KOKKOS_LAMBDA(int k, int& at, bool final) {
+        const int i = order(k);
         if (key(i) != value) return;
         if (final) rows(at) = i;
         ++at;
@@ -334,6 +335,17 @@ void DemSystem<ExecSpace>::redistribute() {
     flat_cuts.insert(flat_cuts.end(), c.begin(), c.end());
   }
   const auto cuts = to_device<memory_space>(flat_cuts);
+  // The local box: this process's box grown by the ghost layer and a skin, open along split axes.
+  local_box_ = box_;
+  {
+    const auto c = dist_.grid.coords(me);
+    for (int a = 0; a < 3; ++a) {
+      if (table.dims[a] == 1) continue;
+      const double lo = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)])] - dist_.width - list_.skin;
+      const double hi = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)]) + 1] + dist_.width + list_.skin;
+      local_box_.set(a, lo, hi - lo, false);
+    }
+  }
   if (dist_.adjacent.empty()) {
     dist_.adjacent = parallel::adjacent_processes(dist_.grid, me, {box_.periodic[0] != 0, box_.periodic[1] != 0, box_.periodic[2] != 0});
     dist_.near = Kokkos::View<int*, memory_space>("shoal::dem::near_processes", procs);
@@ -462,15 +474,34 @@ void DemSystem<ExecSpace>::redistribute() {
   // outran the skin: then, as at the first build, every process may send to every other.
   const auto owner = owners(space_, particles_.x, n, cuts, table);
   carried_springs(space_, list_, particles_.id, iota(space_, n), carried_off, carried_val);
+  // Every row is rewritten here anyway: sent in the order of the cells of the local box (the
+  // list's binning, deterministic), the grains that stay come out sorted by cell.
+  Rows order;
+  if (scene_.neighbors.sort_interval > 0) {
+    auto owned_only = particles_;
+    owned_only.n = std::size_t(n);
+    list_.bin(space_, owned_only, local_box_, 2 * max_radius_ + list_.skin);
+    order = list_.cell_particles;
+    ++reorders_;
+  } else {
+    order = iota(space_, n);
+  }
   std::vector<Rows> leaving(static_cast<std::size_t>(procs));
   const bool everywhere =
       first || dist_.rebalances != rebalances_before || comm.any(any_far(space_, owner, n, dist_.near));
   const std::vector<int> peers = everywhere ? std::vector<int>{} : dist_.adjacent;
   for (int d = 0; d < procs; ++d)
     if (everywhere || std::binary_search(dist_.adjacent.begin(), dist_.adjacent.end(), d))
-      leaving[std::size_t(d)] = rows_where(space_, owner, n, d);
+      leaving[std::size_t(d)] = rows_where(space_, order, owner, n, d);
   const int owned = transfer(leaving, nullptr, peers, 0, !first);
   particles_.n = std::size_t(owned);
+  if (first && scene_.neighbors.sort_interval > 0) {
+    // The first build's grains came from anywhere: sorted by cell here (no springs yet).
+    list_.bin(space_, particles_, local_box_, 2 * max_radius_ + list_.skin);
+    Kokkos::View<int*, memory_space> old_of_new("shoal::dem::old_of_new", owned);
+    Kokkos::deep_copy(space_, old_of_new, list_.cell_particles);
+    apply_row_map(old_of_new);
+  }
   // The carried springs of the new owned rows, as a table the ghosts draw from.
   carried_off = offsets_of(space_, count_pieces);
   carried_val = concatenate(space_, spring_pieces);
@@ -516,15 +547,6 @@ void DemSystem<ExecSpace>::redistribute() {
   carried_val = concatenate(space_, spring_pieces);
   times_.redistribute += timer.seconds();
 
-  // The local box: this process's box grown by the ghost layer and a skin, open along split axes.
-  local_box_ = box_;
-  const auto c = dist_.grid.coords(me);
-  for (int a = 0; a < 3; ++a) {
-    if (table.dims[a] == 1) continue;
-    const double lo = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)])] - dist_.width - list_.skin;
-    const double hi = dist_.cuts[std::size_t(a)][std::size_t(c[std::size_t(a)]) + 1] + dist_.width + list_.skin;
-    local_box_.set(a, lo, hi - lo, false);
-  }
   // The list over owned and ghost rows, its springs found again by partner id.
   x_at_build_ = Kokkos::View<float* [3], memory_space>("shoal::dem::position_at_build", n_local_);
   auto all = particles_;

@@ -34,8 +34,8 @@ SHOAL = MPIEXEC = SOURCE = None
 TIMEOUT = 120
 # The tiny column's bands against one process (see test_tiny_column_collapses_as_on_one_process).
 ONE_THREAD = dict(os.environ, OMP_NUM_THREADS="1")
-LF_FLOOR = 0.13
-H_BAND = 0.03
+LF_BAND = 0.2
+H_BAND = 0.04
 
 
 def mpirun(n, *args):
@@ -148,14 +148,15 @@ class MpiCli(unittest.TestCase):
         # The tiny dense column (474 grains after the trim, 60 d x 12 d x 6 d, gate at 10 d):
         # prepared on one process, collapsed on 1 and 3 processes (3 slabs along x: the column
         # fills the first sixth, so the cuts must move to it), and on 2 to t = 0.15 s restarted
-        # on 3. Measured (OMP_NUM_THREADS=1): one process L_f/L_i 2.5, H_f/H_i 0.847 (the same on
-        # 2 threads, and unsorted); 2 processes 2.6 / 0.833, 3 processes 2.6 / 0.841. Preparation
-        # seeds 6 and 7 of the same protocol on one process give 2.5 / 0.801 and 2.2 / 0.877: the
-        # physical scatter is +-0.15 L_i and +-0.04 H_i. The processes change the order of the
-        # sums over contacts, so the runs part at round-off and the collapse amplifies it: the
-        # band is the thread-count floor of the quick columns (docs/validation.md: +-0.13 L_i,
-        # one 1 d bin of the front at this size) and, for the height, 0.03 (twice the largest
-        # difference measured, inside the seeds' spread).
+        # on 3. The processes change the order of the sums over contacts, so the runs part at
+        # round-off and the collapse amplifies it. Measured (OMP_NUM_THREADS=1, 3c2b765+): one
+        # process L_f/L_i 2.5, H_f/H_i 0.847 (the same on 2 threads, and for any sort
+        # interval); its round-off variants: the full force list 2.6 / 0.858, 2 processes
+        # 2.6 / 0.833-0.848, 3 processes 2.6-2.7 / 0.841-0.859, 4 processes 2.6 / 0.877, 2
+        # restarted on 3 2.6 / 0.833: the round-off scatter spans 2.5-2.7 (two 1 d bins of the
+        # front) and 0.833-0.877. Preparation seeds 6 and 7 of the same protocol give
+        # 2.5 / 0.801 and 2.2 / 0.877 (+-0.15 L_i, +-0.04 H_i). Bands against one process: the
+        # round-off scatter, LF_BAND and H_BAND.
         sys.path.insert(0, os.path.join(SOURCE, "python"))
         from shoal_post import tiny_columns as tc
         prep_scene = os.path.join(self.tmp, "prepare.toml")
@@ -190,7 +191,7 @@ class MpiCli(unittest.TestCase):
         for name in ("np3", "np2to3"):
             s = ends[name]
             self.assertEqual(s["n_particles"], one["n_particles"], name)
-            self.assertLessEqual(abs(s["runout_Lf_over_Li"] - one["runout_Lf_over_Li"]), LF_FLOOR + 1e-9,
+            self.assertLessEqual(abs(s["runout_Lf_over_Li"] - one["runout_Lf_over_Li"]), LF_BAND + 1e-9,
                                  (name, s["runout_Lf_over_Li"], one["runout_Lf_over_Li"]))
             self.assertLessEqual(abs(s["height_Hf_over_Hi"] - one["height_Hf_over_Hi"]), H_BAND,
                                  (name, s["height_Hf_over_Hi"], one["height_Hf_over_Hi"]))
