@@ -358,12 +358,15 @@ void DemSystem<ExecSpace>::redistribute() {
   int stride = 0;
   for_each_grain_array([&](auto& v) { stride += row_width(v); });
 
-  auto resize_all = [&](int rows, int keep) {
+  // New arrays of `rows` rows: the first `keep` rows copied, and the old rows `stay` (if any)
+  // gathered into rows [stay_at, ...).
+  auto resize_all = [&](int rows, int keep, const Kokkos::View<int*, memory_space>& stay, int stay_at) {
     for_each_grain_array([&](auto& v) {
       using V = std::decay_t<decltype(v)>;
       V fresh;
       if constexpr (V::rank_dynamic == 1) fresh = V(v.label(), std::size_t(rows));
       else fresh = V(v.label(), std::size_t(rows), v.extent(1));
+      if (stay.extent(0) > 0) gather_rows(space_, v, stay, fresh, stay_at);
       if (keep > 0) {
         const auto range = std::make_pair(0, keep);
         if constexpr (V::rank == 1) Kokkos::deep_copy(space_, Kokkos::subview(fresh, range), Kokkos::subview(v, range));
@@ -388,7 +391,9 @@ void DemSystem<ExecSpace>::redistribute() {
   // Sends rows[d] (with the image shift shift[d] where given) to each process d, `peers` the
   // processes that may talk (empty: all). A message: [records (grains x stride), spring counts
   // (grains), springs]; its sizes go first, as a header. The rows that arrive are appended
-  // after the first `keep` rows. Returns how many arrived.
+  // after the first `keep` rows, in the order of their senders. Returns how many arrived.
+  // Unshifted, this process's own rows are not packed: they are gathered from the old arrays
+  // into the new ones at their place in that order.
   using Rows = Kokkos::View<int*, memory_space>;
   using Shifts = Kokkos::View<double* [3], memory_space>;
   auto transfer = [&](const std::vector<Rows>& rows, const std::vector<Shifts>* shift, const std::vector<int>& peers,
@@ -405,7 +410,9 @@ void DemSystem<ExecSpace>::redistribute() {
     }
     const auto in = comm.exchange_counts(header, 2, peers);
     for (int r = 0; r < procs; ++r) arrived_from[std::size_t(r)] = in[std::size_t(2 * r)];
+    const bool stay_local = shift == nullptr;
     auto size_of = [&](const std::vector<int>& h, int r) {
+      if (stay_local && r == me) return 0;
       return h[std::size_t(2 * r)] * (stride + 1) + h[std::size_t(2 * r + 1)] * kCarriedWidth;
     };
     std::vector<int> send_count(static_cast<std::size_t>(procs)), recv_count(static_cast<std::size_t>(procs));
@@ -424,7 +431,7 @@ void DemSystem<ExecSpace>::redistribute() {
     std::size_t base = 0;
     for (int d = 0; d < procs; ++d) {
       const int m = header[std::size_t(2 * d)];
-      if (m == 0) continue;
+      if (m == 0 || (stay_local && d == me)) continue;
       const std::size_t records = std::size_t(m) * std::size_t(stride);
       const auto rec = Kokkos::subview(out, std::make_pair(base, base + records));
       int at = 0;
@@ -442,15 +449,26 @@ void DemSystem<ExecSpace>::redistribute() {
       base += std::size_t(send_count[std::size_t(d)]);
     }
     parallel::exchange_views(space_, comm, out, send_count, arrived, recv_count);
-    int received = 0;
-    for (int s = 0; s < procs; ++s) received += in[std::size_t(2 * s)];
-    resize_all(keep + received, keep);
+    int received = 0, stay_at = keep;
+    for (int s = 0; s < procs; ++s) {
+      received += in[std::size_t(2 * s)];
+      if (s < me) stay_at += in[std::size_t(2 * s)];
+    }
+    resize_all(keep + received, keep, stay_local ? rows[std::size_t(me)] : Rows(), stay_at);
     int row = keep;
     base = 0;
     for (int s = 0; s < procs; ++s) {
       const int g = in[std::size_t(2 * s)];
       const std::size_t springs = std::size_t(in[std::size_t(2 * s + 1)]) * kCarriedWidth;
       if (g == 0) continue;
+      if (stay_local && s == me) {  // gathered above; its springs as selected
+        Piece counts("shoal::dem::spring_counts", std::size_t(g));
+        pack_spring_counts(space_, so[std::size_t(me)], counts);
+        count_pieces.push_back(counts);
+        spring_pieces.push_back(sv[std::size_t(me)]);
+        row += g;
+        continue;
+      }
       const std::size_t records = std::size_t(g) * std::size_t(stride);
       const auto rec = Kokkos::subview(arrived, std::make_pair(base, base + records));
       int at = 0;
