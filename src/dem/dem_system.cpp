@@ -340,8 +340,10 @@ void DemSystem<ExecSpace>::step() {
   }
   Kokkos::Timer timer;
   // The rebuild decision is every process's: the largest displacement anywhere.
-  const double max_disp2 = parallel::world().max(kick_drift());
+  const double local_disp2 = kick_drift();
   times_.integrate += elapsed_and_reset(timer);
+  const double max_disp2 = parallel::world().max(local_disp2);
+  times_.communicate += elapsed_and_reset(timer);  // with the wait for the slowest process
   time_ += dt_;
   const double half_skin = 0.5 * list_.skin;
   if (max_disp2 > half_skin * half_skin) {

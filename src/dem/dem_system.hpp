@@ -52,7 +52,8 @@ struct HydroDiagnostics {
 /// Wall time spent in each phase [s] (kernels are fenced around the timers).
 struct PhaseTimes {
   double neighbor = 0, contact = 0, integrate = 0;
-  double communicate = 0;   // distributed runs: the ghosts' refresh between builds
+  double communicate = 0;   // distributed runs: the ghosts' refresh between builds and the step's
+                            // rebuild reduction (with the wait for the slowest process)
   double redistribute = 0;  // distributed runs: migration and ghost exchange at builds (in neighbor)
 };
 
