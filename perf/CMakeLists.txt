@@ -13,3 +13,7 @@ target_link_libraries(perf_fluid_step PRIVATE shoal_core)
 # DEM step on the 10^5 bed, walls fused into the kick-drift or not (Google Benchmark).
 add_executable(bench_dem_step bench_dem_step.cpp)
 target_link_libraries(bench_dem_step PRIVATE shoal_core benchmark::benchmark)
+
+# The memory-bandwidth bound of the backend (a STREAM-like triad; CSV on stdout).
+add_executable(stream_triad stream_triad.cpp)
+target_link_libraries(stream_triad PRIVATE shoal_core)
