@@ -7,7 +7,7 @@ Command (the tables of docs/validation.md, "Full geometry"; no figure):
 
 Reads RESULTS/<prefix>{dry,wet}_{dense,loose}/ (summary.json where the run has one, else the
 last row of timeseries.csv, marked as unfinished) and prints L_f/L_i and H_f/H_i beside the
-study's values and Rondon et al. (2011) (FORMULAS.md). With --early-pressure the wet rows also
+study's values and Rondon et al. (2011, Phys. Fluids 23, 073301). With --early-pressure the wet rows also
 give the mean excess pore pressure at the probe `base` over the first 0.1 s after the gate
 opened (summary.json's probes, or probes.csv while the run goes on); with --lubrication, the
 max and 95th percentile of log10 X of the Carrara et al. criterion (summary.json's
@@ -35,7 +35,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from shoal_post.results import TIMESERIES, Results, grid_names, read_grid  # noqa: E402
 
 STUDY = {("dry", "dense"): 3.69, ("dry", "loose"): 4.01, ("wet", "dense"): 2.92, ("wet", "loose"): 3.21}
-# Rondon et al. (2011) as quoted by the study (FORMULAS.md): immersed phi 0.60 -> 2.05,
+# Rondon, Pouliquen & Aussillous (2011), Phys. Fluids 23, 073301, as quoted by the study: immersed phi 0.60 -> 2.05,
 # phi 0.55 -> 3.08, dry phi 0.60 -> 2.6.
 RONDON = {("dry", "dense"): "2.6 (φ 0.60)", ("dry", "loose"): "—",
           ("wet", "dense"): "2.05 (φ 0.60)", ("wet", "loose"): "3.08 (φ 0.55)"}

@@ -1,4 +1,6 @@
-"""The Syamlal-O'Brien drag law and the terminal velocity it gives, written out from FORMULAS.md
+"""The Syamlal-O'Brien drag law and the terminal velocity it gives, written out from Syamlal, Rogers &
+O'Brien (1993), "MFIX documentation: theory guide", DOE/METC-94/1004 (MFiX's SYAM_OBRIEN with
+C1 = 0.8, D1 = 2.65; Dalla Valle's C_D = (0.63 + 4.8/sqrt(Re))^2, Dalla Valle 1948, Micromeritics),
 independently of shoal's C++ (kernels/drag/drag_laws.hpp): the settling-grain regression test
 (tests/regression/test_coupling.py) and the coupling stability study (studies/stability_map.py)
 check shoal against it."""

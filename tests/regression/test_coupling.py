@@ -7,7 +7,8 @@ Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
 3 d cells, Syamlal-O'Brien) through the real binary:
   * one-way (the fluid is not dragged along): the final settling velocity equals
     the drag law's terminal velocity at the fluid fraction the grain sees, within 1%
-    (the law is re-implemented in shoal_post/drag.py from FORMULAS.md, independently of the C++);
+    (the law is re-implemented in shoal_post/drag.py from Syamlal, Rogers & O'Brien (1993), MFIX
+    documentation: theory guide, DOE/METC-94/1004, independently of the C++);
   * a grain at rest on the floor weighs exactly its buoyant weight and the water
     round it stays at rest;
   * one-way the fluid only makes way (it rises in the grain's cell); two-way it is
