@@ -241,7 +241,9 @@ TEST(Suspension, FluidisedBedCarriesItsBuoyantWeight) {
   // distributor): the pressure drop across the bed plus the floor's force per area is
   // always the bed's buoyant weight per area; above minimum fluidisation the floor carries
   // nothing and the pressure drop alone levels off at the buoyant weight. The pressure at
-  // the floor is extrapolated linearly from the two lowest cell centres.
+  // the floor is extrapolated linearly from the two lowest cell centres. Below minimum
+  // fluidisation the drop is the fixed bed's at the bed's eps and height, less the bed's
+  // edges smeared over a cell (checked on 3 d and 1.5 d cells).
   const double area = 36e-6;  // 6 d x 6 d
   const double grain_volume = M_PI / 6 * kD * kD * kD;
   const double weight = 360 * (kRhoS - kRho) * kG * grain_volume / area;  // [Pa]
@@ -254,11 +256,17 @@ TEST(Suspension, FluidisedBedCarriesItsBuoyantWeight) {
     (gradient * 10e-3 < weight ? lo : hi) = mid;  // a bed 10 d deep
   }
   const double u_mf = 0.5 * (lo + hi);
-  for (const double ratio : {0.5, 2.0}) {
+  struct Case {
+    double ratio;  // U / U_mf
+    int cells_up;  // fluid cells over the 60 d height
+  };
+  std::vector<double> deficit;  // 1 - drop / (fixed-bed drop) below U_mf, per cell size
+  for (const Case k : {Case{0.5, 20}, Case{0.5, 40}, Case{2.0, 20}}) {
+    const double ratio = k.ratio;
     LatticeScene ls;
     ls.pitch = 1.0;
     ls.height = 60;
-    ls.cells_up = 20;
+    ls.cells_up = k.cells_up;
     ls.rows = 10;
     ls.youngs_modulus = 1e7;
     // The fluidised bed expands for ~0.35 s; averages over the second half of the run.
@@ -273,34 +281,63 @@ TEST(Suspension, FluidisedBedCarriesItsBuoyantWeight) {
     const auto& names = dem.wall_names();
     const std::size_t wall = std::find(names.begin(), names.end(), "y_lo") - names.begin();
     ASSERT_LT(wall, names.size());
-    double drop = 0, support = 0;
+    const double cell = 60e-3 / k.cells_up;
+    double drop = 0, support = 0, mean_y = 0;
     int samples = 0;
     while (dem.time() < scene.time.t_end - 0.5 * scene.time.dt) {
       c.step();
       if (dem.time() > (ratio > 1 ? 0.45 : 0.1) && dem.steps() % 50 == 0) {
-        const auto s = c.sample({{3e-3, 1.5e-3, 3e-3}, {3e-3, 4.5e-3, 3e-3}, {3e-3, 58.5e-3, 3e-3}});
+        const auto s = c.sample({{3e-3, 0.5 * cell, 3e-3}, {3e-3, 1.5 * cell, 3e-3}, {3e-3, 60e-3 - 0.5 * cell, 3e-3}});
         drop += 1.5 * s[0].excess_pressure - 0.5 * s[1].excess_pressure - s[2].excess_pressure;
         support += -dem.diagnostics().wall_force[wall][1] / area;
+        const auto h = dem.to_host();
+        double y = 0;
+        for (std::size_t i = 0; i < h.size(); ++i) y += h.position[3 * i + 1];
+        mean_y += y / h.size();
         ++samples;
       }
     }
     drop /= samples;
     support /= samples;
-    EXPECT_NEAR((drop + support) / weight, 1.0, 0.02) << "U/U_mf " << ratio;
+    mean_y /= samples;
+    EXPECT_NEAR((drop + support) / weight, 1.0, 0.02) << "U/U_mf " << ratio << ", " << k.cells_up << " cells";
     if (ratio > 1) {
       EXPECT_NEAR(drop / weight, 1.0, 0.02) << "fluidised";
       EXPECT_LT(std::fabs(support), 0.02 * weight);
     } else {
-      // Below U_mf the bed stays put on the floor, which carries the rest of its weight.
-      // (It settles from the lattice into a denser packing, eps ~0.405, and is only ~3 cells
-      // deep: the fixed-bed law is checked on its own in FixedBedPressureDrop...)
-      EXPECT_LT(drop / weight, 0.85);
-      EXPECT_GT(support / weight, 0.2);
+      // Below U_mf the bed stays put on the floor (it keeps its simple-cubic lattice over the
+      // run: measured H = 9.995 d, eps = 0.4761) and the floor carries what the fluid does not.
+      // The fixed bed of that eps and height, H = 2 y_mean (a uniform layer from the floor up),
+      // eps = 1 - N V_p / (A H), drops G(eps, U) H, G the law's fixed-bed gradient
+      // (bed_pressure_gradient: (1 - eps) DgA(eps, U/eps) U / eps^2; DgA against the published
+      // formula in host_test_drag_laws). The grid smears the bed's edges over a cell: the
+      // grains of the top cell see a higher eps and are dragged less, a deficit of first order
+      // in cell/H. Measured 1 - drop/(G H) = 0.183 (3 d cells, H = 10 d), 0.100 (1.5 d cells,
+      // H = 10 d), 0.097 (3 d, 20 d), 0.063 (3 d, 30 d): kappa cell/H with kappa = 0.61-0.67
+      // (2026-12-21). Band: kappa in 0.5-0.8, and halving the cell halves the deficit
+      // (ratio 0.5 +- 0.1: first order).
+      const double height = 2 * mean_y;
+      const double eps_bed = 1 - 360 * grain_volume / (area * height);
+      const double fixed_bed = shoal::drag::bed_pressure_gradient({}, eps_bed, ratio * u_mf, kD, kRho, kMu) * height;
+      deficit.push_back(1 - drop / fixed_bed);
+      const double kappa = deficit.back() * height / cell;
+      std::printf("[measured] U/U_mf %.2f, %.2f d cells: bed H %.3f d, eps %.4f, drop %.4f W (fixed bed %.4f W, "
+                  "deficit %.3f = %.3f cell/H), floor %.4f W\n", ratio, cell / kD, height / kD, eps_bed,
+                  drop / weight, fixed_bed / weight, deficit.back(), kappa, support / weight);
+      EXPECT_NEAR(eps_bed, eps0, 0.01) << "the bed kept its lattice";
+      EXPECT_GT(kappa, 0.5) << k.cells_up << " cells";
+      EXPECT_LT(kappa, 0.8) << k.cells_up << " cells";
+      // The floor carries the rest, W - drop, with the drop in that band.
+      EXPECT_GT(support / weight, 1 - fixed_bed * (1 - 0.5 * cell / height) / weight - 0.02);
+      EXPECT_LT(support / weight, 1 - fixed_bed * (1 - 0.8 * cell / height) / weight + 0.02);
     }
     shoal::test::record("fluidisation",
-                        "velocity_over_umf,superficial_velocity_m_per_s,pressure_drop_Pa,distributor_Pa,weight_Pa",
-                        shoal::test::row("%.3f,%.6e,%.6e,%.6e,%.6e", ratio, ratio * u_mf, drop, support, weight));
+                        "velocity_over_umf,cell_m,superficial_velocity_m_per_s,pressure_drop_Pa,distributor_Pa,weight_Pa",
+                        shoal::test::row("%.3f,%.4e,%.6e,%.6e,%.6e,%.6e", ratio, cell, ratio * u_mf, drop, support,
+                                         weight));
   }
+  ASSERT_EQ(deficit.size(), 2u);
+  EXPECT_NEAR(deficit[1] / deficit[0], 0.5, 0.1) << "the deficit halves with the cell";
 }
 
 TEST(Suspension, SettledBedInStillWaterStaysSettled) {
