@@ -13,7 +13,11 @@ Runs cases/verification/settling_grain.toml (d = 1 mm, rho_s = 2500, water,
     round it stays at rest;
   * one-way the fluid only makes way (it rises in the grain's cell); two-way it is
     dragged down round the grain, gains kinetic energy, and the grain, in a
-    co-moving fluid, settles faster than one-way.
+    co-moving fluid, settles faster than one-way;
+  * the semi-implicit drag update at a step of 30 particle relaxation times tau_p settles at the
+    velocity of a step of 0.1 tau_p (stable and accurate at any step: docs/validation.md, "the
+    stability map"), and the explicit update diverges at 5 tau_p (forward Euler on
+    dv/dt = (v_t - v)/tau_p amplifies an error by |1 - dt/tau_p| = 4 per step).
 """
 import math
 import os
@@ -22,7 +26,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python"))
-from shoal_post.drag import terminal_velocity  # noqa: E402
+from shoal_post.drag import so_coefficient, terminal_velocity  # noqa: E402
 from shoal_post.results import Results, read_grid, read_particles  # noqa: E402
 
 
@@ -149,6 +153,41 @@ def main():
         for s in (one, two):
             if s["continuity_residual_max_per_s"] > 1e-4:
                 failures.append("continuity residual %.2e" % s["continuity_residual_max_per_s"])
+        # The drag update against the step (studies/stability_map.py's settings: mu = 0.2 Pa s,
+        # Re_t ~ 0.02, 6 d cells, DEM step = fluid step forced, 12 tau_p or 12 steps). Measured
+        # (2026-12-21): semi-implicit -0.151% (0.1 tau_p), -0.150% (1.9), -0.143% (10), -0.135% (30)
+        # from the law's isolated terminal velocity: the step moves it by 0.016% over the range,
+        # the rest is the same at every step (the grain in its own 6 d cell). Bands: 0.05% between
+        # 30 and 0.1 tau_p, 0.2% from the law.
+        mu_s = 0.2
+        vt_s = terminal_velocity(1.0, 1e-3, rho_s, rho, mu_s, g)
+        tau_p = rho_s / so_coefficient(1.0, vt_s, 1e-3, rho, mu_s)
+        settled = {}
+        for ratio, method in ((0.1, "semi_implicit"), (30.0, "semi_implicit"), (5.0, "explicit")):
+            dt = ratio * tau_p
+            t_end = max(12 * tau_p, 12 * dt)
+            out = os.path.join(tmp, "step_%s_%g" % (method, ratio))
+            args = [shoal, "run", scene, "--out", out, "--quiet"]
+            for item in ("fluid.viscosity=%g" % mu_s, "fluid.cells=[2, 8, 2]", "coupling.max_subcycles=1",
+                         'coupling.drag_update="%s"' % method, "time.dt=%g" % dt, "time.force_dt=true",
+                         "time.t_end=%g" % t_end, "output.interval=0", "output.log_interval=%g" % (t_end / 10)):
+                args += ["--set", item]
+            p = subprocess.run(args, capture_output=True, text=True, timeout=600,
+                               env=dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1")))
+            v_end = float("nan")
+            if p.returncode == 0:
+                v_end = -float(read_particles(Results(out).last_frame(), "velocity")[0]["velocity"][0][1])
+            settled[method, ratio] = (p.returncode, v_end)
+            print("drag update %s at dt = %g tau_p: exit %d, v = %.6e m/s (law %.6e, %+.3f%%)" % (
+                method, ratio, p.returncode, v_end, vt_s, 100 * (v_end / vt_s - 1)))
+        fine, coarse = settled["semi_implicit", 0.1][1], settled["semi_implicit", 30.0][1]
+        if not (math.isfinite(coarse) and abs(coarse / fine - 1) < 5e-4):
+            failures.append("semi-implicit drag at 30 tau_p settles at %g, at 0.1 tau_p %g" % (coarse, fine))
+        if not (math.isfinite(fine) and abs(fine / vt_s - 1) < 2e-3 and abs(coarse / vt_s - 1) < 2e-3):
+            failures.append("semi-implicit drag: terminal velocity off the law by more than 0.2%")
+        rc, v_exp = settled["explicit", 5.0]
+        if rc == 0 and math.isfinite(v_exp) and abs(v_exp / vt_s - 1) < 0.5:
+            failures.append("explicit drag at 5 tau_p should diverge (|1 - dt/tau_p| = 4): v = %g" % v_exp)
     for f in failures:
         print("FAIL:", f)
     return 1 if failures else 0
