@@ -24,7 +24,7 @@ centrifuge modelling, here for a small column at 1 g.
 
 Checks: the mean excess pore pressure at `base` over
 the first 0.1 s after the gate opens is negative for the dense column (dilation: suction)
-and positive for the loose one (compaction); wet runout < dry runout for each packing (as
+and positive for the loose one (compaction), and at `mid` negative for the dense one; wet runout < dry runout for each packing (as
 the distance holding 95% of the grain volume: see test_wet_runs_out_less_than_dry); no
 grain lost (count, and every grain inside the domain); a wet run restarted from its
 checkpoint reproduces the uninterrupted run bit for bit.
@@ -167,6 +167,11 @@ class WetColumnCollapse(unittest.TestCase):
         loose = self.coll["loose", "wet"]["probes"]["base"]
         self.assertLess(dense["excess_pressure_early_mean_Pa"], 0.0)
         self.assertGreater(loose["excess_pressure_early_mean_Pa"], 0.0)
+        # The dense column dilates through its height: the probe `mid` (5 d up) is in suction too
+        # (the study's dense mid-height suction). Measured early means: -9.52 Pa (seed 5), -8.28 Pa
+        # (seed 5, a build with another rounding of the kick), -7.4 to -8.8 Pa (11 mPa s, seeds
+        # 5-7; docs/validation.md, "Viscosity-scaled tiny columns").
+        self.assertLess(self.coll["dense", "wet"]["probes"]["mid"]["excess_pressure_early_mean_Pa"], 0.0)
 
     def test_columns_stand_drained_until_the_gate_opens(self):
         # The aids hold the loose column (and the dense one needs none): before the gate opens
