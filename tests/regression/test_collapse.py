@@ -7,9 +7,10 @@ Usage:
 Prepares a tiny dense and a tiny loose column (aspect ratio 0.8, as in the study:
 L_i = 10 d, H_i = 8 d, W = 6 d, a few hundred grains, E = 1 MPa: stiffness-scaled so
 that both preparations and both collapses run in about a minute), removes the gate,
-lets both collapse in air and checks: no grain lost, the runout inside a band
-justified for aspect ratio 0.8, loose runout >= dense runout, the run stops on
-its own (deposit at rest) before t_end, and the packing file round-trips.
+lets both collapse in air and checks: no grain lost, the runout inside the band of its
+measured seed and thread scatter (within the published range for aspect ratio 0.8), the
+loose-dense gap the tracked one, the run stops on its own before t_end with the deposit at
+rest (its kinetic energy a small fraction of m g d per grain), and the packing file round-trips.
 Needs Python >= 3.11 (tomllib) with numpy and h5py: Debian's /usr/bin/python3.
 Set SHOAL_KEEP=1 to keep the temporary folder (its path is printed).
 """
@@ -55,12 +56,20 @@ PREPARE, COLLAPSE, PROTOCOLS = tiny_columns.PREPARE, tiny_columns.COLLAPSE, tiny
 #    between frictional side walls;
 #  * the study itself (MFiX, 25 d wide): 3.69 dense, 4.01 loose.
 # So the deposit must lie well beyond the column (a column that did not collapse, or a
-# gate that stayed shut, gives 1.0; a barely slumped one < 1.5) and must not exceed the
-# largest published value by much (grains blown out by bad contact forces, or a front
-# that follows lone rolling grains, give > 5). Band: 1.5 <= L_f/L_i <= 4.5.
+# gate that stayed shut, gives 1.0) and not beyond the largest published value (grains blown
+# out by bad contact forces, or a front that follows lone rolling grains, give > 5).
+# Inside that range the band is the measured scatter of these tiny columns (seeds 5-8, the
+# test's own sizes): dense 2.1, 2.5, 2.7, 2.6 (2026-12-15); 2.5, 2.7, 2.5, 2.3 at 1 thread and
+# 2.5, 2.5, 2.2, 2.7 at 2 threads (2026-12-21, build of 69990f1, `OMP_NUM_THREADS=N SHOAL_KEEP=1
+# /usr/bin/python3 tests/regression/test_collapse.py build/shoal .`, N = 1, 2); loose 2.2, 2.0,
+# 2.3, 2.2; 2.2, 2.4, 2.2, 2.5; 2.2, 2.1, 2.3, 2.5. Over the 12 runs: dense mean 2.49, sd 0.19;
+# loose 2.26, sd 0.15 (one thread against two moves a run by up to 0.4, rms 0.23 for the
+# difference: the same scatter as a seed's). The build of ac9e5f3, 1 thread: dense 2.3, 2.7, 2.5,
+# 2.3, loose 2.4, 2.4, 2.2, 2.3 (its rounding differs: seed 5 moved by 0.2 both ways). One run must lie within 4 sd of its kind's mean, the mean of the
+# four seeds within 3 standard errors (3 sd / 2).
+LF_MEAN_SD = {"dense": (2.49, 0.19), "loose": (2.26, 0.15)}
 # The height: a < 1.15 keeps an undisturbed top (Lube: H_f/L_i ~ a, i.e. H_f/H_i ~ 1);
 # it must not grow (the column cannot rise) and must not drop below half.
-LF_BAND = (1.5, 4.5)
 # Further preparation seeds, collapsed only for the loose-vs-dense comparison (seed 5, in
 # PROTOCOLS, carries every other check).
 EXTRA_SEEDS = (6, 7, 8)
@@ -98,6 +107,7 @@ class ColumnCollapse(unittest.TestCase):
         if os.environ.get("SHOAL_KEEP"):
             print("test_collapse: keeping %s" % cls.tmp, file=sys.stderr)
         cls.seed_runouts = {kind: [] for kind in PROTOCOLS}
+        cls.seed_dirs = {kind: [] for kind in PROTOCOLS}
         for seed in EXTRA_SEEDS:  # loose vs dense is compared over several seeds (see the test)
             for kind, proto in PROTOCOLS.items():
                 tag = "%s_seed%d" % (kind, seed)
@@ -116,6 +126,7 @@ class ColumnCollapse(unittest.TestCase):
                 if p.returncode != 0:
                     raise AssertionError("collapse %s failed (%d):\n%s%s" % (tag, p.returncode, p.stdout, p.stderr))
                 cls.seed_runouts[kind].append(read_summary(out)["runout_Lf_over_Li"])
+                cls.seed_dirs[kind].append(out)
         for kind, proto in PROTOCOLS.items():
             scene = os.path.join(cls.tmp, "prepare_%s.toml" % kind)
             with open(scene, "w") as f:
@@ -145,6 +156,7 @@ class ColumnCollapse(unittest.TestCase):
                                                     c["height_Hf_over_Hi"], c["t_stop_s"], time.time() - t0),
                   file=sys.stderr)
             cls.seed_runouts[kind].append(c["runout_Lf_over_Li"])
+            cls.seed_dirs[kind].append(out)
         print("test_collapse: L_f/L_i over seeds %s and %d: dense %s, loose %s" % (
             EXTRA_SEEDS, PROTOCOLS["dense"]["seed"], cls.seed_runouts["dense"], cls.seed_runouts["loose"]),
               file=sys.stderr)
@@ -247,17 +259,46 @@ class ColumnCollapse(unittest.TestCase):
             self.assertEqual(outside, 0, "%s: %d grains outside the domain" % (kind, outside))
 
     def test_stops_before_t_end(self):
+        # The rule stops a run when the deposit's front and height have been still for 0.1 s. At
+        # rest means: the grains behind the front (the deposit) hold a kinetic energy below 1% of
+        # m g d per grain (what they would gain falling one diameter), and none of them moves at
+        # sqrt(g d) (the speed of a grain that has fallen d/2). Measured at the stop, seeds 5-8 at
+        # 1 and 2 threads (2026-12-21, the runs of LF_MEAN_SD): deposit kinetic energy 2.4e-7 to
+        # 4.1e-3 m g d per grain, its fastest grain 0.01-0.70 sqrt(g d). The grains beyond the front
+        # (7-15% of them) roll on the floor towards the end wall at up to 1.6 sqrt(g d): without
+        # rolling resistance nothing stops a sphere rolling on a flat floor, and they are no part
+        # of the deposit (the old bound, every grain below 0.5 m/s = 5 sqrt(g d), let anything
+        # short of a blow-up pass).
+        g, scale = 9.81, math.sqrt(9.81 * 1e-3)
         for kind in PROTOCOLS:
             c = self.coll[kind]
             self.assertEqual(c["stopped_by"], "deposit_at_rest", kind)
             self.assertLess(c["t_stop_s"], T_END, kind)
-            self.assertLess(c["final"]["max_speed_m_per_s"], 0.5, kind)
+            for folder in self.seed_dirs[kind]:
+                s = read_summary(folder)
+                self.assertEqual(s["stopped_by"], "deposit_at_rest", folder)
+                with h5py.File(last_frame(folder), "r") as h:
+                    x, v, r = h["position"][:], h["velocity"][:], h["radius"][:]
+                    self.assertAlmostEqual(float(h.attrs["time"]), s["t_stop_s"], places=9)
+                deposit = x[:, 0] <= s["front_position_final_m"]
+                # the deposit holds most grains (measured 82-94%), so its energy speaks for the run
+                self.assertGreater(int(deposit.sum()), 0.7 * len(r), folder)
+                speed = np.linalg.norm(v[deposit], axis=1)
+                m = 2500.0 * 4.0 / 3.0 * math.pi * r[deposit] ** 3
+                kinetic = 0.5 * float((m * speed ** 2).sum()) / float((m * g * 2 * r[deposit]).sum())
+                print("test_collapse: %s at rest: deposit kinetic energy %.1e m g d per grain, fastest %.2f sqrt(g d)"
+                      % (os.path.basename(folder), kinetic, speed.max() / scale), file=sys.stderr)
+                self.assertLess(kinetic, 0.01, folder)
+                self.assertLess(speed.max(), scale, folder)
 
     def test_runout_in_band(self):
         for kind in PROTOCOLS:
             c = self.coll[kind]
-            self.assertGreaterEqual(c["runout_Lf_over_Li"], LF_BAND[0], kind)
-            self.assertLessEqual(c["runout_Lf_over_Li"], LF_BAND[1], kind)
+            mean, sd = LF_MEAN_SD[kind]
+            for runout in self.seed_runouts[kind]:
+                self.assertLess(abs(runout - mean), 4 * sd, "%s: one run %.2f" % (kind, runout))
+            seeds_mean = sum(self.seed_runouts[kind]) / len(self.seed_runouts[kind])
+            self.assertLess(abs(seeds_mean - mean), 3 * sd / 2, "%s: mean of four seeds %.3f" % (kind, seeds_mean))
             self.assertGreaterEqual(c["height_Hf_over_Hi"], HF_BAND[0], kind)
             self.assertLessEqual(c["height_Hf_over_Hi"], HF_BAND[1], kind)
 
@@ -316,10 +357,14 @@ class ColumnCollapse(unittest.TestCase):
             print("test_collapse: strain 0.3 s after the gate, %s: patches with gamma < 0.1 %.2f, max gamma %.2f, "
                   "median det F - 1 (gamma <= 1) %+.3f" % ((kind,) + stats[kind]), file=sys.stderr)
             self.assertGreater(stats[kind][1], 1.0, kind)  # the column failed: its face sheared apart
-        # The loose column compacts on release far more than the dense one (measured
-        # 2026-12-16, seed 5: median det F - 1 of the coherent patches -0.12 loose, -0.055
-        # dense; their packing fractions 0.38-0.40 and 0.53 before the gate).
-        self.assertLess(stats["loose"][2], -0.05)
+        # The loose column compacts on release far more than the dense one (their packing
+        # fractions 0.38-0.40 and 0.53 before the gate). The frame nearest 0.3 s after the gate is
+        # the run's last (at rest after 0.34 / 0.40 s for seed 5). Median det F - 1 of the coherent
+        # patches (2-6 of them), measured 2026-12-21 with the runs of LF_MEAN_SD: loose -0.324 (seed
+        # 5, 1 and 2 threads), -0.222, -0.407, -0.460 (seeds 6-8, 1 thread), -0.238, -0.460 (seeds
+        # 7, 8, 2 threads); dense -0.001 (seed 5), -0.003 to -0.056 (seeds 6-8); the build of
+        # ac9e5f3, seed 5: loose -0.320, dense -0.055; 2026-12-16: loose -0.12, dense -0.055. Loose: mean -0.35, sd 0.09 over seeds and threads; band below -0.10.
+        self.assertLess(stats["loose"][2], -0.10)
         self.assertLess(stats["loose"][2], stats["dense"][2])
 
     # Known discrepancy with the study, tracked rather than hidden: the study's dry result (4.01
