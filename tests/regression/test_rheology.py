@@ -9,7 +9,8 @@
   within 10%; the core pressure is the imposed one within 15%; the measured inertial number is
   the core's own (its shear rate and pressure), the core's shear rate the plate's nominal one
   within the measured seed scatter; tau/P follows Jop et al.'s mu(I) at the measured I; phi of a
-  sheared dense core.
+  sheared dense core. A second cell at I = 0.1: tau/P on Jop et al.'s mu(I) there too, its rise from
+  I = 0.03 Jop's rise, and phi lower (dilatancy).
 * `shoal analyze` on that folder recomputes the run's own cg_*.h5 fields from the saved
   particle frames (same bins) to round-off, and writes rheology_samples.csv and fits.
 * `shoal fit` recovers mu(I) parameters from exact synthetic data.
@@ -50,10 +51,10 @@ else:
     atexit.register(shutil.rmtree, tmp, ignore_errors=True)
 
 
-def shear_run(scene, out, imposed, t_end, interval, log_interval, label):
-    """A short shear cell at the imposed `shear_cell.<key>=<value>` (averages from strain 0.8); its summary."""
+def shear_run(scene, out, imposed, t_end, interval, log_interval, label, steady_strain=0.8):
+    """A short shear cell at the imposed `shear_cell.<key>=<value>` (averages from steady_strain); its summary."""
     p = run("run", scene, "-o", out, "-q", "--set", "shear_cell.%s=%g" % imposed, "--set", "time.t_end=%g" % t_end,
-            "--set", "shear_cell.steady_strain=0.8", "--set", "output.interval=%g" % interval,
+            "--set", "shear_cell.steady_strain=%g" % steady_strain, "--set", "output.interval=%g" % interval,
             "--set", "coarse_grain.interval=%g" % interval, "--set", "output.log_interval=%g" % log_interval)
     check(p.returncode == 0, "%s runs (exit %d) %s" % (label, p.returncode, p.stderr[-400:]))
     return read_summary(out)
@@ -110,6 +111,31 @@ with h5py.File(os.path.join(out, cg_frames[-1])) as g:
     check("friction" in g and "inertial_number" in g and "stress_xy" in g, "cg frame holds the rheology fields")
 finite = vx[np.isfinite(vx)]
 check(finite.size > 5 and finite[-1] > finite[0] + 0.05, "velocity rises from the fixed wall to the plate")
+
+# A second point of mu(I): I = 0.1 (gamma_dot = 63 1/s, a strain of about 10, averages from strain 5:
+# the layer takes up the plate's momentum over a strain of about phi I^2 (H/d)^2 / (2 mu) = 1.9,
+# theory.md). Measured (seeds 11-13, 1 thread, 2026-12-21): I = 0.118-0.125, tau/P 0.471-0.484
+# (Jop et al.'s mu(I) + 0.011 to + 0.021), phi 0.570-0.571 (at I = 0.03: 0.584-0.590). The rise of
+# tau/P from the I = 0.03 run is Jop's rise between the two measured I + 0.002 to + 0.014 (seed by
+# seed); band 0.03 (3 sd of the difference of two runs, sd 0.009 and 0.0065). phi falls with I
+# (dilatancy) by 0.013-0.019: band more than 0.004 (the mean drop less 3 sd of the difference).
+fast = shear_run(scene, os.path.join(tmp, "shear_fast"), ("inertial_number", 0.1), 0.26, 0.05, 0.0005,
+                 "shear cell at I = 0.1", steady_strain=5).get("shear_cell", {})
+i_fast = fast.get("inertial_number", 0)
+mu_jop_fast = 0.383 + (0.643 - 0.383) / (1 + 0.279 / max(i_fast, 1e-12))
+rise, jop_rise = fast.get("friction_mu", 0) - sc.get("friction_mu", 0), mu_jop_fast - mu_jop
+print("[measured] shear cell at I = %.4f (imposed 0.1): tau/P %.3f (Jop %.3f), phi %.3f, core P %.0f Pa, %d samples; "
+      "rise of tau/P from I = %.4f: %+.3f (Jop %+.3f), phi %+.4f" % (
+          i_fast, fast.get("friction_mu", 0), mu_jop_fast, fast.get("packing_fraction", 0),
+          fast.get("core_pressure_Pa", 0), fast.get("steady_samples", 0), i_meas, rise, jop_rise,
+          fast.get("packing_fraction", 0) - sc.get("packing_fraction", 0)))
+check(fast.get("steady_samples", 0) >= 20, "I = 0.1: enough steady samples")
+fast_nominal = fast.get("wall_speed_m_per_s", 0) / max(fast.get("gap_at_start_m", 1), 1e-12)
+check(0.75 < fast.get("core_shear_rate_per_s", 0) / max(fast_nominal, 1e-12) < 1.45,
+      "I = 0.1: core shear rate is the nominal V / gap within the seed scatter")
+check(abs(fast.get("friction_mu", 0) - mu_jop_fast) < 0.04, "I = 0.1: tau/P follows Jop et al.'s mu(I) within 0.04")
+check(rise > 0 and abs(rise - jop_rise) < 0.03, "mu rises with I as Jop et al.'s mu(I) does, within 0.03")
+check(fast.get("packing_fraction", 1) < sc.get("packing_fraction", 0) - 0.004, "phi falls with I (dilatancy)")
 
 # shoal analyze: the same bins from the saved particle frames -> the run's own fields.
 p = run("analyze", out)
