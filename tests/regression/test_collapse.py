@@ -65,8 +65,9 @@ PREPARE, COLLAPSE, PROTOCOLS = tiny_columns.PREPARE, tiny_columns.COLLAPSE, tiny
 # 2.3, 2.2; 2.2, 2.4, 2.2, 2.5; 2.2, 2.1, 2.3, 2.5. Over the 12 runs: dense mean 2.49, sd 0.19;
 # loose 2.26, sd 0.15 (one thread against two moves a run by up to 0.4, rms 0.23 for the
 # difference: the same scatter as a seed's). The build of ac9e5f3, 1 thread: dense 2.3, 2.7, 2.5,
-# 2.3, loose 2.4, 2.4, 2.2, 2.3 (its rounding differs: seed 5 moved by 0.2 both ways). One run must lie within 4 sd of its kind's mean, the mean of the
-# four seeds within 3 standard errors (3 sd / 2).
+# 2.3, loose 2.4, 2.4, 2.2, 2.3 (its rounding differs: seed 5 moved by 0.2 both ways). One run
+# must lie within 4 sd of its kind's mean, the mean of the four seeds within 3 standard errors
+# (3 sd / 2).
 LF_MEAN_SD = {"dense": (2.49, 0.19), "loose": (2.26, 0.15)}
 # The height: a < 1.15 keeps an undisturbed top (Lube: H_f/L_i ~ a, i.e. H_f/H_i ~ 1);
 # it must not grow (the column cannot rise) and must not drop below half.
@@ -363,7 +364,8 @@ class ColumnCollapse(unittest.TestCase):
         # patches (2-6 of them), measured 2026-12-21 with the runs of LF_MEAN_SD: loose -0.324 (seed
         # 5, 1 and 2 threads), -0.222, -0.407, -0.460 (seeds 6-8, 1 thread), -0.238, -0.460 (seeds
         # 7, 8, 2 threads); dense -0.001 (seed 5), -0.003 to -0.056 (seeds 6-8); the build of
-        # ac9e5f3, seed 5: loose -0.320, dense -0.055; 2026-12-16: loose -0.12, dense -0.055. Loose: mean -0.35, sd 0.09 over seeds and threads; band below -0.10.
+        # ac9e5f3, seed 5: loose -0.320, dense -0.055; 2026-12-16: loose -0.12, dense -0.055.
+        # Loose: mean -0.35, sd 0.09 over seeds and threads; band below -0.10.
         self.assertLess(stats["loose"][2], -0.10)
         self.assertLess(stats["loose"][2], stats["dense"][2])
 

@@ -214,7 +214,8 @@ print("[measured] wet: core shear rate %.3f x nominal; I_v at the core's means %
           wet_rate / max(wet_nominal, 1e-12), iv_core, iv / max(iv_core, 1e-12), dilation_speed * 1e3, excess,
           drag_excess, excess / max(drag_excess, 1e-12)))
 check(abs(iv / max(iv_core, 1e-12) - 1) < 0.12, "wet: measured I_v is the core's mu_f gamma_dot / P within 12%")
-check(0.75 < wet_rate / max(wet_nominal, 1e-12) < 1.45, "wet: core shear rate is the nominal V / gap within the seed scatter")
+check(0.75 < wet_rate / max(wet_nominal, 1e-12) < 1.45,
+      "wet: core shear rate is the nominal V / gap within the seed scatter")
 check(dilation_speed > 0 and 0.35 < excess / max(drag_excess, 1e-12) < 1.1,
       "wet: the core pressure exceeds the imposed one by the Stokes drag of the dilating layer (0.35-1.1 of it)")
 check(i_wet ** 2 / max(iv, 1e-12) < 0.2, "wet: Stokes number I^2/I_v below 0.2 (viscous regime)")

@@ -162,23 +162,29 @@ class WetColumnCollapse(unittest.TestCase):
         # and pressurises it. Measured with these scenes: dense -7.36 Pa (min -14.8), loose
         # +9.68 Pa (max +17.1); at 11 mPa s, seeds 5-7, dense -6.6, -7.0, -7.5 Pa (the loose
         # runs of that pass lost their aids on loading: docs/validation.md); in water (1 mPa s)
-        # both sit at the probe's noise (dense -1.6, loose -0.3 Pa), see the docstring.
+        # both sit at the probe's noise (dense -1.6, loose -0.3 Pa), see the docstring. Seeds 6, 7
+        # (2026-12-21, build of 69990f1, `SEED=S` runs of this test, 1 thread): dense -8.57, -8.99
+        # Pa, loose +10.39, +7.85 Pa. Band: beyond 3 Pa either way, twice the probe's noise in
+        # water, so that a sign at the noise level fails.
         dense = self.coll["dense", "wet"]["probes"]["base"]
         loose = self.coll["loose", "wet"]["probes"]["base"]
-        self.assertLess(dense["excess_pressure_early_mean_Pa"], 0.0)
-        self.assertGreater(loose["excess_pressure_early_mean_Pa"], 0.0)
+        self.assertLess(dense["excess_pressure_early_mean_Pa"], -3.0)
+        self.assertGreater(loose["excess_pressure_early_mean_Pa"], 3.0)
         # The dense column dilates through its height: the probe `mid` (5 d up) is in suction too
         # (the study's dense mid-height suction). Measured early means: -9.52 Pa (seed 5), -8.28 Pa
-        # (seed 5, a build with another rounding of the kick), -7.4 to -8.8 Pa (11 mPa s, seeds
-        # 5-7; docs/validation.md, "Viscosity-scaled tiny columns").
-        self.assertLess(self.coll["dense", "wet"]["probes"]["mid"]["excess_pressure_early_mean_Pa"], 0.0)
+        # (seed 5, a build with another rounding of the kick), -10.91, -9.59 Pa (seeds 6, 7), -7.4
+        # to -8.8 Pa (11 mPa s, seeds 5-7; docs/validation.md, "Viscosity-scaled tiny columns").
+        # Band as the base's.
+        self.assertLess(self.coll["dense", "wet"]["probes"]["mid"]["excess_pressure_early_mean_Pa"], -3.0)
 
     def test_columns_stand_drained_until_the_gate_opens(self):
         # The aids hold the loose column (and the dense one needs none): before the gate opens
         # neither column compacts, so the base stays near hydrostatic (measured: the loose base
         # peaks at +2.1 Pa in the first 10 ms as the fluid starts, then stays below 0.8 Pa from
-        # 0.05 s on, of a hydrostatic 98 Pa; without the aids it rose to +22 Pa). Then the sign test below is about the collapse, not a
-        # consolidation already under way when the gate opened.
+        # 0.05 s on, of a hydrostatic 98 Pa; seeds 6, 7: 0.71, 0.54 Pa; the dense base 0.00 Pa;
+        # without the aids it rose to +22 Pa). Then the sign test below is about the collapse,
+        # not a consolidation already under way when the gate opened. Band 1.5 Pa: under the 3 Pa
+        # the collapse's signs must clear, twice the largest measured.
         for kind in PROTOCOLS:
             probes = Results(self.coll[kind, "wet"]["_dir"]).probes
             t = probes["time_s"]
@@ -196,7 +202,10 @@ class WetColumnCollapse(unittest.TestCase):
         # 0.3 s instead of 0.1 s, against 1.90 / 2.10 in the fluid that stops the grains
         # together (docs/validation.md, "Viscosity-scaled tiny columns"). Measured x95/L_i:
         # dry 5.07 dense, 3.29 loose; wet 1.46, 1.94 (front rule: dry 2.60 / 2.20, wet 1.80 /
-        # 2.10).
+        # 2.10). Seeds 6, 7 (2026-12-21, as above): dry 3.47, 3.41 dense, 5.09, 3.40 loose; wet 1.49,
+        # 1.47 dense, 2.01, 1.96 loose. Wet / dry 0.29-0.59 (the fluid shortens the runout by 1.7x or
+        # more, docs/validation.md): band below 0.75. The wet runout must also clear the column
+        # (1.0) by more than the grains' own spread at rest: measured 1.46-2.01, band above 1.3.
         L_i = 10e-3
         wet_x95 = {}
         for kind in PROTOCOLS:
@@ -204,13 +213,14 @@ class WetColumnCollapse(unittest.TestCase):
             wet = volume_percentile_x(last_frame(self.coll[kind, "wet"]["_dir"]), 0.95) / L_i
             wet_x95[kind] = wet
             print("test_wet_collapse: %s: x95/L_i dry %.2f wet %.2f" % (kind, dry, wet), file=sys.stderr)
-            self.assertLess(wet, dry, kind)
-            self.assertGreater(wet, 1.2, kind)  # the wet column did collapse past the gate
+            self.assertLess(wet, 0.75 * dry, kind)
+            self.assertGreater(wet, 1.3, kind)  # the wet column did collapse past the gate
         # The study's wet result and Rondon et al.'s (2011, Phys. Fluids 23, 073301): under the
         # fluid the loose column (compacting, pressurised base) runs out further than the dense
-        # one (dilating, suction). Measured margin 0.48 L_i (1.94 against 1.46), above twice the
-        # seed scatter of one tiny column's runout (+-0.2 L_i, test_collapse.py).
-        self.assertGreater(wet_x95["loose"], wet_x95["dense"], "wet loose runs out further than wet dense")
+        # one (dilating, suction). Measured margin 0.48 L_i (1.94 against 1.46; seeds 6, 7: 0.52,
+        # 0.49), above twice the seed scatter of one tiny column's runout (+-0.2 L_i,
+        # test_collapse.py). Band: more than 0.3 L_i (the margin's own scatter over seeds is 0.02).
+        self.assertGreater(wet_x95["loose"], wet_x95["dense"] + 0.3, "wet loose runs out further than wet dense")
 
     def test_every_run_stops_at_rest(self):
         for key, c in self.coll.items():

@@ -332,7 +332,8 @@ TEST(Suspension, FluidisedBedCarriesItsBuoyantWeight) {
       EXPECT_LT(support / weight, 1 - fixed_bed * (1 - 0.8 * cell / height) / weight + 0.02);
     }
     shoal::test::record("fluidisation",
-                        "velocity_over_umf,cell_m,superficial_velocity_m_per_s,pressure_drop_Pa,distributor_Pa,weight_Pa",
+                        "velocity_over_umf,cell_m,superficial_velocity_m_per_s,pressure_drop_Pa,distributor_Pa,"
+                        "weight_Pa",
                         shoal::test::row("%.3f,%.4e,%.6e,%.6e,%.6e,%.6e", ratio, cell, ratio * u_mf, drop, support,
                                          weight));
   }
