@@ -129,6 +129,11 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
   rebuild(scene.neighbors.sort_interval > 0);
   rebuilds_ = 0;
   reorders_ = 0;
+  // The run's counters start with its first step: the constructor's build (a distributed run's
+  // all-to-all from each process's share of the rows) is setup.
+  times_ = PhaseTimes{};
+  dist_.bytes_sent = 0;
+  dist_.messages_sent = 0;
   compute_forces();
 }
 
