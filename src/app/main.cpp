@@ -6,6 +6,7 @@
 
 #include "core/scene.hpp"
 #include "parallel/communicator.hpp"
+#include "parallel/decomposition.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "analysis/rheology_fit.hpp"
 #include "sim/analyze.hpp"
@@ -101,9 +102,17 @@ int main(int argc, char** argv) {
   try {
     if (*check) {
       const shoal::core::Scene scene = shoal::core::load_scene(check_file, check_overrides);
-      std::cout << scene.resolved_toml;
-      std::cout << "\n# Derived values\n" << shoal::sim::describe_scene(scene).dump(2) << "\n";
-      std::cout << "# scene OK: " << check_file << "\n";
+      auto derived = shoal::sim::describe_scene(scene);
+      const auto& world = shoal::parallel::world();
+      if (world.size() > 1) {  // under mpirun: the process grid the run would use (or its error)
+        const auto grid = shoal::parallel::choose_grid(scene, world.size());
+        derived["parallel"] = {{"processes", world.size()}, {"ranks", {grid.dims[0], grid.dims[1], grid.dims[2]}}};
+      }
+      if (world.root()) {
+        std::cout << scene.resolved_toml;
+        std::cout << "\n# Derived values\n" << derived.dump(2) << "\n";
+        std::cout << "# scene OK: " << check_file << "\n";
+      }
       return 0;
     }
     if (*fit) {

@@ -163,8 +163,8 @@ class DemSystem {
   /// Every process's grains (one reduction).
   std::size_t global_size() const;
   /// A run over several processes (parallel::world().size() > 1): each holds the grains of its
-  /// box (rows [0, size())) and ghost copies of the grains within a neighbour cutoff and a
-  /// skin of its faces (the rows after them), refreshed every step from their owners.
+  /// box (rows [0, size())) and ghost copies of the grains within the ghost layer (a pair
+  /// cutoff and a skin) of its faces (the rows after them), refreshed every step from their owners.
   bool distributed() const { return distributed_; }
   /// Distributed runs: max/mean grains per process at the last list build (1 in one process),
   /// how often the cut planes moved, and this process's ghost rows.

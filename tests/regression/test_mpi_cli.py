@@ -6,7 +6,7 @@ Usage (CTest runs it this way, where CMake found MPI):
 
 Every case runs with a timeout: a process left waiting at a collective fails the test instead
 of hanging it. On 2 processes (the machines' 2 cores):
-* `shoal info` reports 2 ranks, once;
+* `shoal info` reports 2 ranks, once; `shoal check` the process grid, once;
 * a [parallel] layout whose product is not the process count, and one whose boxes are thinner
   than a ghost layer (a pair cutoff and a skin), exit 2 on every process with the key named;
 * the settling demo on 2 processes: the same grains, and its log rows those of one process to
@@ -75,6 +75,16 @@ class MpiCli(unittest.TestCase):
         info = json.loads(p.stdout)  # one JSON document: only the root prints
         self.assertEqual(info["ranks"], 2)
         self.assertTrue(info["mpi"])
+
+    def test_check_reports_the_process_grid_once(self):
+        p = mpirun(2, "check", self.scene)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertEqual(p.stdout.count("# scene OK"), 1, p.stdout[-400:])
+        derived = json.loads(p.stdout.split("# Derived values\n", 1)[1].rsplit("# scene OK", 1)[0])
+        self.assertEqual(derived["parallel"], {"processes": 2, "ranks": [1, 2, 1]})  # "auto": the longest axis, y
+        p = mpirun(2, "check", self.scene, "--set", "parallel.ranks=[3, 1, 1]")
+        self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
+        self.assertIn("parallel.ranks", p.stderr)
 
     def test_layout_that_does_not_match_the_process_count_exits_2(self):
         p = mpirun(2, "run", self.scene, "-o", os.path.join(self.tmp, "a"), "-q", "--set", "parallel.ranks=[3, 1, 1]")
