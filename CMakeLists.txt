@@ -7,6 +7,7 @@ set(SHOAL_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undef
 option(SHOAL_ENABLE_MPI "Distributed runs over MPI where MPI is installed" ON)
 option(SHOAL_DEVICE_AWARE_MPI "Hand device buffers to MPI directly (a CUDA- or ROCm-aware MPI); off: through host copies" OFF)
 option(SHOAL_NATIVE "Tune for the build machine's CPU (-march=native); off for portable binaries" ON)
+option(SHOAL_STRICT_FP "No contraction of multiply-adds (-ffp-contract=off): a run's bits do not depend on when it is observed or restarted; about 3% slower" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -35,6 +36,12 @@ if(SHOAL_NATIVE)
   if(SHOAL_HAS_MARCH_NATIVE)
     add_compile_options(-march=native)
   endif()
+endif()
+if(SHOAL_STRICT_FP)
+  # The compiler contracts a*b+c into one fused multiply-add per inlining context: the kick
+  # deferred into the next step and the same kick applied when a log row, frame or checkpoint
+  # observes the velocities can then round differently (docs/validation.md, "Restarts").
+  add_compile_options(-ffp-contract=off)
 endif()
 if(SHOAL_SANITIZE)
   add_compile_options(-fsanitize=${SHOAL_SANITIZE} -fno-omit-frame-pointer)

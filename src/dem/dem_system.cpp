@@ -321,9 +321,11 @@ double DemSystem<ExecSpace>::kick_drift() {
   // Velocity Verlet's closing half kick of the previous step is deferred into
   // this one (one pass over the grains less); synchronize() applies it on demand.
   // Deferred or not, it is the same half kick in the same order (not one kick of dt, which
-  // rounds differently and, with the semi-implicit drag, is another scheme): a step gives
-  // the same bits whether or not something observed the velocities before it (a log row,
-  // a frame, a checkpoint), so a restarted run goes on exactly as the uninterrupted one.
+  // rounds differently and, with the semi-implicit drag, is another scheme). The compiler may
+  // still contract its multiply-adds differently here and in synchronize()'s KickAll: only a
+  // build without contraction (SHOAL_STRICT_FP) gives the same bits whether or not something
+  // observed the velocities before a step (a log row, a frame, a checkpoint), and so restarts
+  // that go on exactly as the uninterrupted run for every scene.
   const double h = (euler_ ? 1.0 : 0.5) * dt_;
   const bool closing_half = !euler_ && velocities_lag_;
   velocities_lag_ = false;
