@@ -1,7 +1,10 @@
 // Fluid-particle drag laws as momentum-exchange coefficients per unit particle
 // volume: F_drag = DgA V_p (u_f - v_p), so the exchange coefficient of the
-// two-fluid literature is beta = DgA (1 - eps). Formulas as in MFiX (see
-// ../shared/reference/FORMULAS.md); host-testable, no Views.
+// two-fluid literature is beta = DgA (1 - eps). Formulas as in MFiX: Syamlal, Rogers &
+// O'Brien (1993), MFIX documentation: theory guide, DOE/METC-94/1004; Wen & Yu (1966) with
+// Schiller & Naumann's single-sphere law; Gidaspow (1994), Multiphase flow and fluidization;
+// Di Felice (1994), Int. J. Multiphase Flow 20, 153; Beetstra, van der Hoef & Kuipers (2007),
+// AIChE J. 53, 489 ("bvk"); Stokes drag. Host-testable, no Views.
 //
 // eps: fluid volume fraction; slip = |u_f - v_p|; d: grain diameter.
 #pragma once
