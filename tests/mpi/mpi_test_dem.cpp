@@ -2,11 +2,14 @@
 // one process, built first on every process with the serial communicator: the same grains
 // (count and ids), and after hundreds of steps with list builds, migrations across the cut
 // planes and across the periodic wrap, every grain's position, velocity, force and torque to
-// round-off; total momentum conserved in a periodic box.
+// round-off; total momentum conserved in a periodic box; the settled study-size column's forces
+// after one step.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <map>
 #include <memory>
 #include <vector>
@@ -239,6 +242,21 @@ TEST(MpiDem, PeriodicBoxConservesMomentumAndMatchesOneProcess) {
       for (int c = 0; c < 3; ++c) p1[c] += g[12] * g[12] * g[12] * g[std::size_t(3 + c)];
     for (int c = 0; c < 3; ++c) EXPECT_LT(std::fabs(p1[c] - p0[c]) / scale, 1e-12) << "momentum component " << c;
   }
+  expect_same(one, many, 1e-3, 1e-9);
+}
+
+TEST(MpiDem, SettledStudyColumnMatchesOneProcessAfterOneStep) {
+  // The study-size dense column (cases/column_collapse/packings/dense.h5: 84 517 grains settled
+  // behind the gate, with their contact springs) in its collapse scene: after one step every
+  // grain's force and torque is one process's to round-off, the grain count the same.
+  const char* source = std::getenv("SHOAL_SOURCE_DIR");
+  if (source == nullptr) GTEST_SKIP() << "SHOAL_SOURCE_DIR not set (CTest sets it)";
+  const core::Scene scene = core::load_scene(std::string(source) + "/cases/column_collapse/dry_dense.toml",
+                                             {"particles.from=\"packings/dense.h5\""});
+  const Outcome one = serial_run(scene, 1);
+  const Outcome many = run(scene, 1);
+  EXPECT_EQ(many.count, one.count);
+  EXPECT_EQ(one.count, 84517u);
   expect_same(one, many, 1e-3, 1e-9);
 }
 
