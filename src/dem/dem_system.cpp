@@ -138,8 +138,8 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
 }
 
 template <class ExecSpace>
-void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new) {
-  list_.bin(space_, particles_, box_, 2 * max_radius_ + list_.skin);
+void DemSystem<ExecSpace>::reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new, const Box& box) {
+  list_.bin(space_, particles_, box, 2 * max_radius_ + list_.skin);
   const int n = static_cast<int>(particles_.n);
   old_of_new = Kokkos::View<int*, memory_space>("shoal::dem::old_of_new", n);
   Kokkos::deep_copy(space_, old_of_new, list_.cell_particles);
@@ -221,7 +221,7 @@ void DemSystem<ExecSpace>::rebuild(bool reorder) {
   }
   wrap_positions(space_, particles_.x, static_cast<int>(particles_.n), box_);
   Kokkos::View<int*, memory_space> old_of_new;
-  if (reorder || wants_slab_phases()) reorder_by_cell(old_of_new);
+  if (reorder || wants_slab_phases()) reorder_by_cell(old_of_new, box_);
   list_.build(space_, particles_, box_, max_radius_, old_of_new);
   remember_build_positions();
   ++rebuilds_;

@@ -321,7 +321,7 @@ class DemSystem {
   void mark_near_walls();
   auto make_kick() const;  // the per-grain kick functor of kick() and kick_drift()
   auto make_walls(double time, bool advance_springs);  // the walls-and-body-forces functor
-  void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new);
+  void reorder_by_cell(Kokkos::View<int*, memory_space>& old_of_new, const Box& box);
   /// Re-rows every per-grain array: row k takes the old row old_of_new(k) (a
   /// permutation, or a selection with fewer rows).
   void apply_row_map(const Kokkos::View<int*, memory_space>& old_of_new);

@@ -237,6 +237,16 @@ void pack_spring_counts(const ExecSpace& space, const Kokkos::View<int*, typenam
       KOKKOS_LAMBDA(int k) { buf(k) = static_cast<double>(o(k + 1) - o(k)); });
 }
 
+/// Adds one exchange's messages to other processes (send[r] doubles to process r; this
+/// process's own segment is not sent) to the run's tallies.
+void tally_sent(const std::vector<int>& send, int me, double& bytes, std::int64_t& messages) {
+  for (std::size_t r = 0; r < send.size(); ++r) {
+    if (int(r) == me || send[r] == 0) continue;
+    bytes += static_cast<double>(send[r]) * sizeof(double);
+    ++messages;
+  }
+}
+
 /// Whether any of the first n grains has an owner outside `near` (near(p) != 0 for the near
 /// processes).
 template <class ExecSpace, class Owners>
@@ -422,11 +432,8 @@ void DemSystem<ExecSpace>::redistribute() {
       recv_count[std::size_t(r)] = size_of(in, r);
       send_total += std::size_t(send_count[std::size_t(r)]);
       recv_total += std::size_t(recv_count[std::size_t(r)]);
-      if (r != me && send_count[std::size_t(r)] > 0) {
-        dist_.bytes_sent += static_cast<double>(send_count[std::size_t(r)]) * sizeof(double);
-        ++dist_.messages_sent;
-      }
     }
+    tally_sent(send_count, me, dist_.bytes_sent, dist_.messages_sent);
     Piece out("shoal::dem::grains_out", send_total), arrived("shoal::dem::grains_in", recv_total);
     std::size_t base = 0;
     for (int d = 0; d < procs; ++d) {
@@ -515,10 +522,8 @@ void DemSystem<ExecSpace>::redistribute() {
   particles_.n = std::size_t(owned);
   if (first && scene_.neighbors.sort_interval > 0) {
     // The first build's grains came from anywhere: sorted by cell here (no springs yet).
-    list_.bin(space_, particles_, local_box_, 2 * max_radius_ + list_.skin);
-    Kokkos::View<int*, memory_space> old_of_new("shoal::dem::old_of_new", owned);
-    Kokkos::deep_copy(space_, old_of_new, list_.cell_particles);
-    apply_row_map(old_of_new);
+    Kokkos::View<int*, memory_space> old_of_new;
+    reorder_by_cell(old_of_new, local_box_);
   }
   // The carried springs of the new owned rows, as a table the ghosts draw from.
   carried_off = offsets_of(space_, count_pieces);
@@ -593,11 +598,8 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
   for (int r = 0; r < procs; ++r) {
     send[std::size_t(r)] = dist_.send_count[std::size_t(r)] * stride;
     recv[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
-    if (r != me && send[std::size_t(r)] > 0) {
-      dist_.bytes_sent += static_cast<double>(send[std::size_t(r)]) * sizeof(double);
-      ++dist_.messages_sent;
-    }
   }
+  tally_sent(send, me, dist_.bytes_sent, dist_.messages_sent);
   parallel::exchange_views(space_, comm, dist_.forward_out, send, dist_.forward_in, recv);
   forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, dist_.forward_in);
 }

@@ -8,6 +8,7 @@
 #include <Kokkos_Core.hpp>
 
 #include "dem/box.hpp"
+#include "dem/row_map.hpp"
 #include "dem/neighbor_list.hpp"
 
 namespace shoal::dem {
@@ -61,28 +62,6 @@ void unpack_rows(const ExecSpace& space, const View& v, int first, int count, co
         } else {
           for (int a = 0; a < n1; ++a)
             for (int b = 0; b < n2; ++b) to(i, a, b) = static_cast<T>(from(at + std::size_t(a * n2 + b)));
-        }
-      });
-}
-
-/// to(first + k, c...) = from(rows(k), c...) for the k rows listed (grains that stay on this
-/// process at a build, gathered from the old arrays into the new).
-template <class ExecSpace, class View, class Rows>
-void gather_rows(const ExecSpace& space, const View& from, const Rows& rows, const View& to, int first) {
-  const int n = static_cast<int>(rows.extent(0));
-  const int e1 = static_cast<int>(from.extent(1)), e2 = static_cast<int>(from.extent(2));
-  Kokkos::parallel_for(
-      "shoal::dem::gather_rows", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int k) {
-        const auto& src = from;
-        const auto& dst = to;
-        const int i = rows(k), j = first + k, n1 = e1, n2 = e2;
-        if constexpr (View::rank == 1) {
-          dst(j) = src(i);
-        } else if constexpr (View::rank == 2) {
-          for (int a = 0; a < n1; ++a) dst(j, a) = src(i, a);
-        } else {
-          for (int a = 0; a < n1; ++a)
-            for (int b = 0; b < n2; ++b) dst(j, a, b) = src(i, a, b);
         }
       });
 }
