@@ -16,8 +16,10 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
   const auto model = dem.force_model();
   auto& list = dem.neighbor_list();
   const int n = static_cast<int>(p.n);
-  // A distributed run's list covers the ghost rows too: a pair held in a ghost's row adds to
-  // its owned partner here. The owned rows are returned.
+  // A distributed run's list may hold pairs in ghost rows too (both processes evaluate their
+  // boundary pairs): such a pair adds to its owned partner here. Where each boundary pair is
+  // evaluated once, the ghost rows collect the reactions and go to their owners. The owned
+  // rows are returned.
   const int rows = static_cast<int>(dem.local_size());
   Kokkos::View<double* [6], memory_space> s("shoal::analysis::grain_stress", rows);
   auto walls = model.walls;
@@ -42,7 +44,7 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
         const double r = p.radius(i), m = p.mass(i);
         const Vec3 xi = load(p.x, i), vi = load(p.v, i), wi = load(p.w, i);
         const int touched = wall_mask(i);
-        for (int k = 0; k < nw; ++k) {
+        for (int k = 0; k < nw && i < n; ++k) {  // a ghost's walls are its owner's
           Vec3 nrm;
           double delta;
           contact::ContactForce c;
@@ -57,6 +59,7 @@ Kokkos::View<double* [6], typename ExecSpace::memory_space> grain_stress(dem::De
         });
       });
   if (rows == n) return s;
+  if (dem.boundary_pairs_once()) dem.sum_ghost_rows(s);
   Kokkos::View<double* [6], memory_space> owned("shoal::analysis::grain_stress", n);
   Kokkos::deep_copy(space, owned, Kokkos::subview(s, std::make_pair(0, n), Kokkos::ALL));
   return owned;

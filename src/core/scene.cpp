@@ -519,6 +519,7 @@ void parse_parallel(Section& root, Scene& sc) {
     par.string("ranks", std::string("auto"), {"auto"});
   }
   ps.rebalance_threshold = par.real("rebalance_threshold", 1.2, Range::closed(1.0, 1e6));
+  ps.boundary_pairs = par.string("boundary_pairs", std::string("both"), {"both", "once"});
 }
 
 void parse_output(Section& root, Scene& sc) {

@@ -116,6 +116,10 @@ struct ParallelSpec {
   std::array<int, 3> ranks{0, 0, 0};
   /// Cut planes move to even out the grain counts once max/mean grains per process exceeds this.
   double rebalance_threshold = 1.2;
+  /// A pair of grains on two processes (one a ghost on the other's side): "both" processes
+  /// evaluate it, each for its own grain (no forces sent back); "once": the owner of the grain
+  /// with the smaller id evaluates it and sends the reaction to the other grain's owner.
+  std::string boundary_pairs = "both";
 };
 
 struct RunoutSpec {

@@ -123,6 +123,7 @@ DemSystem<ExecSpace>::DemSystem(const core::Scene& scene, const HostParticles& i
     // Each process holds a share of the rows here; the first build sends each grain to its owner.
     dist_.grid = parallel::choose_grid(scene, parallel::world().size());
     dist_.width = 2 * max_radius_ + 2 * list_.skin;  // a pair's cutoff, and a skin of travel
+    pairs_once_ = scene.parallel.boundary_pairs == "once" && list_.half;  // a full list holds every pair in both rows
     strategy_.slab_phases = false;  // ghost rows follow the owned ones, not the cells' order
   }
 
@@ -265,8 +266,11 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const int n = static_cast<int>(particles_.n);
   auto p = particles_;
   if (distributed_) {
-    // The contact pass runs over the ghosts too (their forces are not used): they start at zero.
-    p.n = n_local_;
+    // The ghosts' forces start at zero: they collect the reactions of the pairs held in owned
+    // rows, which the reverse communication sends to their owners (boundary_pairs = "once") or
+    // nobody uses (each process evaluates its boundary pairs itself). The contact pass runs over
+    // the ghost rows where the list holds pairs there (half list, both processes evaluate).
+    if (list_.half && !pairs_once_) p.n = n_local_;
     auto f = p.f;
     auto t = p.t;
     Kokkos::parallel_for(
@@ -290,6 +294,12 @@ void DemSystem<ExecSpace>::compute_forces(bool advance_springs) {
   const ContactPassTaken taken = contact_pass(space_, p, list_, sweep, choice, scatter_, layout_generation_);
   phased_contacts_ = taken.phased;
   contact_lanes_used_ = taken.lanes;
+  if (pairs_once_) {
+    shoal::fence(space_, "shoal::dem::contacts");
+    Kokkos::Timer reverse;
+    sum_ghost_forces();
+    dist_.reverse_s += reverse.seconds();
+  }
 }
 
 template <class ExecSpace>
@@ -362,9 +372,13 @@ void DemSystem<ExecSpace>::step() {
     refresh_ghosts();
     times_.communicate += elapsed_and_reset(timer);
   }
+  const double reverse_before = dist_.reverse_s;
   compute_forces(true);
   shoal::fence(space_, "shoal::dem::forces");
-  times_.contact += elapsed_and_reset(timer);
+  // The reverse communication inside the force evaluation counts as communication.
+  const double reverse = dist_.reverse_s - reverse_before;
+  times_.contact += elapsed_and_reset(timer) - reverse;
+  times_.communicate += reverse;
   if (grouped_ && drive_) drive_(group_force(), dt_, motion_);
   if (!euler_) velocities_lag_ = true;  // closing half kick deferred (see kick_drift)
   ++steps_;

@@ -179,6 +179,14 @@ class DemSystem {
   /// Grains that moved to another process at list builds, over every process (one reduction).
   std::int64_t migrated() const { return parallel::world().sum(dist_.migrated); }
   std::size_t ghosts() const { return distributed_ ? n_local_ - particles_.n : 0; }
+  /// Distributed runs with parallel.boundary_pairs = "once": a pair across a process boundary
+  /// is evaluated by the owner of its smaller-id grain, whose ghost row of the other grain
+  /// collects the reaction; the reverse communication adds it to that grain's owner.
+  bool boundary_pairs_once() const { return distributed_ && pairs_once_; }
+  /// Reverse communication (boundary_pairs_once()): adds the ghost rows [size(), local_size())
+  /// of s to the owned rows of the grains they copy, on their owners (one message to each
+  /// adjacent process; the ghost rows are left as they were).
+  void sum_ghost_rows(const Kokkos::View<double* [6], memory_space>& s);
   /// Bytes and messages this process sent to others (migration and ghosts at builds, the
   /// ghosts' refresh every step), since the start of the run.
   double bytes_sent() const { return dist_.bytes_sent; }
@@ -283,6 +291,11 @@ class DemSystem {
   void redistribute();
   /// Between builds, after each drift: the ghosts' positions and velocities from their owners.
   void refresh_ghosts();
+  /// After the contact pass (boundary_pairs_once()): the ghosts' forces and torques to their owners.
+  void sum_ghost_forces();
+  /// The reverse communication of rank-2 Views (their ghost rows added to the owners' rows).
+  template <class... Views>
+  void reverse_sum(const Views&... v);
   void update_cuts();
   /// A checkpoint any process count restarts from (checkpoint.cpp): a distributed run's.
   void save_portable(io::Checkpoint& c);
@@ -300,6 +313,11 @@ class DemSystem {
     std::vector<int> adjacent;                         // processes whose boxes touch this one's
     Kokkos::View<int*, memory_space> near;             // near(p) = 1 for the adjacent processes
     Kokkos::View<double*, memory_space> forward_out, forward_in;  // the ghosts' refresh buffers
+    Kokkos::View<int*, memory_space> ghost_rows;                   // size() .. local_size() - 1
+    // The reverse communication: each owned row's send entries (offsets, entries), buffers.
+    Kokkos::View<int*, memory_space> reverse_offsets, reverse_entries;
+    Kokkos::View<double*, memory_space> reverse_out, reverse_in;
+    double reverse_s = 0;  // time in the reverse communication (inside the contact pass)
     double bytes_sent = 0;                             // to other processes, builds and refreshes
     std::int64_t messages_sent = 0;
     double imbalance = 1;
@@ -309,6 +327,7 @@ class DemSystem {
   };
   Distribution dist_;
   bool distributed_ = false;
+  bool pairs_once_ = false;  // parallel.boundary_pairs = "once"
   std::size_t n_local_ = 0;
   Box local_box_;  // distributed: this process's box grown by the ghost layer (binning, pairs)
 

@@ -3,12 +3,19 @@
 //
 // Each process owns the grains whose centres lie in its box (rows [0, size())) and holds, after
 // them, ghost copies of every grain within the ghost layer (cutoff + skin) of its faces, shifted
-// to their periodic image where an axis wraps across processes. The neighbour list and the
-// contact pass run over owned and ghost rows alike: every contact of an owned grain is then
-// evaluated here from the same positions and velocities as on the ghost's owner, so an owned
-// grain's force is complete without sending forces back, and a pair's spring, held in the row of
-// its smaller id, evolves on both processes from the same operands. Only owned rows are
-// integrated; the ghosts take their owners' positions and velocities after every drift. At a
+// to their periodic image where an axis wraps across processes. The list never holds a pair of
+// two ghosts. A pair of an owned grain and a ghost is evaluated in one of two ways
+// (parallel.boundary_pairs):
+//   "both": each of the two processes evaluates it for its own grain, from the same positions
+//     and velocities, so an owned grain's force is complete without sending forces back. A half
+//     list holds the pair in the row of its smaller id, a ghost's row included; the spring
+//     evolves on both processes from the same operands (ghosts bring their springs).
+//   "once": only the owner of the smaller-id grain evaluates it (ghost rows hold no pairs); the
+//     reaction lands in the ghost's row and the reverse communication adds it to the ghost's
+//     owner's row, summed in a fixed order (each owned row's ghost copies in entry order).
+// A full list holds every pair in both grains' rows: only owned rows are listed, both ways.
+// Only owned rows are integrated; the ghosts take their owners' positions and velocities after
+// every drift. At a
 // list build every grain goes to the owner of its box with every per-grain array and the live
 // springs of its list row keyed by the partner's global id; the new list finds them again by id.
 #include <algorithm>
@@ -259,11 +266,63 @@ bool any_far(const ExecSpace& space, const Owners& owner, int n, const Kokkos::V
 }
 
 template <class ExecSpace>
-Kokkos::View<int*, typename ExecSpace::memory_space> iota(const ExecSpace& space, int n) {
+Kokkos::View<int*, typename ExecSpace::memory_space> iota(const ExecSpace& space, int n, int first = 0) {
   Kokkos::View<int*, typename ExecSpace::memory_space> r("shoal::dem::all_rows", n);
   Kokkos::parallel_for(
-      "shoal::dem::iota", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) { r(i) = i; });
+      "shoal::dem::iota", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) { r(i) = first + i; });
   return r;
+}
+
+/// The reverse plan of the send entries (row send_rows(k) of entry k): for each of the n owned
+/// rows, its entries in ascending order (offsets n + 1 and entries), so that the values coming
+/// back for a grain's ghost copies are added in the same order whatever the threads do.
+template <class ExecSpace, class Rows>
+void reverse_plan(const ExecSpace& space, const Rows& send_rows, int n,
+                  Kokkos::View<int*, typename ExecSpace::memory_space>& offsets,
+                  Kokkos::View<int*, typename ExecSpace::memory_space>& entries) {
+  using memory_space = typename ExecSpace::memory_space;
+  const int e = static_cast<int>(send_rows.extent(0));
+  offsets = Kokkos::View<int*, memory_space>("shoal::dem::reverse_offsets", n + 1);
+  entries = Kokkos::View<int*, memory_space>("shoal::dem::reverse_entries", e);
+  auto off = offsets;
+  auto ent = entries;
+  Kokkos::parallel_for(
+      "shoal::dem::reverse_count", Kokkos::RangePolicy<ExecSpace>(space, 0, e),
+      KOKKOS_LAMBDA(int k) { Kokkos::atomic_add(&off(send_rows(k) + 1), 1); });
+  scan_counts(space, off);
+  Kokkos::View<int*, memory_space> fill("shoal::dem::reverse_fill", n);
+  Kokkos::parallel_for(
+      "shoal::dem::reverse_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, e), KOKKOS_LAMBDA(int k) {
+        const int i = send_rows(k);
+        ent(off(i) + Kokkos::atomic_fetch_add(&fill(i), 1)) = k;
+      });
+  Kokkos::parallel_for(
+      "shoal::dem::reverse_sort", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int a = off(i) + 1; a < off(i + 1); ++a) {
+          const int key = ent(a);
+          int b = a - 1;
+          while (b >= off(i) && ent(b) > key) {
+            ent(b + 1) = ent(b);
+            --b;
+          }
+          ent(b + 1) = key;
+        }
+      });
+}
+
+/// v(i, c) += buf(k stride + offset + c) over owned row i's entries k (the reverse plan), for a
+/// View of rank 2.
+template <class ExecSpace, class View, class Plan, class Buffer>
+void add_reverse(const ExecSpace& space, const View& v, const Plan& off, const Plan& ent, const Buffer& buf, int stride,
+                 int offset) {
+  const int n = static_cast<int>(off.extent(0)) - 1, width = static_cast<int>(v.extent(1));
+  Kokkos::parallel_for(
+      "shoal::dem::reverse_add", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        for (int q = off(i); q < off(i + 1); ++q) {
+          const std::size_t at = std::size_t(ent(q)) * std::size_t(stride) + std::size_t(offset);
+          for (int c = 0; c < width; ++c) v(i, c) += buf(at + std::size_t(c));
+        }
+      });
 }
 
 /// Forward communication: x (shifted to the image), v, w of each send entry, 9 values each.
@@ -530,7 +589,13 @@ void DemSystem<ExecSpace>::redistribute() {
   carried_val = concatenate(space_, spring_pieces);
 
   // Ghosts: for every adjacent process (this one too, for periodic images), the owned grains
-  // within the ghost layer of its box.
+  // within the ghost layer of its box. Their springs go with them only where a ghost's row is
+  // listed (a half list whose boundary pairs both processes evaluate).
+  const bool ghost_rows_listed = list_.half && !pairs_once_;
+  if (!ghost_rows_listed) {
+    carried_off = Kokkos::View<int*, memory_space>("shoal::dem::carried_offsets", std::size_t(owned) + 1);
+    carried_val = Kokkos::View<double*, memory_space>("shoal::dem::carried_values", 0);
+  }
   GhostTest test;
   test.t = table;
   test.width = dist_.width;
@@ -565,6 +630,8 @@ void DemSystem<ExecSpace>::redistribute() {
   const int ghosts = transfer(entry_rows, &entry_shift, dist_.adjacent, owned, false);
   dist_.recv_count = arrived_from;
   n_local_ = std::size_t(owned + ghosts);
+  dist_.ghost_rows = iota(space_, ghosts, owned);
+  if (pairs_once_) reverse_plan(space_, dist_.send_rows, owned, dist_.reverse_offsets, dist_.reverse_entries);
   // Carried springs of all local rows: the owned rows' table, then the ghosts'.
   carried_off = offsets_of(space_, count_pieces);
   carried_val = concatenate(space_, spring_pieces);
@@ -576,6 +643,8 @@ void DemSystem<ExecSpace>::redistribute() {
   all.n = n_local_;
   list_.entries = 0;
   list_.offsets = typename NeighborList<ExecSpace>::int_view();
+  list_.owned_rows = owned;
+  list_.ghost_rows = ghost_rows_listed;
   list_.build(space_, all, local_box_, max_radius_, Kokkos::View<int*, memory_space>());
   load_carried_springs(space_, list_, particles_.id, static_cast<int>(n_local_), carried_off, carried_val);
   ++layout_generation_;
@@ -604,11 +673,53 @@ void DemSystem<ExecSpace>::refresh_ghosts() {
   forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, dist_.forward_in);
 }
 
+template <class ExecSpace>
+template <class... Views>
+void DemSystem<ExecSpace>::reverse_sum(const Views&... v) {
+  const auto& comm = parallel::world();
+  const int procs = comm.size(), me = comm.rank();
+  const int ghosts = static_cast<int>(n_local_ - particles_.n);
+  const int entries = static_cast<int>(dist_.send_rows.extent(0));
+  const int stride = (row_width(v) + ...);
+  if (dist_.reverse_out.extent(0) != std::size_t(ghosts) * std::size_t(stride))
+    dist_.reverse_out = Kokkos::View<double*, memory_space>("shoal::dem::reverse_out", std::size_t(ghosts) * stride);
+  if (dist_.reverse_in.extent(0) != std::size_t(entries) * std::size_t(stride))
+    dist_.reverse_in = Kokkos::View<double*, memory_space>("shoal::dem::reverse_in", std::size_t(entries) * stride);
+  int at = 0;
+  ((pack_rows(space_, v, dist_.ghost_rows, dist_.reverse_out, stride, at), at += row_width(v)), ...);
+  // The ghosts go back to the processes they came from (recv_count), the owners' entries come
+  // back in the order of send_rows (send_count).
+  std::vector<int> send(static_cast<std::size_t>(procs)), recv(static_cast<std::size_t>(procs));
+  for (int r = 0; r < procs; ++r) {
+    send[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
+    recv[std::size_t(r)] = dist_.send_count[std::size_t(r)] * stride;
+  }
+  tally_sent(send, me, dist_.bytes_sent, dist_.messages_sent);
+  parallel::exchange_views(space_, comm, dist_.reverse_out, send, dist_.reverse_in, recv);
+  at = 0;
+  ((add_reverse(space_, v, dist_.reverse_offsets, dist_.reverse_entries, dist_.reverse_in, stride, at),
+    at += row_width(v)),
+   ...);
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::sum_ghost_forces() {
+  reverse_sum(particles_.f, particles_.t);
+}
+
+template <class ExecSpace>
+void DemSystem<ExecSpace>::sum_ghost_rows(const Kokkos::View<double* [6], memory_space>& s) {
+  if (!boundary_pairs_once()) throw std::logic_error("shoal::dem: sum_ghost_rows without boundary_pairs = \"once\"");
+  reverse_sum(s);
+}
+
 #define SHOAL_INSTANTIATE_DEM_DISTRIBUTION(SPACE)                   \
   template std::size_t DemSystem<SPACE>::global_size() const;       \
   template void DemSystem<SPACE>::update_cuts();                    \
   template void DemSystem<SPACE>::redistribute();                   \
-  template void DemSystem<SPACE>::refresh_ghosts();
+  template void DemSystem<SPACE>::refresh_ghosts();                 \
+  template void DemSystem<SPACE>::sum_ghost_forces();               \
+  template void DemSystem<SPACE>::sum_ghost_rows(const Kokkos::View<double* [6], SPACE::memory_space>&);
 SHOAL_FOR_EACH_EXEC_SPACE(SHOAL_INSTANTIATE_DEM_DISTRIBUTION)
 
 }  // namespace shoal::dem

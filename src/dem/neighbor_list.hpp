@@ -37,6 +37,7 @@ struct CandidateSearch {
   Box box;
   bool half_list;
   double skin;
+  int owned = 2147483647;  // rows from here on are ghosts: no pair of two ghosts is listed
 
   template <class Visit>
   KOKKOS_INLINE_FUNCTION void operator()(int i, Visit&& visit) const {
@@ -62,7 +63,7 @@ struct CandidateSearch {
           const int cj = jx * stride[0] + jy * stride[1] + jz * stride[2];
           for (int s = start(cj); s < start(cj + 1); ++s) {
             const int j = cell_particles(s);
-            if (j == i || (half_list && !(id(i) < id(j)))) continue;
+            if (j == i || (half_list && !(id(i) < id(j))) || (i >= owned && j >= owned)) continue;
             const Vec3 d = box.separation(xi, Vec3{x(j, 0), x(j, 1), x(j, 2)});
             const double reach = r(i) + r(j) + skin;
             if (norm2(d) < reach * reach) visit(j);
@@ -88,6 +89,12 @@ class NeighborList {
   bool rolling = false;
   history_view rolling_history;
   int entries = 0;
+  /// A distributed run's rows: the first `owned_rows` are the process's own grains, the rest
+  /// ghosts (-1: every row is owned). A pair of two ghosts is never listed, and the ghost rows
+  /// are listed (with their owned partners) only where `ghost_rows` asks: a half list whose
+  /// boundary pairs both processes evaluate holds a pair with a smaller-id ghost in the ghost's row.
+  int owned_rows = -1;
+  bool ghost_rows = true;
   /// Slabs of the host half-list force pass: the cells along the slowest-numbered axis
   /// cut into `slabs` slabs of at least two cells (an even count on a periodic axis), so
   /// a slab's rows write only grains of its own slab and the edges of its two neighbours:
@@ -205,13 +212,15 @@ class NeighborList {
     const bool half_list = half;
     const double skin_ = skin;
 
-    const CandidateSearch<memory_space> for_each_candidate{
+    CandidateSearch<memory_space> for_each_candidate{
         x, r, id, cell_of_, start, cp, {c0, c1, c2}, {stride[0], stride[1], stride[2]}, b, half_list, skin_};
+    if (owned_rows >= 0) for_each_candidate.owned = owned_rows;
+    const int listed = owned_rows >= 0 && !ghost_rows ? owned_rows : n;  // rows with entries
 
     Kokkos::parallel_for(
         "shoal::dem::neighbor_count", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
           int count = 0;
-          for_each_candidate(i, [&](int) { ++count; });
+          if (i < listed) for_each_candidate(i, [&](int) { ++count; });
           counts(i) = count;
         });
     int_view new_offsets("shoal::dem::neighbor_offsets", n + 1);
@@ -226,7 +235,7 @@ class NeighborList {
         total);
     int_view new_neighbors("shoal::dem::neighbors", total);
     Kokkos::parallel_for(
-        "shoal::dem::neighbor_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
+        "shoal::dem::neighbor_fill", Kokkos::RangePolicy<ExecSpace>(space, 0, listed), KOKKOS_LAMBDA(int i) {
           int k = new_offsets(i);
           for_each_candidate(i, [&](int j) { new_neighbors(k++) = j; });
         });

@@ -349,6 +349,7 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
       par["ranks"] = {g.dims[0], g.dims[1], g.dims[2]};
       par["imbalance_max_over_mean"] = system.imbalance();
       par["rebalances"] = system.rebalances();
+      par["boundary_pairs"] = system.boundary_pairs_once() ? "once" : "both";
       par["cuts_m"] = {system.cuts()[0], system.cuts()[1], system.cuts()[2]};
       par["ghosts_max"] = world.max(double(system.ghosts()));
       par["communicate_s"] = world.max(system.phase_times().communicate);

@@ -3,7 +3,8 @@
 // (count and ids), and after hundreds of steps with list builds, migrations across the cut
 // planes and across the periodic wrap, every grain's position, velocity, force and torque to
 // round-off; total momentum conserved in a periodic box; the settled study-size column's forces
-// after one step.
+// after one step. Each test runs with the pairs across a process boundary evaluated on both
+// processes and once (with the reverse communication of the reactions).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -162,6 +163,7 @@ Outcome run(const core::Scene& scene, int steps) {
   r.rebuilds = dem.rebuilds();
   r.migrated = dem.migrated();
   EXPECT_EQ(dem.distributed(), parallel::world().size() > 1);
+  EXPECT_EQ(dem.boundary_pairs_once(), dem.distributed() && dem.half_list() && scene.parallel.boundary_pairs == "once");
   r.grains = state(dem);
   return r;
 }
@@ -207,8 +209,14 @@ void expect_same(const Outcome& a, const Outcome& b, double d, double tol) {
               df / fmax, dt / tmax);
 }
 
-TEST(MpiDem, BedMatchesOneProcessThroughBuildsAndMigrations) {
-  const core::Scene scene = core::load_scene_text(kBed, "mpi_bed.toml", {});
+/// Both ways of evaluating the pairs across a process boundary (parallel.boundary_pairs).
+class MpiDemPairs : public ::testing::TestWithParam<const char*> {
+ protected:
+  std::vector<std::string> pairs() const { return {std::string("parallel.boundary_pairs=\"") + GetParam() + "\""}; }
+};
+
+TEST_P(MpiDemPairs, BedMatchesOneProcessThroughBuildsAndMigrations) {
+  const core::Scene scene = core::load_scene_text(kBed, "mpi_bed.toml", pairs());
   // 600 steps (0.6 contact times each): grains fall, collide, touch the floor; lists rebuilt.
   const Outcome one = serial_run(scene, 600);
   const Outcome many = run(scene, 600);
@@ -220,8 +228,8 @@ TEST(MpiDem, BedMatchesOneProcessThroughBuildsAndMigrations) {
   expect_same(one, many, 1e-3, 1e-9);
 }
 
-TEST(MpiDem, PeriodicBoxConservesMomentumAndMatchesOneProcess) {
-  const core::Scene scene = core::load_scene_text(kGas, "mpi_periodic.toml", {});
+TEST_P(MpiDemPairs, PeriodicBoxConservesMomentumAndMatchesOneProcess) {
+  const core::Scene scene = core::load_scene_text(kGas, "mpi_periodic.toml", pairs());
   const Outcome start = run(scene, 0);
   const Outcome one = serial_run(scene, 1000);
   const Outcome many = run(scene, 1000);
@@ -245,14 +253,14 @@ TEST(MpiDem, PeriodicBoxConservesMomentumAndMatchesOneProcess) {
   expect_same(one, many, 1e-3, 1e-9);
 }
 
-TEST(MpiDem, SettledStudyColumnMatchesOneProcessAfterOneStep) {
+TEST_P(MpiDemPairs, SettledStudyColumnMatchesOneProcessAfterOneStep) {
   // The study-size dense column (cases/column_collapse/packings/dense.h5: 84 517 grains settled
   // behind the gate, with their contact springs) in its collapse scene: after one step every
   // grain's force and torque is one process's to round-off, the grain count the same.
   const char* source = std::getenv("SHOAL_SOURCE_DIR");
   if (source == nullptr) GTEST_SKIP() << "SHOAL_SOURCE_DIR not set (CTest sets it)";
   const core::Scene scene = core::load_scene(std::string(source) + "/cases/column_collapse/dry_dense.toml",
-                                             {"particles.from=\"packings/dense.h5\""});
+                                             {"particles.from=\"packings/dense.h5\"", pairs()[0]});
   const Outcome one = serial_run(scene, 1);
   const Outcome many = run(scene, 1);
   EXPECT_EQ(many.count, one.count);
@@ -260,8 +268,8 @@ TEST(MpiDem, SettledStudyColumnMatchesOneProcessAfterOneStep) {
   expect_same(one, many, 1e-3, 1e-9);
 }
 
-TEST(MpiDem, GrainsSlidingThroughTheCutsKeepTheirSprings) {
-  const core::Scene scene = core::load_scene_text(kSlide, "mpi_slide.toml", {});
+TEST_P(MpiDemPairs, GrainsSlidingThroughTheCutsKeepTheirSprings) {
+  const core::Scene scene = core::load_scene_text(kSlide, "mpi_slide.toml", pairs());
   // 4000 steps: 0.3 m/s over about 5 d of travel per 0.016 s... every grain slides across at
   // least one cut plane; friction decelerates them through the floor's tangential springs.
   const Outcome one = serial_run(scene, 4000);
@@ -280,6 +288,8 @@ TEST(MpiDem, GrainsSlidingThroughTheCutsKeepTheirSprings) {
                 static_cast<long long>(many.migrated));
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(BoundaryPairs, MpiDemPairs, ::testing::Values("both", "once"));
 
 }  // namespace
 }  // namespace shoal::dem

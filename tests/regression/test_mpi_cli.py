@@ -102,30 +102,35 @@ class MpiCli(unittest.TestCase):
         self.assertIn("ghost layer", p.stderr)
 
     def test_two_processes_give_the_run_of_one(self):
+        # Two processes evaluating the pairs across their boundary on both sides ("both", the
+        # default) and once with the reactions sent back ("once").
         rows = {}
-        for n in (1, 2):
-            out = os.path.join(self.tmp, "np%d" % n)
-            p = mpirun(n, "run", self.scene, "-o", out, "-q", "--set", "time.t_end=0.01")
+        for n, pairs in ((1, "both"), (2, "both"), ("2once", "once")):
+            out = os.path.join(self.tmp, "np%s" % n)
+            p = mpirun(2 if n == "2once" else n, "run", self.scene, "-o", out, "-q", "--set", "time.t_end=0.01",
+                       "--set", 'parallel.boundary_pairs="%s"' % pairs)
             self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
             with open(os.path.join(out, "summary.json")) as f:
                 s = json.load(f)
             self.assertEqual(s["n_particles"], 2000)
-            self.assertEqual(s["parallel"]["processes"], n)
+            self.assertEqual(s["parallel"]["processes"], 2 if n == "2once" else n)
             with open(os.path.join(out, "timeseries.csv")) as f:
                 rows[n] = [line.strip().split(",") for line in f][1:]
-            if n == 2:
+            if n != 1:
+                self.assertEqual(s["parallel"]["boundary_pairs"], pairs)
                 self.assertEqual(s["parallel"]["ranks"], [1, 2, 1])  # "auto": slabs along y, the longest
                 self.assertGreater(s["parallel"]["ghosts_max"], 0)
                 self.assertLess(s["parallel"]["imbalance_max_over_mean"], 1.1)
                 self.assertTrue(os.path.exists(os.path.join(out, "particles.xmf")))
-        self.assertEqual(len(rows[1]), len(rows[2]))
         # Columns: time, step, energies (5), coordination, contacts, overlap, speed, rebuilds,
         # wall forces: every number within 1e-6 relative of one process's (measured: the first
         # difference shows after 0.03 s, in the 10th digit of a wall force).
-        for a, b in zip(rows[1], rows[2]):
-            for x, y in zip(a, b):
-                x, y = float(x), float(y)
-                self.assertLessEqual(abs(x - y), 1e-6 * max(abs(x), abs(y)) + 1e-12, (a[0], x, y))
+        for two in (2, "2once"):
+            self.assertEqual(len(rows[1]), len(rows[two]))
+            for a, b in zip(rows[1], rows[two]):
+                for x, y in zip(a, b):  # (the distributed runs' last column, the imbalance, is their own)
+                    x, y = float(x), float(y)
+                    self.assertLessEqual(abs(x - y), 1e-6 * max(abs(x), abs(y)) + 1e-12, (two, a[0], x, y))
 
     def test_checkpoint_restarts_on_another_process_count(self):
         # 2 processes to 0.01 s, then restarted on 1 and on 3 to 0.011 s (about 500 steps),
