@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "kernels/kokkos_compat.hpp"
+#include "parallel/communicator.hpp"
 
 namespace shoal::coupling {
 
@@ -100,11 +101,14 @@ void CoupledSystem<ExecSpace>::sample_lubrication() {
     // The mean grain (a packing file leaves scene.particles.diameter unset).
     const auto radius = dem_.particles().radius;
     double sum = 0;
+    const int n = static_cast<int>(dem_.size());  // the owned rows (a distributed run's ghosts follow)
     Kokkos::parallel_reduce(
-        "shoal::coupling::mean_radius", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(radius.extent(0))),
+        "shoal::coupling::mean_radius", Kokkos::RangePolicy<ExecSpace>(space_, 0, n),
         KOKKOS_LAMBDA(int i, double& acc) { acc += radius(i); }, sum);
-    if (radius.extent(0) == 0) return;
-    const double d = 2 * sum / double(radius.extent(0));
+    double totals[2] = {sum, double(n)};
+    parallel::world().sum(totals, 2);
+    if (totals[1] == 0) return;
+    const double d = 2 * totals[0] / totals[1];
     lubrication_.terminal_velocity =
         drag::terminal_velocity(coupler_->settings().law, 1.0, d, scene_.particles.material.density,
                                 scene_.fluid.density, scene_.fluid.viscosity,
@@ -147,11 +151,19 @@ void CoupledSystem<ExecSpace>::sample_lubrication() {
       Kokkos::Max<double>(max_x), Kokkos::Max<double>(max_y), significant);
   Kokkos::Experimental::contribute(hist, scatter);
   auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), hist);
-  for (int b = 0; b < bins; ++b) lubrication_.histogram[std::size_t(b)] += h(b);
-  lubrication_.max_log10_x = std::max(lubrication_.max_log10_x, max_x);
-  lubrication_.max_log10_y = std::max(lubrication_.max_log10_y, max_y);
-  lubrication_.significant += significant;
-  lubrication_.samples += double(grains.n);
+  // Over every process's grains: the histogram with the counts, then the maxima.
+  std::vector<double> sums(h.data(), h.data() + bins);
+  sums.push_back(significant);
+  sums.push_back(double(grains.n));
+  const auto& comm = parallel::world();
+  comm.sum(sums.data(), static_cast<int>(sums.size()));
+  double maxima[2] = {max_x, max_y};
+  comm.max(maxima, 2);
+  for (int b = 0; b < bins; ++b) lubrication_.histogram[std::size_t(b)] += sums[std::size_t(b)];
+  lubrication_.max_log10_x = std::max(lubrication_.max_log10_x, maxima[0]);
+  lubrication_.max_log10_y = std::max(lubrication_.max_log10_y, maxima[1]);
+  lubrication_.significant += sums[std::size_t(bins)];
+  lubrication_.samples += sums[std::size_t(bins) + 1];
 }
 
 template <class ExecSpace>
@@ -204,13 +216,20 @@ void CoupledSystem<ExecSpace>::close_exchange() {
 template <class ExecSpace>
 std::array<double, 3> CoupledSystem<ExecSpace>::total_momentum() {
   close_exchange();
-  const auto h = dem_.to_host();
+  const auto& grains = dem_.particles();
+  double g[3] = {0, 0, 0};
+  Kokkos::parallel_reduce(
+      "shoal::coupling::grain_momentum", Kokkos::RangePolicy<ExecSpace>(space_, 0, int(grains.n)),
+      KOKKOS_LAMBDA(int i, double& a, double& b, double& c) {
+        const double m = grains.mass(i);
+        a += m * grains.v(i, 0);
+        b += m * grains.v(i, 1);
+        c += m * grains.v(i, 2);
+      },
+      g[0], g[1], g[2]);
+  parallel::world().sum(g, 3);  // every process's grains (the fluid is every process's whole)
   std::array<double, 3> m = fluid_momentum();
-  const double rho = scene_.particles.material.density;
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    const double mass = rho * 4.0 / 3.0 * shoal::pi * h.radius[i] * h.radius[i] * h.radius[i];
-    for (std::size_t d = 0; d < 3; ++d) m[d] += mass * h.velocity[3 * i + d];
-  }
+  for (std::size_t d = 0; d < 3; ++d) m[d] += g[d];
   return m;
 }
 

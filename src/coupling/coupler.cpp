@@ -2,13 +2,35 @@
 
 #include <Kokkos_ScatterView.hpp>
 
+#include <stdexcept>
+
 #include "kernels/kokkos_compat.hpp"
 #include "kernels/transfer/weights.hpp"
+#include "parallel/communicator.hpp"
 
 namespace shoal::coupling {
 
 namespace {
 constexpr int G = cfd::ghost;
+
+/// A distributed run: every process holds the whole fluid grid and deposits its own grains
+/// into it; the cell sums over processes, added in rank order (the same bits on every process,
+/// so each steps the same fluid).
+template <class ExecSpace, class Field>
+void sum_over_processes(const ExecSpace& space, const Field& f) {
+  const auto& comm = parallel::world();
+  if (comm.size() == 1) return;
+  if (!f.span_is_contiguous()) throw std::logic_error("shoal::coupling: a deposit field is not contiguous");
+  space.fence();
+  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename Field::memory_space>::accessible;
+  if constexpr (host) {
+    comm.sum(f.data(), static_cast<int>(f.span()));
+  } else {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), f);
+    comm.sum(h.data(), static_cast<int>(h.span()));
+    Kokkos::deep_copy(space, f, h);
+  }
+}
 
 struct GridGeometry {
   double lo[3], h[3];
@@ -103,6 +125,7 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
     Kokkos::Experimental::contribute(excess_[0], s0);
     Kokkos::Experimental::contribute(excess_[1], s1);
     Kokkos::Experimental::contribute(excess_[2], s2);
+    for (const Field* f : {&grain_mass_, &excess_[0], &excess_[1], &excess_[2]}) sum_over_processes(space_, *f);
   }
   // Faces that carry a velocity along each axis, as [lo, hi) in face numbers 0..n.
   int face_lo[3], face_hi[3];
@@ -236,6 +259,7 @@ double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, doub
                       [&](int I, int J, int K, double wt) { acc(I, J, K) += volume * wt; });
       });
   Kokkos::Experimental::contribute(solid_, solid_scatter);
+  sum_over_processes(space_, solid_);
   const Field solid = solid_, eps = fluid.volume_fraction_next();
   const double inv_volume = 1.0 / grid_.cell_volume(), eps_min = settings_.min_fluid_fraction;
   double total = 0;
@@ -367,6 +391,7 @@ void Coupler<ExecSpace>::deposit_drag(const Particles& p, const ScalarView& drag
     Kokkos::Experimental::contribute(beta_v_[0], s0);
     Kokkos::Experimental::contribute(beta_v_[1], s1);
     Kokkos::Experimental::contribute(beta_v_[2], s2);
+    for (const Field* f : {&beta_, &beta_v_[0], &beta_v_[1], &beta_v_[2]}) sum_over_processes(space_, *f);
   }
   fluid.enable_drag();
   // Face value = mean of the two cells it separates (one cell at a wall, the wrap on a periodic axis).

@@ -166,6 +166,13 @@ void DemSystem<ExecSpace>::save_portable(io::Checkpoint& c) {
   if (rolling_springs_)
     c.reals["dem.wall_rolling_history"] =
         comm.gather(io::flat_reals(Kokkos::subview(wall_rolling_, owned, Kokkos::ALL, Kokkos::ALL)));
+  if (hydro_enabled_) {  // a coupled run's per-grain fields, rows as dem.id
+    c.reals["dem.hydro.force"] = rows3(hydro_.force);
+    c.reals["dem.hydro.fluid_velocity"] = rows3(hydro_.fluid_velocity);
+    c.reals["dem.hydro.drag"] = comm.gather(io::flat_reals(Kokkos::subview(hydro_.drag, owned)));
+    c.reals["dem.hydro.impulse"] = rows3(hydro_.impulse);
+    c.reals["dem.hydro.fluid_fraction"] = comm.gather(io::flat_reals(Kokkos::subview(hydro_.fluid_fraction, owned)));
+  }
   const auto springs = contact_springs();
   c.ints["dem.springs.ids"] = comm.gather(springs.ids);
   c.reals["dem.springs.values"] = comm.gather(springs.spring);
@@ -214,6 +221,13 @@ void DemSystem<ExecSpace>::restore_portable(const io::Checkpoint& c) {
   fill(wall_history_, c.array("dem.wall_history"), 3 * nw);
   fill(wall_mask_, c.int_array("dem.wall_mask"), 1);
   if (rolling_springs_ && c.has("dem.wall_rolling_history")) fill(wall_rolling_, c.array("dem.wall_rolling_history"), 3 * nw);
+  if (hydro_enabled_ && c.has("dem.hydro.drag")) {
+    fill(hydro_.force, c.array("dem.hydro.force"), 3);
+    fill(hydro_.fluid_velocity, c.array("dem.hydro.fluid_velocity"), 3);
+    fill(hydro_.drag, c.array("dem.hydro.drag"), 1);
+    fill(hydro_.impulse, c.array("dem.hydro.impulse"), 3);
+    fill(hydro_.fluid_fraction, c.array("dem.hydro.fluid_fraction"), 1);
+  }
   // The grain-grain springs: the table of a portable checkpoint, or the list of a
   // one-process one (its rows are those of dem.id).
   io::ContactTable table;

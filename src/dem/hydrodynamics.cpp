@@ -48,7 +48,7 @@ void DemSystem<ExecSpace>::enable_hydrodynamics(bool explicit_drag, double fluid
   hydro_explicit_ = explicit_drag;
   fluid_density_ = fluid_density;
   if (hydro_enabled_) return;
-  const std::size_t n = particles_.n;
+  const std::size_t n = local_size();  // a distributed run's ghost rows too (they migrate as rows)
   hydro_.force = Kokkos::View<double* [3], memory_space>("shoal::dem::hydro_force", n);
   hydro_.fluid_velocity = Kokkos::View<double* [3], memory_space>("shoal::dem::fluid_velocity_at_grain", n);
   hydro_.drag = Kokkos::View<double*, memory_space>("shoal::dem::drag_coefficient", n);
@@ -116,6 +116,8 @@ std::vector<double> DemSystem<ExecSpace>::drag_forces_host() {
   auto hb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), hydro_.drag);
   for (std::size_t i = 0; i < particles_.n; ++i)
     for (std::size_t c = 0; c < 3; ++c) out[3 * i + c] = hb(i) * (hu(i, c) - hv(i, c));
+  // Every process's rows on the first, in rank order: the order of to_host().
+  if (distributed_) out = parallel::world().gather(out);
   return out;
 }
 
