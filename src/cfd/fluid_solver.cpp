@@ -630,7 +630,7 @@ double FluidSolver<ExecSpace>::continuity_residual(double dt) const {
         if (r > acc) acc = r;
       },
       Kokkos::Max<double>(worst));
-  return parallel::world().max(worst);
+  return parallel::grid_world().max(worst);
 }
 
 template <class ExecSpace>
@@ -649,7 +649,7 @@ double FluidSolver<ExecSpace>::stable_dt() const {
         if (r > acc) acc = r;
       },
       Kokkos::Max<double>(rate));
-  rate = parallel::world().max(rate);  // the fluid step is every process's
+  rate = parallel::grid_world().max(rate);  // the fluid step is every process's
   double dt = settings_.max_dt;
   if (rate > 0) dt = std::min(dt, settings_.cfl / rate);
   const double nu = settings_.viscosity / settings_.density;
@@ -676,7 +676,7 @@ double FluidSolver<ExecSpace>::kinetic_energy() const {
         acc += eps(i, j, k) * (uu + vv + ww);
       },
       sum);
-  return 0.5 * settings_.density * parallel::world().sum(sum) * grid_.cell_volume();
+  return 0.5 * settings_.density * parallel::grid_world().sum(sum) * grid_.cell_volume();
 }
 
 template <class ExecSpace>

@@ -210,7 +210,7 @@ void PoissonSolver<ExecSpace>::update_coefficients() {
         part);
     boundary += part;
   }
-  singular_ = !(parallel::world().sum(boundary) > 0);  // one decision: remove_mean is a global sum
+  singular_ = !(parallel::grid_world().sum(boundary) > 0);  // one decision: remove_mean is a global sum
 }
 
 template <class ExecSpace>
@@ -777,8 +777,8 @@ void PoissonSolver<ExecSpace>::remove_mean(const Field& f) const {
   Kokkos::parallel_reduce(
       "shoal::cfd::poisson::mean", Kokkos::RangePolicy<ExecSpace>(space_, 0, flat.extent(0)),
       KOKKOS_LAMBDA(const int i, double& acc) { acc += flat(i); }, sum);
-  // The mean over every process's cells (parallel::world()).
-  const auto& comm = parallel::world();
+  // The mean over the grid's cells (over the processes it is split over: parallel::grid_world()).
+  const auto& comm = parallel::grid_world();
   double totals[2] = {sum, double(flat.extent(0))};
   comm.sum(totals, 2);
   const double mean = totals[0] / totals[1];
@@ -794,7 +794,7 @@ PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
   const Flat fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size), fp(p_.data(), size);
   if (singular_) remove_mean(b);
   // Every scalar of the Krylov iteration is a global reduction: each process steps alike.
-  const auto& comm = parallel::world();
+  const auto& comm = parallel::grid_world();
   const double bnorm = std::sqrt(comm.sum(blas::dot(fb, fb)));
   if (!(bnorm > 0)) {
     Kokkos::deep_copy(space_, x, 0.0);

@@ -11,6 +11,11 @@ std::unique_ptr<Communicator>& installed() {
 
 const Communicator& world() { return *installed(); }
 
+const Communicator& grid_world() {
+  static const SerialCommunicator whole_grid;
+  return whole_grid;
+}
+
 void set_world(std::unique_ptr<Communicator> comm) {
   installed() = comm ? std::move(comm) : std::make_unique<SerialCommunicator>();
 }

@@ -116,5 +116,10 @@ constexpr bool device_aware_mpi() {
 const Communicator& world();
 /// Installs the run's communicator (the application, once, before building a system).
 void set_world(std::unique_ptr<Communicator> comm);
+/// The processes a fluid grid is split over, for the fluid's own reductions (CFL, continuity,
+/// energy, the pressure solve's dot products and mean). Every process holds the whole grid
+/// (a distributed CFD-DEM run sums the grains' deposits over world(): coupling/coupler.cpp),
+/// so this is the serial communicator: each process reduces its own, complete copy.
+const Communicator& grid_world();
 
 }  // namespace shoal::parallel

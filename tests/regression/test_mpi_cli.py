@@ -16,7 +16,10 @@ of hanging it. On 2 processes (the machines' 2 cores):
   on 2 restarted on 3 halfway, to the runout and final height of one process within the
   scatter of a chaotic collapse (the cut planes follow the grains: rebalanced);
 * a process killed mid-run takes the run down with a message, no hang;
-* scenes with what does not run over several processes yet (a fluid, CFD-DEM) exit 2 naming it;
+* CFD-DEM (every process holds the whole fluid grid): the settling grain released on a cut
+  between 2 processes falls as on one; the tiny wet dense column on 2 processes restarted on
+  3 gives one process's pore pressures, front and height;
+* scenes with what does not run over several processes yet (a fluid-only scene) exit 2 naming it;
 * the same scene on one process (mpiexec -n 1) runs as without mpiexec.
 """
 
@@ -236,7 +239,87 @@ class MpiCli(unittest.TestCase):
         self.assertNotEqual(proc.returncode, 0)
         self.assertIn("signal 9", err)
 
-    def test_fluid_scenes_are_refused_with_the_reason(self):
+    def test_settling_grain_crosses_the_cut_as_on_one_process(self):
+        # The verification case's grain (cases/verification/settling_grain.toml, two-way
+        # coupled here) released on the cut between 2 processes (slabs along y, the longest:
+        # the cut at 22.5 d): it falls through it to its terminal velocity, every log row that
+        # of one process to 1e-9 relative (the fluid is summed from the same single grain, so
+        # only the order of the cells' sums could differ).
+        scene = os.path.join(SOURCE, "cases", "verification", "settling_grain.toml")
+        rows = {}
+        for n in (1, 2):
+            out = os.path.join(self.tmp, "grain%d" % n)
+            p = mpirun(n, "run", scene, "-o", out, "-q", "--set", "time.t_end=0.08", "--set", "coupling.two_way=true",
+                       "--set", 'particles.region_lo=["5.5 d", "22.5 d", "5.5 d"]')
+            self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+            with open(os.path.join(out, "timeseries.csv")) as f:
+                lines = [line.strip().split(",") for line in f]
+            rows[n] = [dict(zip(lines[0], map(float, row))) for row in lines[1:]]
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+            if n == 2:
+                self.assertEqual(s["parallel"]["ranks"], [1, 2, 1])
+        self.assertEqual(len(rows[1]), len(rows[2]))
+        self.assertGreater(rows[1][-1]["max_speed_m_per_s"], 0.05)  # it fell (terminal velocity ~0.1 m/s)
+        for a, b in zip(rows[1], rows[2]):
+            for name, x in a.items():  # (the 2-process rows add the imbalance)
+                y = b[name]
+                self.assertLessEqual(abs(x - y), 1e-9 * max(abs(x), abs(y)) + 1e-15, (name, a["time_s"], x, y))
+
+    def test_tiny_wet_column_collapses_as_on_one_process(self):
+        # The wet regression test's dense column (tests/regression/test_wet_collapse.py: 530
+        # grains, 15.6 mPa s, gate at 0.2 s, 30 x 6 x 3 fluid cells) on one process to 0.35 s,
+        # and on 2 processes to 0.3 s restarted on 3 (oversubscribed) to 0.35 s. Measured to the
+        # end of its collapse (0.75 s, 2026-12-22): one process and 3 processes gave the base
+        # probe's early mean (the first 0.1 s after the gate) -7.4753 Pa both, the mid probe
+        # -9.7471 / -9.7469 Pa, runout 1.8 / 1.8 L_i, height 1.0527 / 1.0530 H_i. Bands: the
+        # early means within 0.05 Pa (a hundredth of the suction, a thousand times that
+        # scatter), the front within LF_BAND, the height within H_BAND.
+        sys.path.insert(0, os.path.join(SOURCE, "python"))
+        sys.path.insert(0, os.path.join(SOURCE, "tests", "regression"))
+        from shoal_post import tiny_columns as tc
+        import test_wet_collapse as wc
+        prep_scene = os.path.join(self.tmp, "prepare.toml")
+        with open(prep_scene, "w") as f:
+            f.write(tc.PREPARE.format(kind="dense", **wc.PROTOCOLS["dense"]))
+        prep = os.path.join(self.tmp, "prepare")
+        p = subprocess.run([SHOAL, "run", prep_scene, "-o", prep, "-q"], capture_output=True, text=True, timeout=300,
+                           env=ONE_THREAD)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        scene = os.path.join(self.tmp, "collapse.toml")
+        with open(scene, "w") as f:
+            f.write(wc.collapse_scene("dense", os.path.join(prep, "packing.h5"), True, t_end=0.35))
+        one = os.path.join(self.tmp, "wet1")
+        p = mpirun(1, "run", scene, "-o", one, "-q")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        many = os.path.join(self.tmp, "wet2to3")
+        p = mpirun(2, "run", scene, "-o", many, "-q", "--set", "time.t_end=0.3")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        p = mpirun(3, "run", scene, "--restart", os.path.join(many, "checkpoint.bin"), "-q",
+                   "--set", "parallel.ranks=[3, 1, 1]")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        ends = {}
+        for name, out in (("one", one), ("2to3", many)):
+            with open(os.path.join(out, "summary.json")) as f:
+                ends[name] = json.load(f)
+        a, b = ends["one"], ends["2to3"]
+        self.assertEqual(b["parallel"]["processes"], 3)
+        self.assertEqual(b["n_particles"], a["n_particles"])
+        self.assertAlmostEqual(b["simulated_time_s"], a["simulated_time_s"], delta=1e-9)
+        print("\n[measured] wet column at %.2f s, 1 process / 2 restarted on 3: base early mean %.4f / %.4f Pa, "
+              "mid %.4f / %.4f Pa, front %.2f / %.2f L_i, height %.4f / %.4f H_i" % (
+                  a["simulated_time_s"], a["probes"]["base"]["excess_pressure_early_mean_Pa"],
+                  b["probes"]["base"]["excess_pressure_early_mean_Pa"], a["probes"]["mid"]["excess_pressure_early_mean_Pa"],
+                  b["probes"]["mid"]["excess_pressure_early_mean_Pa"], a["runout_Lf_over_Li"], b["runout_Lf_over_Li"],
+                  a["height_Hf_over_Hi"], b["height_Hf_over_Hi"]), file=sys.stderr)
+        for probe in ("base", "mid"):
+            x, y = (e["probes"][probe]["excess_pressure_early_mean_Pa"] for e in (a, b))
+            self.assertLess(x, -3.0, probe)  # the dense column sucks (test_wet_collapse's band)
+            self.assertLessEqual(abs(x - y), 0.05, (probe, x, y))
+        self.assertLessEqual(abs(b["runout_Lf_over_Li"] - a["runout_Lf_over_Li"]), LF_BAND + 1e-9)
+        self.assertLessEqual(abs(b["height_Hf_over_Hi"] - a["height_Hf_over_Hi"]), H_BAND)
+
+    def test_fluid_only_scenes_are_refused_with_the_reason(self):
         scene = os.path.join(SOURCE, "cases", "verification", "cavity_re100.toml")
         p = mpirun(2, "run", scene, "-o", os.path.join(self.tmp, "c"), "-q")
         self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
