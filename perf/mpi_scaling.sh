@@ -10,7 +10,9 @@
 # refresh, the reverse communication and the step's reductions (communicate_s, the wait for the
 # slower process included), and in the builds' migration and ghost exchange (redistribute_s);
 # then the "both" run's ghost count, imbalance, bytes and messages sent per step, list builds,
-# and the "once" run's bytes and messages per step.
+# and the "once" run's bytes and messages per step; for a coupled scene, the fluid and coupling
+# share of the stepping time (fluid_and_coupling_share) of 1x2 and of the "both" run, and the
+# "both" run's share in summing the deposits' cells over processes (parallel.cell_sums_s).
 set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: perf/mpi_scaling.sh ROUNDS [SHOAL]" >&2; exit 2; }
 rounds=$1
@@ -22,7 +24,7 @@ mpi=(mpirun --oversubscribe)
 [ "$(id -u)" = 0 ] && export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 out=$(mktemp -d /tmp/shoal-mpi-scaling.XXXXXX)
 trap 'rm -rf "$out"' EXIT
-echo "# 1x2_Mps both_Mps once_Mps both/1x2 once/both comm_both redist_both comm_once redist_once ghosts_max imbalance bytes_both msgs_both builds bytes_once msgs_once"
+echo "# 1x2_Mps both_Mps once_Mps both/1x2 once/both comm_both redist_both comm_once redist_once ghosts_max imbalance bytes_both msgs_both builds bytes_once msgs_once [fluid_share_1x2 fluid_share_both cell_sums_both]"
 for _ in $(seq "$rounds"); do
   OMP_NUM_THREADS=2 "$shoal" run "$scene" --out "$out/a" -q ${ARGS:-} > /dev/null
   OMP_NUM_THREADS=1 "${mpi[@]}" -np 2 --bind-to core "$shoal" run "$scene" --out "$out/b" -q ${ARGS:-} > /dev/null
@@ -40,6 +42,8 @@ print("%.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %d %.3f %.0f %.2f %d %.0f %.
     share(b, "communicate_s"), share(b, "redistribute_s"), share(c, "communicate_s"), share(c, "redistribute_s"),
     pb["ghosts_max"], pb["imbalance_max_over_mean"], pb.get("bytes_sent_per_step_max", 0),
     pb.get("messages_sent_per_step_max", 0), b["neighbor_rebuilds"], pc.get("bytes_sent_per_step_max", 0),
-    pc.get("messages_sent_per_step_max", 0)))
+    pc.get("messages_sent_per_step_max", 0)) + (
+    " %.3f %.3f %.4f" % (a["fluid_and_coupling_share"], b["fluid_and_coupling_share"], share(b, "cell_sums_s"))
+    if "fluid_and_coupling_share" in a else ""))
 PY
 done

@@ -1,5 +1,7 @@
 #include "analysis/coarse_grain.hpp"
 
+#include "parallel/communicator.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -127,9 +129,9 @@ void CoarseGrainer<ExecSpace>::compute(const Kokkos::View<double* [3], memory_sp
                                        const Kokkos::View<double*, memory_space>& radius,
                                        const Kokkos::View<double* [6], memory_space>& stress,
                                        double mass_per_cubed_radius, const std::vector<double>& pore_pressure,
-                                       const std::vector<double>& excess_pore_pressure) {
+                                       const std::vector<double>& excess_pore_pressure, int grains) {
   const int nbins = bin_count();
-  const int n = static_cast<int>(radius.extent(0));
+  const int n = grains >= 0 ? grains : static_cast<int>(radius.extent(0));
   Kokkos::View<double**, memory_space> acc("shoal::analysis::cg_sums", nbins, int(kAccCount));
   CgAxis ax[3];
   for (int a = 0; a < 3; ++a) {
@@ -184,6 +186,14 @@ void CoarseGrainer<ExecSpace>::compute(const Kokkos::View<double* [3], memory_sp
             }
       });
 
+  // A distributed run: each process binned its own grains; every sum above is additive, so the
+  // bins' sums over processes (rank order: the same bits on each) are those of all the grains.
+  if (parallel::world().size() > 1) {
+    space_.fence();
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), acc);
+    parallel::world().sum(h.data(), static_cast<int>(h.span()));
+    Kokkos::deep_copy(space_, acc, h);
+  }
   Kokkos::View<double**, memory_space> out("shoal::analysis::cg_fields", nbins, int(kFieldCount));
   const double bin_volume = h_[0] * h_[1] * h_[2];
   const double rho_s = s_.grain_density, mu_f = s_.fluid_viscosity, alpha = s_.alpha, min_w = s_.min_grains;

@@ -65,11 +65,14 @@ class CoarseGrainer {
 
   /// Coarse-grains the grains (x, v, radius; `stress` the per-grain contact moments, may be
   /// empty; mass = mass_per_cubed_radius r^3). `pore_pressure` and `excess_pore_pressure`,
-  /// one value per bin centre (bin_centres()), may be empty (dry). Results stay on the host.
+  /// one value per bin centre (bin_centres()), may be empty (dry). `grains`: the first rows
+  /// to bin (-1: every row). In a distributed run each process bins its own grains and the
+  /// bins' sums are summed over processes. Results stay on the host, the same on every process.
   void compute(const Kokkos::View<double* [3], memory_space>& x, const Kokkos::View<double* [3], memory_space>& v,
                const Kokkos::View<double*, memory_space>& radius,
                const Kokkos::View<double* [6], memory_space>& stress, double mass_per_cubed_radius,
-               const std::vector<double>& pore_pressure = {}, const std::vector<double>& excess_pore_pressure = {});
+               const std::vector<double>& pore_pressure = {}, const std::vector<double>& excess_pore_pressure = {},
+               int grains = -1);
 
   int bin_count() const { return nb_[0] * nb_[1] * nb_[2]; }
   int bin_index(int i, int j, int k) const { return i + nb_[0] * (j + nb_[1] * k); }

@@ -1,6 +1,7 @@
 #include "coupling/coupler.hpp"
 
 #include <Kokkos_ScatterView.hpp>
+#include <Kokkos_Timer.hpp>
 
 #include <stdexcept>
 
@@ -125,7 +126,7 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
     Kokkos::Experimental::contribute(excess_[0], s0);
     Kokkos::Experimental::contribute(excess_[1], s1);
     Kokkos::Experimental::contribute(excess_[2], s2);
-    for (const Field* f : {&grain_mass_, &excess_[0], &excess_[1], &excess_[2]}) sum_over_processes(space_, *f);
+    for (const Field* f : {&grain_mass_, &excess_[0], &excess_[1], &excess_[2]}) sum_cells(*f);
   }
   // Faces that carry a velocity along each axis, as [lo, hi) in face numbers 0..n.
   int face_lo[3], face_hi[3];
@@ -231,6 +232,14 @@ std::array<double, 3> Coupler<ExecSpace>::conserve_momentum(const Particles& p, 
 }
 
 template <class ExecSpace>
+void Coupler<ExecSpace>::sum_cells(const Field& field) {
+  if (parallel::world().size() == 1) return;
+  Kokkos::Timer timer;
+  sum_over_processes(space_, field);
+  cell_sums_s_ += timer.seconds();
+}
+
+template <class ExecSpace>
 typename Coupler<ExecSpace>::FieldScatter Coupler<ExecSpace>::scatter(int slot, const Field& field) {
   const auto k = static_cast<std::size_t>(slot);
   if (scatter_targets_[k] != field.data()) {
@@ -259,7 +268,7 @@ double Coupler<ExecSpace>::deposit_volume(const Particles& p, Fluid& fluid, doub
                       [&](int I, int J, int K, double wt) { acc(I, J, K) += volume * wt; });
       });
   Kokkos::Experimental::contribute(solid_, solid_scatter);
-  sum_over_processes(space_, solid_);
+  sum_cells(solid_);
   const Field solid = solid_, eps = fluid.volume_fraction_next();
   const double inv_volume = 1.0 / grid_.cell_volume(), eps_min = settings_.min_fluid_fraction;
   double total = 0;
@@ -391,7 +400,7 @@ void Coupler<ExecSpace>::deposit_drag(const Particles& p, const ScalarView& drag
     Kokkos::Experimental::contribute(beta_v_[0], s0);
     Kokkos::Experimental::contribute(beta_v_[1], s1);
     Kokkos::Experimental::contribute(beta_v_[2], s2);
-    for (const Field* f : {&beta_, &beta_v_[0], &beta_v_[1], &beta_v_[2]}) sum_over_processes(space_, *f);
+    for (const Field* f : {&beta_, &beta_v_[0], &beta_v_[1], &beta_v_[2]}) sum_cells(*f);
   }
   fluid.enable_drag();
   // Face value = mean of the two cells it separates (one cell at a wall, the wrap on a periodic axis).

@@ -56,6 +56,9 @@ class Coupler {
   std::array<double, 3> conserve_momentum(const Particles& p, const VectorView& impulse, Fluid& fluid);
 
   long clamped_cells() const { return clamped_; }
+  /// A distributed run: time spent summing the deposits' cells over processes [s] (with the
+  /// wait for the slowest process).
+  double cell_sums_time() const { return cell_sums_s_; }
   /// Cell-centred deposits of the last deposit_drag(): beta = sum DgA V_p w / V_cell [kg/(m^3 s)]
   /// and beta v_p (so beta_v / beta is the drag-weighted grain velocity of a cell).
   const Field& drag_per_volume() const { return beta_; }
@@ -71,6 +74,9 @@ class Coupler {
   Field solid_, beta_, beta_v_[3];  // cell-centred deposits (n0 x n1 x n2)
   Field excess_[3], grain_mass_;    // conserve_momentum: momentum left over and grain mass per cell
   long clamped_ = 0;
+  double cell_sums_s_ = 0;
+  /// The deposit `field` summed over every process (each holds the whole grid), timed.
+  void sum_cells(const Field& field);
   // The deposits' ScatterViews, made once per field and reset before each deposit: on CPUs a
   // duplicated ScatterView allocates a copy of its field per thread, which per fluid step
   // would be an allocation and a first touch of every copy (slots: see scatter()).

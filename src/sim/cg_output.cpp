@@ -93,7 +93,8 @@ void CgOutput<ExecSpace>::record(dem::DemSystem<ExecSpace>& dem, const coupling:
       excess.push_back(s.excess_pressure);
     }
   }
-  grainer_.compute(p.x, p.v, p.radius, stress, p.mass_per_cubed_radius, pore, excess);
+  // The owned rows (a distributed run's ghosts follow them); the bins are summed over processes.
+  grainer_.compute(p.x, p.v, p.radius, stress, p.mass_per_cubed_radius, pore, excess, static_cast<int>(dem.size()));
   char name[64];
   std::snprintf(name, sizeof name, "cg_%06d.h5", frames_++);
   const io::GridFrame frame = grainer_.frame(dem.time(), dem.steps());

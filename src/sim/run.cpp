@@ -148,7 +148,6 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
     parallel::choose_grid(scene, parallel::world().size());
     std::string missing;
     if (!scene.has_particles) missing = "a fluid-only scene";
-    else if (scene.coarse_grain.enabled) missing = "[coarse_grain]";
     else if (scene.shear_cell.enabled) missing = "[shear_cell]";
     else if (scene.triaxial.enabled) missing = "[triaxial]";
     else if (scene.preparation.enabled) missing = "[preparation]";

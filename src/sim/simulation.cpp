@@ -355,6 +355,7 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
       par["communicate_s"] = world.max(system.phase_times().communicate);
       par["redistribute_s"] = world.max(system.phase_times().redistribute);
       const double steps = std::max<double>(1.0, double(system.steps() - first_step_));
+      if (coupled_) par["cell_sums_s"] = world.max(coupled_->coupler().cell_sums_time());
       par["bytes_sent_per_step_max"] = world.max(system.bytes_sent()) / steps;
       par["messages_sent_per_step_max"] = world.max(double(system.messages_sent())) / steps;
     }

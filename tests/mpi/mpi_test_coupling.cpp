@@ -5,11 +5,15 @@
 // round-off; a settling suspension split across processes gives every grain's position,
 // velocity and force and the fluid's velocity and pressure to round-off; grain + fluid
 // momentum is conserved in a periodic box; a coupled checkpoint written on this process
-// count restarts on one process and goes on as the run that never stopped, to round-off.
+// count restarts on one process and goes on as the run that never stopped, to round-off; the
+// coarse-grained fields (stress from the contact moments, strain rate, phi, pore pressure) are
+// one process's, with the boundary pairs evaluated on both processes or once.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -22,8 +26,10 @@
 #include "dem/dem_system.hpp"
 #include "dem/packing.hpp"
 #include "io/checkpoint.hpp"
+#include "io/hdf5_io.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
+#include "sim/cg_output.hpp"
 
 namespace shoal::coupling {
 namespace {
@@ -293,6 +299,82 @@ TEST(MpiCoupling, CheckpointRestartsOnOneProcess) {
   expect_same(straight, restarted, 1e-7);
   parallel::world().sum(0.0);
   if (parallel::world().root()) std::remove(path.c_str());
+}
+
+/// The coarse-grained frame of the suspension after `steps` steps (written by the first process
+/// into `dir`, read back there).
+io::GridFrame coarse_grained(const core::Scene& scene, int steps, const std::string& dir) {
+  Dem dem(scene, dem::make_initial_particles(scene));
+  Coupled c(scene, dem);
+  for (int s = 0; s < steps; ++s) c.step();
+  if (parallel::world().root()) std::filesystem::create_directories(dir);
+  sim::CgOutput<Space> cg(scene, dir, false);
+  cg.record(dem, &c);
+  parallel::world().sum(0.0);  // the frame is written
+  return parallel::world().root() ? io::read_grid_frame(dir + "/cg_000000.h5") : io::GridFrame{};
+}
+
+TEST(MpiCoupling, CoarseGrainedFieldsMatchOneProcess) {
+  // 1500 steps: the suspension has settled onto the floor in part (contacts, stress) and still
+  // moves above (strain rates, pore pressure). 2 d bins.
+  for (const char* pairs : {"both", "once"}) {
+    const core::Scene scene =
+        suspension(std::string("[coarse_grain]\nbin = \"2 d\"\n[parallel]\nboundary_pairs = \"") + pairs + "\"\n");
+    const std::string dir = ::testing::TempDir() + "mpi_cg_" + std::to_string(parallel::world().size());
+    io::GridFrame one;
+    {
+      auto mpi = parallel::make_world_communicator();
+      parallel::set_world(std::make_unique<parallel::SerialCommunicator>());
+      // Every process writes its own serial reference: each in a folder of its own.
+      one = coarse_grained(scene, 1500, dir + "_serial_" + std::to_string(mpi->rank()));
+      parallel::set_world(std::move(mpi));
+    }
+    const io::GridFrame many = coarse_grained(scene, 1500, dir + "_many");
+    if (!parallel::world().root()) continue;
+    ASSERT_EQ(one.cell_fields.size(), many.cell_fields.size());
+    // Each difference over the largest value of its kind (a component near zero, such as the
+    // horizontal velocity of grains settling along y, is round-off of the others' size).
+    auto kind = [](const std::string& name) -> std::string {
+      if (name.rfind("velocity_", 0) == 0) return "velocity";
+      if (name.rfind("L_", 0) == 0) return "L";
+      if (name.rfind("stress_", 0) == 0 || name == "pressure" || name == "shear_stress" ||
+          name == "effective_normal_stress")
+        return "stress";
+      if (name.size() > 11 && name.compare(name.size() - 11, 11, "strain_rate") == 0) return "rate";
+      return name;
+    };
+    std::map<std::string, double> scale;
+    for (const auto& field : one.cell_fields)
+      for (double x : field.data)
+        if (std::isfinite(x)) scale[kind(field.name)] = std::max(scale[kind(field.name)], std::fabs(x));
+    double worst = 0;
+    std::string worst_field;
+    int finite = 0, stressed = 0;
+    for (std::size_t f = 0; f < one.cell_fields.size(); ++f) {
+      const auto& a = one.cell_fields[f].data;
+      const auto& b = many.cell_fields[f].data;
+      ASSERT_EQ(a.size(), b.size());
+      const double field_scale = scale[kind(one.cell_fields[f].name)];
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        ASSERT_EQ(std::isfinite(a[k]), std::isfinite(b[k])) << one.cell_fields[f].name << " bin " << k;
+        if (!std::isfinite(a[k])) continue;
+        ++finite;
+        if (one.cell_fields[f].name == "pressure" && a[k] > 0) ++stressed;
+        const double d = field_scale > 0 ? std::fabs(a[k] - b[k]) / field_scale : 0.0;
+        if (d > 1e-9 && std::getenv("SHOAL_DEBUG_CG"))
+          std::printf("  %s bin %zu: %.6e vs %.6e (grains %.3f / %.3f)\n", one.cell_fields[f].name.c_str(), k, a[k], b[k],
+                      one.cell_fields[2].data[k], many.cell_fields[2].data[k]);
+        if (d > worst) {
+          worst = d;
+          worst_field = one.cell_fields[f].name;
+        }
+      }
+    }
+    std::printf("[ cg %-4s ] %d finite values (%d stressed bins), largest difference %.2e of the largest of its kind (%s)\n",
+                pairs, finite, stressed, worst, worst_field.c_str());
+    EXPECT_GT(stressed, 10) << "the settled part carries stress";
+    EXPECT_LT(worst, 1e-9) << pairs;
+  }
 }
 
 }  // namespace
