@@ -69,8 +69,9 @@ demo-collapse: build
 	$(BUILD_DIR)/shoal run cases/column_collapse/quick_dry_dense.toml --out results/quick_dry_dense
 	@$(POST) plot-collapse results/quick_dry_dense && echo "shoal demo-collapse: plots in results/quick_dry_dense/"
 
+# The benchmarks that fit this machine (~10 min): perf/results/bench/bench.{csv,md,png}.
 bench: build
-	bash perf/run_benchmarks.sh $(BUILD_DIR)
+	bash perf/bench_all.sh $(BUILD_DIR)
 
 # Address + undefined-behaviour sanitizer build of the whole suite.
 sanitize:

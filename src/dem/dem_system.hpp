@@ -135,6 +135,8 @@ class DemSystem {
   double dt() const { return dt_; }
   std::int64_t steps() const { return steps_; }
   int rebuilds() const { return rebuilds_; }
+  /// Entries of the neighbour list at its last build, over every process (one reduction).
+  std::int64_t list_entries() const { return parallel::world().sum(static_cast<std::int64_t>(list_.entries)); }
   int reorders() const { return reorders_; }
   bool half_list() const { return list_.half; }
   /// Host half lists: whether the last force pass ran in slab phases (no per-thread

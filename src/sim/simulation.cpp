@@ -338,6 +338,8 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
                        {"integrate", system.phase_times().integrate}};
   j["bytes_per_particle"] = system.bytes_per_particle();
   j["neighbor_rebuilds"] = system.rebuilds();
+  j["neighbor_entries"] = system.list_entries();
+  j["walls"] = system.wall_names().size();
   j["particle_reorders"] = system.reorders();
   j["force_list"] = system.half_list() ? "half" : "full";
   {
