@@ -4,7 +4,8 @@
 # libamdhip64-dev`), then shoal's targets against it. Everything it prints goes to
 # ${OUT:-/tmp/shoal-hip}/hip-check.log as well.
 #   bash scripts/hip-check.sh [ARCH]     ARCH: a Kokkos_ARCH_* name, default VEGA908 (MI100)
-# SHOAL_HIP_TARGETS: the CMake targets to build (default `shoal`).
+# SHOAL_HIP_TARGETS: the CMake targets to build (default: shoal and the HIP unit and verification
+# test binaries, compiled, not run).
 set -uo pipefail
 arch=${1:-VEGA908}
 out=${OUT:-/tmp/shoal-hip}
@@ -28,5 +29,5 @@ fi
 cmake -S "$top" -B "$build" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$hipcc" -DSHOAL_NATIVE=OFF \
   -DSHOAL_ENABLE_PERF=OFF -DSHOAL_ENABLE_MPI=OFF -DCMAKE_BUILD_TYPE=Release || exit 20
 # shellcheck disable=SC2086
-cmake --build "$build" -j "$(nproc)" --target ${SHOAL_HIP_TARGETS:-shoal} || exit 21
-echo "[hip-check] built ${SHOAL_HIP_TARGETS:-shoal} with HIP (Kokkos_ARCH_$arch): compile only, no AMD GPU here"
+cmake --build "$build" -j "$(nproc)" --target ${SHOAL_HIP_TARGETS:-shoal unit_hip verification_hip} || exit 21
+echo "[hip-check] built ${SHOAL_HIP_TARGETS:-shoal unit_hip verification_hip} with HIP (Kokkos_ARCH_$arch): compile only, no AMD GPU here"

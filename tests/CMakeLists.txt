@@ -14,7 +14,12 @@ if(Kokkos_ENABLE_CUDA)
   list(APPEND SHOAL_TEST_BACKENDS "cuda=Kokkos::Cuda")
 endif()
 if(Kokkos_ENABLE_HIP)
-  list(APPEND SHOAL_TEST_BACKENDS "hip=Kokkos::HIP")
+  # Kokkos 3.x keeps HIP in Kokkos::Experimental (kernels/kokkos_compat.hpp does the same).
+  if(Kokkos_VERSION VERSION_LESS 4.0)
+    list(APPEND SHOAL_TEST_BACKENDS "hip=Kokkos::Experimental::HIP")
+  else()
+    list(APPEND SHOAL_TEST_BACKENDS "hip=Kokkos::HIP")
+  endif()
 endif()
 
 set(SHOAL_TEST_ENV "OMP_PROC_BIND=spread;OMP_PLACES=threads;SHOAL_BUILD_DIR=${CMAKE_BINARY_DIR};SHOAL_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
