@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The device check, prepared on the CPU machine: builds Kokkos 3.4.01 with CUDA
 # from third_party/kokkos-3.4.01-src.tar.gz (scripts/fetch-kokkos-source.sh;
-# the GPU machine has no network), builds shoal against it, runs the test
-# suite and the throughput benchmarks. Everything it prints goes to
+# the GPU machine has no network), builds shoal against it, runs the unit and
+# verification tests on the device, the throughput beds from 10^4 to 10^7 grains, the
+# flowing study column and one wet scene (the one-shot device check, aimed at under 10 minutes
+# of device time on a 16-core GPU machine). Everything it prints goes to
 # ${OUT:-/tmp/shoal-gpu}/gpu-check.log as well.
 #   bash scripts/gpu-check.sh [ARCH]        ARCH: a Kokkos_ARCH_* name, default AMPERE80
 # SHOAL_GPU_TARGETS: build only these CMake targets and stop there, a compile check (CI:
@@ -44,7 +46,7 @@ if [ ! -f "$prefix/lib/cmake/Kokkos/KokkosConfig.cmake" ] && [ ! -f "$prefix/lib
   cmake --install "$work/b-kokkos" > /dev/null || exit 12
 fi
 cmake -S "$top" -B "$build" -DKokkos_ROOT="$prefix" -DCMAKE_CXX_COMPILER="$prefix/bin/nvcc_wrapper" \
-  -DSHOAL_NATIVE=OFF -DSHOAL_ENABLE_PERF=OFF -DCMAKE_BUILD_TYPE=Release || exit 20
+  -DSHOAL_NATIVE=OFF -DSHOAL_ENABLE_PERF=ON -DSHOAL_ENABLE_GBENCH=OFF -DCMAKE_BUILD_TYPE=Release || exit 20
 # shellcheck disable=SC2086
 cmake --build "$build" -j "$(nproc)" --target ${SHOAL_GPU_TARGETS:-all} || exit 21
 "$build/shoal" info
@@ -52,8 +54,20 @@ if [ -n "${SHOAL_GPU_TARGETS:-}" ]; then
   echo "[gpu-check] built ${SHOAL_GPU_TARGETS} only (SHOAL_GPU_TARGETS): no tests, no benchmarks"
 elif nvidia-smi -L > /dev/null 2>&1; then
   rc=0
-  (cd "$build" && ctest --output-on-failure -j 4) || { echo "ctest failed"; rc=30; }
-  bash "$top/perf/run_benchmarks.sh" "$build" 1e4 1e5 1e6 || rc=31
+  # The unit and verification tests on the device (the regression scenes are the CPU's).
+  (cd "$build" && ctest --output-on-failure -j 4 -L "unit|verification" --timeout 300) || { echo "ctest failed"; rc=30; }
+  # The peers-free throughput table: the beds at rest from 10^4 to 10^7 grains, the flowing
+  # study column, STREAM on the device (perf/bench_all.sh's rows, without MPI and peers).
+  "$build/perf/stream_triad" | tail -1 | tee "$out/stream_device.csv" || rc=34
+  bash "$top/perf/run_benchmarks.sh" "$build" 1e4 1e5 1e6 1e7 || rc=31
   cp "$top/perf/results/dem_throughput.csv" "$out/" 2>/dev/null
+  "$build/shoal" run "$top/cases/column_collapse/dry_dense.toml" --out "$out/flowing" -q \
+    --set particles.from=packings/dense.h5 --set time.t_end=0.03 --set output.interval=0 || rc=32
+  # One wet scene: the study-size dense column under water, its first 0.01 s behind the gate.
+  "$build/shoal" run "$top/cases/column_collapse/wet_dense.toml" --out "$out/wet" -q \
+    --set particles.from=packings/dense.h5 --set time.t_end=0.01 --set output.interval=0 || rc=33
+  for s in "$top"/perf/results/runs/dense_bed_*/summary.json "$out/flowing/summary.json" "$out/wet/summary.json"; do
+    [ -f "$s" ] && python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print('[gpu-check] %s: %d grains, %.3g particle-steps/s, %.0f B/particle, fluid share %s' % (sys.argv[1], s['n_particles'], s['particle_steps_per_second'], s['bytes_per_particle'], s.get('fluid_and_coupling_share', '-')))" "$s"
+  done
   exit $rc
 fi

@@ -59,14 +59,17 @@ void StopSignals::release() {
 
 bool StopSignals::requested() const { return g_stop_signal != 0; }
 
-nlohmann::json summary_head(const core::Scene& scene, double setup_s, double run_s, double output_s) {
+nlohmann::json summary_head(const core::Scene& scene, double setup_s, double loop_s, double loop_output_s,
+                            double output_s) {
   nlohmann::json j = runtime_info();
   j["scene"] = scene.name;
   j["scene_file"] = scene.file;
   j["backend"] = ExecSpace::name();
-  j["wall_time_s"] = setup_s + run_s;
+  // The outputs before and after the time loop (the first frame and log row, the last
+  // checkpoint) are outside loop_s; those inside it are not stepping.
+  j["wall_time_s"] = setup_s + loop_s + (output_s - loop_output_s);
   j["setup_time_s"] = setup_s;
-  j["stepping_time_s"] = std::max(run_s - output_s, 1e-12);
+  j["stepping_time_s"] = std::max(loop_s - loop_output_s, 1e-12);
   j["output_time_s"] = output_s;
   return j;
 }

@@ -42,7 +42,10 @@ class StopSignals {
 
 /// The keys every summary.json starts with: runtime_info(), the scene, the backend and
 /// the wall-time split (stepping = run minus output).
-nlohmann::json summary_head(const core::Scene& scene, double setup_s, double run_s, double output_s);
+/// The summary's first keys. loop_s: the time loop's wall time; loop_output_s: the output
+/// written inside it; output_s: all output (before, inside and after the loop).
+nlohmann::json summary_head(const core::Scene& scene, double setup_s, double loop_s, double loop_output_s,
+                            double output_s);
 
 using coupling::coupling_settings;
 using coupling::fluid_grid;

@@ -99,6 +99,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   long iterations = 0;
   double worst_continuity = 0, last_residual = 0;
   bool all_converged = true;
+  const double output_before_loop = output_s;
   Kokkos::Timer run_timer;
   while (solver.time() < t_end * (1 - 1e-12)) {
     const double dt = std::min(solver.stable_dt(), t_end - solver.time());
@@ -134,11 +135,12 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
     if (stopped_by != "t_end") break;
   }
   const double run_s = run_timer.seconds();
+  const double loop_output_s = output_s - output_before_loop;
   stop.release();
   write_fields();
   progress.finish(solver.time(), solver.steps(), stopped_by);
 
-  nlohmann::json j = summary_head(scene, setup_s, run_s, output_s);
+  nlohmann::json j = summary_head(scene, setup_s, run_s, loop_output_s, output_s);
   const double stepping_s = j["stepping_time_s"].get<double>();
   j["fluid_cells"] = grid.cells();
   j["grid"] = {{"cells", grid.n}, {"spacing_m", grid.h}, {"origin_m", grid.lo}};

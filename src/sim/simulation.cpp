@@ -276,6 +276,7 @@ nlohmann::json Simulation<ExecSpace>::run() {
   core::Progress progress(options_.quiet || !root ? "never" : scene_.output.progress, scene_.time.t_end);
   auto& system = *dem_;
   first_step_ = system.steps();  // > 0 after a restart
+  const double output_before_loop = output_s_;
   Kokkos::Timer run_timer;
   for (std::int64_t s = system.steps() + 1; s <= total_steps_; ++s) {
     // The last fluid step is not cut at t_end: the fluid may end up to one step ahead of the
@@ -302,6 +303,7 @@ nlohmann::json Simulation<ExecSpace>::run() {
     if (stopped_by_ != "t_end") break;
   }
   const double run_s = run_timer.seconds();
+  loop_output_s_ = output_s_ - output_before_loop;
   stop.release();
   if (!failed()) {
     if (!(system.steps() % log_every_ == 0 || system.steps() == total_steps_)) {
@@ -321,7 +323,7 @@ template <class ExecSpace>
 nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
   auto& system = *dem_;
   const auto& ts = scene_.time;
-  nlohmann::json j = summary_head(scene_, setup_s, run_s, output_s_);
+  nlohmann::json j = summary_head(scene_, setup_s, run_s, loop_output_s_, output_s_);
   const double stepping_s = j["stepping_time_s"].get<double>();
   const std::size_t grains = system.global_size();
   j["n_particles"] = grains;

@@ -94,6 +94,7 @@ class Simulation {
   std::string stopped_by_ = "t_end";
   std::string failure_;
   double setup_s_ = 0, output_s_ = 0;
+  double loop_output_s_ = 0;  // the part of output_s_ written inside the time loop
   dem::Diagnostics last_;  // of the last log row (a restart: of its checkpoint)
 };
 
