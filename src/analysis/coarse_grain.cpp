@@ -1,6 +1,6 @@
 #include "analysis/coarse_grain.hpp"
 
-#include "parallel/communicator.hpp"
+#include "parallel/view_exchange.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -188,12 +188,7 @@ void CoarseGrainer<ExecSpace>::compute(const Kokkos::View<double* [3], memory_sp
 
   // A distributed run: each process binned its own grains; every sum above is additive, so the
   // bins' sums over processes (rank order: the same bits on each) are those of all the grains.
-  if (parallel::world().size() > 1) {
-    space_.fence();
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), acc);
-    parallel::world().sum(h.data(), static_cast<int>(h.span()));
-    Kokkos::deep_copy(space_, acc, h);
-  }
+  parallel::sum_over_processes(space_, acc);
   Kokkos::View<double**, memory_space> out("shoal::analysis::cg_fields", nbins, int(kFieldCount));
   const double bin_volume = h_[0] * h_[1] * h_[2];
   const double rho_s = s_.grain_density, mu_f = s_.fluid_viscosity, alpha = s_.alpha, min_w = s_.min_grains;

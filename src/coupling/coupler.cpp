@@ -3,35 +3,15 @@
 #include <Kokkos_ScatterView.hpp>
 #include <Kokkos_Timer.hpp>
 
-#include <stdexcept>
-
 #include "kernels/kokkos_compat.hpp"
 #include "kernels/transfer/weights.hpp"
 #include "parallel/communicator.hpp"
+#include "parallel/view_exchange.hpp"
 
 namespace shoal::coupling {
 
 namespace {
 constexpr int G = cfd::ghost;
-
-/// A distributed run: every process holds the whole fluid grid and deposits its own grains
-/// into it; the cell sums over processes, added in rank order (the same bits on every process,
-/// so each steps the same fluid).
-template <class ExecSpace, class Field>
-void sum_over_processes(const ExecSpace& space, const Field& f) {
-  const auto& comm = parallel::world();
-  if (comm.size() == 1) return;
-  if (!f.span_is_contiguous()) throw std::logic_error("shoal::coupling: a deposit field is not contiguous");
-  space.fence();
-  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename Field::memory_space>::accessible;
-  if constexpr (host) {
-    comm.sum(f.data(), static_cast<int>(f.span()));
-  } else {
-    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), f);
-    comm.sum(h.data(), static_cast<int>(h.span()));
-    Kokkos::deep_copy(space, f, h);
-  }
-}
 
 struct GridGeometry {
   double lo[3], h[3];
@@ -235,7 +215,9 @@ template <class ExecSpace>
 void Coupler<ExecSpace>::sum_cells(const Field& field) {
   if (parallel::world().size() == 1) return;
   Kokkos::Timer timer;
-  sum_over_processes(space_, field);
+  // Every process holds the whole grid and deposited its own grains: the cells' sums over
+  // processes (rank order, the same bits on each) make every process step the same fluid.
+  parallel::sum_over_processes(space_, field);
   cell_sums_s_ += timer.seconds();
 }
 

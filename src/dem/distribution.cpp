@@ -20,6 +20,7 @@
 // springs of its list row keyed by the partner's global id; the new list finds them again by id.
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 
 #include "dem/dem_system.hpp"
 #include "dem/list_marks.hpp"
@@ -254,6 +255,19 @@ void tally_sent(const std::vector<int>& send, int me, double& bytes, std::int64_
   }
 }
 
+/// A buffer kept between steps: re-made (zeroed) only when its size changes.
+template <class Buffer>
+void keep_size(Buffer& b, std::size_t size, const char* label) {
+  if (b.extent(0) != size) b = Buffer(std::string(label), size);
+}
+
+/// Values per process from entries per process (counts[r] x width).
+std::vector<int> scaled(const std::vector<int>& counts, int width) {
+  std::vector<int> v(counts.size());
+  for (std::size_t r = 0; r < counts.size(); ++r) v[r] = counts[r] * width;
+  return v;
+}
+
 /// Whether any of the first n grains has an owner outside `near` (near(p) != 0 for the near
 /// processes).
 template <class ExecSpace, class Owners>
@@ -296,18 +310,7 @@ void reverse_plan(const ExecSpace& space, const Rows& send_rows, int n,
         const int i = send_rows(k);
         ent(off(i) + Kokkos::atomic_fetch_add(&fill(i), 1)) = k;
       });
-  Kokkos::parallel_for(
-      "shoal::dem::reverse_sort", Kokkos::RangePolicy<ExecSpace>(space, 0, n), KOKKOS_LAMBDA(int i) {
-        for (int a = off(i) + 1; a < off(i + 1); ++a) {
-          const int key = ent(a);
-          int b = a - 1;
-          while (b >= off(i) && ent(b) > key) {
-            ent(b + 1) = ent(b);
-            --b;
-          }
-          ent(b + 1) = key;
-        }
-      });
+  sort_each_segment(space, off, ent, n);
 }
 
 /// v(i, c) += buf(k stride + offset + c) over owned row i's entries k (the reverse plan), for a
@@ -654,20 +657,14 @@ void DemSystem<ExecSpace>::redistribute() {
 template <class ExecSpace>
 void DemSystem<ExecSpace>::refresh_ghosts() {
   const auto& comm = parallel::world();
-  const int procs = comm.size(), me = comm.rank();
+  const int me = comm.rank();
   const int entries = static_cast<int>(dist_.send_rows.extent(0));
   constexpr int stride = 9;  // x (shifted), v, w
   const int ghosts = static_cast<int>(n_local_ - particles_.n);
-  if (dist_.forward_out.extent(0) != std::size_t(entries) * stride)
-    dist_.forward_out = Kokkos::View<double*, memory_space>("shoal::dem::forward_out", std::size_t(entries) * stride);
-  if (dist_.forward_in.extent(0) != std::size_t(ghosts) * stride)
-    dist_.forward_in = Kokkos::View<double*, memory_space>("shoal::dem::forward_in", std::size_t(ghosts) * stride);
+  keep_size(dist_.forward_out, std::size_t(entries) * stride, "shoal::dem::forward_out");
+  keep_size(dist_.forward_in, std::size_t(ghosts) * stride, "shoal::dem::forward_in");
   forward_pack(space_, particles_, dist_.send_rows, dist_.send_shift, dist_.forward_out);
-  std::vector<int> send(static_cast<std::size_t>(procs)), recv(static_cast<std::size_t>(procs));
-  for (int r = 0; r < procs; ++r) {
-    send[std::size_t(r)] = dist_.send_count[std::size_t(r)] * stride;
-    recv[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
-  }
+  const std::vector<int> send = scaled(dist_.send_count, stride), recv = scaled(dist_.recv_count, stride);
   tally_sent(send, me, dist_.bytes_sent, dist_.messages_sent);
   parallel::exchange_views(space_, comm, dist_.forward_out, send, dist_.forward_in, recv);
   forward_unpack(space_, particles_, static_cast<int>(particles_.n), ghosts, dist_.forward_in);
@@ -677,23 +674,17 @@ template <class ExecSpace>
 template <class... Views>
 void DemSystem<ExecSpace>::reverse_sum(const Views&... v) {
   const auto& comm = parallel::world();
-  const int procs = comm.size(), me = comm.rank();
+  const int me = comm.rank();
   const int ghosts = static_cast<int>(n_local_ - particles_.n);
   const int entries = static_cast<int>(dist_.send_rows.extent(0));
   const int stride = (row_width(v) + ...);
-  if (dist_.reverse_out.extent(0) != std::size_t(ghosts) * std::size_t(stride))
-    dist_.reverse_out = Kokkos::View<double*, memory_space>("shoal::dem::reverse_out", std::size_t(ghosts) * stride);
-  if (dist_.reverse_in.extent(0) != std::size_t(entries) * std::size_t(stride))
-    dist_.reverse_in = Kokkos::View<double*, memory_space>("shoal::dem::reverse_in", std::size_t(entries) * stride);
+  keep_size(dist_.reverse_out, std::size_t(ghosts) * std::size_t(stride), "shoal::dem::reverse_out");
+  keep_size(dist_.reverse_in, std::size_t(entries) * std::size_t(stride), "shoal::dem::reverse_in");
   int at = 0;
   ((pack_rows(space_, v, dist_.ghost_rows, dist_.reverse_out, stride, at), at += row_width(v)), ...);
   // The ghosts go back to the processes they came from (recv_count), the owners' entries come
   // back in the order of send_rows (send_count).
-  std::vector<int> send(static_cast<std::size_t>(procs)), recv(static_cast<std::size_t>(procs));
-  for (int r = 0; r < procs; ++r) {
-    send[std::size_t(r)] = dist_.recv_count[std::size_t(r)] * stride;
-    recv[std::size_t(r)] = dist_.send_count[std::size_t(r)] * stride;
-  }
+  const std::vector<int> send = scaled(dist_.recv_count, stride), recv = scaled(dist_.send_count, stride);
   tally_sent(send, me, dist_.bytes_sent, dist_.messages_sent);
   parallel::exchange_views(space_, comm, dist_.reverse_out, send, dist_.reverse_in, recv);
   at = 0;

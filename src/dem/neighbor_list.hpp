@@ -72,6 +72,24 @@ struct CandidateSearch {
   }
 };
 
+/// Sorts values[start(s), start(s + 1)) ascending for each of the `segments` segments (short
+/// ones: an insertion sort per segment): what atomics filled in a racy order, put in one order.
+template <class ExecSpace, class Starts, class Values>
+void sort_each_segment(const ExecSpace& space, const Starts& start, const Values& values, int segments) {
+  Kokkos::parallel_for(
+      "shoal::dem::sort_each_segment", Kokkos::RangePolicy<ExecSpace>(space, 0, segments), KOKKOS_LAMBDA(int c) {
+        for (int a = start(c) + 1; a < start(c + 1); ++a) {
+          const int key = values(a);
+          int b = a - 1;
+          while (b >= start(c) && values(b) > key) {
+            values(b + 1) = values(b);
+            --b;
+          }
+          values(b + 1) = key;
+        }
+      });
+}
+
 template <class ExecSpace>
 class NeighborList {
  public:
@@ -177,18 +195,7 @@ class NeighborList {
         });
     // Atomics fill cells in a racy order; sorting each (short) cell makes the
     // list, and so every force sum, independent of thread timing.
-    Kokkos::parallel_for(
-        "shoal::dem::bin_sort", Kokkos::RangePolicy<ExecSpace>(space, 0, ncell), KOKKOS_LAMBDA(int c) {
-          for (int a = start(c) + 1; a < start(c + 1); ++a) {
-            const int key = cp(a);
-            int b2 = a - 1;
-            while (b2 >= start(c) && cp(b2) > key) {
-              cp(b2 + 1) = cp(b2);
-              --b2;
-            }
-            cp(b2 + 1) = key;
-          }
-        });
+    sort_each_segment(space, start, cp, ncell);
   }
 
   /// Builds the list for cutoff r_i + r_j + skin. `old_of_new` maps each grain's

@@ -52,4 +52,21 @@ void exchange_views(const ExecSpace& space, const Communicator& comm, const Kokk
   space.fence();
 }
 
+/// Element-wise sum over every process of a contiguous View of doubles, in place (rank order:
+/// every process gets the same bits). A View in device memory goes through a host mirror.
+template <class ExecSpace, class View>
+void sum_over_processes(const ExecSpace& space, const View& v, const Communicator& comm = world()) {
+  if (comm.size() == 1) return;
+  if (!v.span_is_contiguous()) throw std::logic_error("shoal::parallel: sum_over_processes needs a contiguous View");
+  space.fence();  // the kernels that filled it are done
+  constexpr bool host = Kokkos::SpaceAccessibility<Kokkos::HostSpace, typename View::memory_space>::accessible;
+  if constexpr (host) {
+    comm.sum(v.data(), static_cast<int>(v.span()));
+  } else {
+    auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), v);
+    comm.sum(h.data(), static_cast<int>(h.span()));
+    Kokkos::deep_copy(space, v, h);
+  }
+}
+
 }  // namespace shoal::parallel
