@@ -10,6 +10,7 @@
 
 #include <Kokkos_Core.hpp>
 
+#include "harness/mpi.hpp"
 #include "parallel/communicator.hpp"
 #include "parallel/view_exchange.hpp"
 
@@ -125,19 +126,4 @@ TEST(MpiCommunicator, ViewExchangeCopiesTheOwnSegmentAndTalksOnlyToNeighbours) {
 }  // namespace
 }  // namespace shoal::parallel
 
-int main(int argc, char** argv) {
-  shoal::parallel::MpiSession mpi(argc, argv);
-  shoal::parallel::set_world(shoal::parallel::make_world_communicator());
-  Kokkos::ScopeGuard kokkos(argc, argv);
-  ::testing::InitGoogleTest(&argc, argv);
-  // Only the root reports; every process runs every test (the collectives need them all).
-  if (!shoal::parallel::world().root()) {
-    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
-    delete listeners.Release(listeners.default_result_printer());
-  }
-  int failed = RUN_ALL_TESTS();
-  // A failure on any process fails the run on every process.
-  failed = shoal::parallel::world().max(double(failed)) > 0 ? 1 : 0;
-  shoal::parallel::set_world(nullptr);
-  return failed;
-}
+int main(int argc, char** argv) { return shoal::test::mpi_test_main(argc, argv); }

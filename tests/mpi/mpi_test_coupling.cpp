@@ -25,6 +25,7 @@
 #include "coupling/coupled_system.hpp"
 #include "dem/dem_system.hpp"
 #include "dem/packing.hpp"
+#include "harness/mpi.hpp"
 #include "io/checkpoint.hpp"
 #include "io/hdf5_io.hpp"
 #include "kernels/kokkos_compat.hpp"
@@ -98,13 +99,7 @@ std::map<std::int64_t, std::array<double, 9>> grains(Dem& dem) {
     for (int c = 0; c < 3; ++c) values.push_back(v(i, c));
     for (int c = 0; c < 3; ++c) values.push_back(f(i, c));
   }
-  const auto& w = parallel::world();
-  const auto all_ids = w.gather(ids);
-  const auto all_values = w.gather(values);
-  std::map<std::int64_t, std::array<double, 9>> out;
-  for (std::size_t k = 0; k < all_ids.size(); ++k)
-    for (int c = 0; c < 9; ++c) out[all_ids[k]][std::size_t(c)] = all_values[9 * k + std::size_t(c)];
-  return out;
+  return test::gather_by_id<9>(ids, values);
 }
 
 /// The fluid's cell-centre velocity (3) and dynamic pressure of every cell, flattened.
@@ -148,11 +143,7 @@ Outcome run(const core::Scene& scene, int steps) {
 }
 
 Outcome serial_run(const core::Scene& scene, int steps) {
-  auto mpi = parallel::make_world_communicator();
-  parallel::set_world(std::make_unique<parallel::SerialCommunicator>());
-  Outcome r = run(scene, steps);
-  parallel::set_world(std::move(mpi));
-  return r;
+  return test::on_one_process([&] { return run(scene, steps); });
 }
 
 /// Largest difference of the grains' positions (over d), velocities and forces (over their
@@ -283,19 +274,17 @@ TEST(MpiCoupling, CheckpointRestartsOnOneProcess) {
   }
   const io::Checkpoint cp = io::read_checkpoint(path);
   const Outcome straight = run(scene, 400);
-  Outcome restarted;
-  {
-    auto mpi = parallel::make_world_communicator();
-    parallel::set_world(std::make_unique<parallel::SerialCommunicator>());
+  const Outcome restarted = test::on_one_process([&] {
     Dem dem(scene, Dem::checkpoint_particles(cp));
     Coupled c(scene, dem);
     dem.restore_state(cp);
     c.restore_state(cp);
     for (int s = 0; s < 200; ++s) c.step();
-    restarted.grains = grains(dem);
-    restarted.fluid = fluid_fields(c);
-    parallel::set_world(std::move(mpi));
-  }
+    Outcome r;
+    r.grains = grains(dem);
+    r.fluid = fluid_fields(c);
+    return r;
+  });
   expect_same(straight, restarted, 1e-7);
   parallel::world().sum(0.0);
   if (parallel::world().root()) std::remove(path.c_str());
@@ -321,14 +310,9 @@ TEST(MpiCoupling, CoarseGrainedFieldsMatchOneProcess) {
     const core::Scene scene =
         suspension(std::string("[coarse_grain]\nbin = \"2 d\"\n[parallel]\nboundary_pairs = \"") + pairs + "\"\n");
     const std::string dir = ::testing::TempDir() + "mpi_cg_" + std::to_string(parallel::world().size());
-    io::GridFrame one;
-    {
-      auto mpi = parallel::make_world_communicator();
-      parallel::set_world(std::make_unique<parallel::SerialCommunicator>());
-      // Every process writes its own serial reference: each in a folder of its own.
-      one = coarse_grained(scene, 1500, dir + "_serial_" + std::to_string(mpi->rank()));
-      parallel::set_world(std::move(mpi));
-    }
+    // Every process writes its own one-process reference: each in a folder of its own.
+    const std::string mine = dir + "_serial_" + std::to_string(parallel::world().rank());
+    const io::GridFrame one = test::on_one_process([&] { return coarse_grained(scene, 1500, mine); });
     const io::GridFrame many = coarse_grained(scene, 1500, dir + "_many");
     if (!parallel::world().root()) continue;
     ASSERT_EQ(one.cell_fields.size(), many.cell_fields.size());
@@ -380,18 +364,4 @@ TEST(MpiCoupling, CoarseGrainedFieldsMatchOneProcess) {
 }  // namespace
 }  // namespace shoal::coupling
 
-int main(int argc, char** argv) {
-  shoal::parallel::MpiSession mpi(argc, argv);
-  shoal::parallel::set_world(shoal::parallel::make_world_communicator());
-  ::testing::InitGoogleTest(&argc, argv);
-  shoal::initialize_kokkos(0);
-  if (!shoal::parallel::world().root()) {
-    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
-    delete listeners.Release(listeners.default_result_printer());
-  }
-  int failed = RUN_ALL_TESTS();
-  failed = shoal::parallel::world().max(double(failed)) > 0 ? 1 : 0;
-  Kokkos::finalize();
-  shoal::parallel::set_world(nullptr);
-  return failed;
-}
+int main(int argc, char** argv) { return shoal::test::mpi_test_main(argc, argv); }

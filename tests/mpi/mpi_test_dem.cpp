@@ -18,6 +18,7 @@
 #include "core/scene.hpp"
 #include "dem/dem_system.hpp"
 #include "dem/packing.hpp"
+#include "harness/mpi.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
 
@@ -135,16 +136,7 @@ std::map<std::int64_t, std::array<double, 13>> state(DemSystem<Space>& dem) {
     for (int c = 0; c < 3; ++c) values.push_back(t(i, c));
     values.push_back(r(i));
   }
-  const auto& w = parallel::world();
-  const auto all_ids = w.gather(ids);
-  const auto all_values = w.gather(values);
-  std::map<std::int64_t, std::array<double, 13>> out;
-  for (std::size_t k = 0; k < all_ids.size(); ++k) {
-    std::array<double, 13> a;
-    for (int c = 0; c < 13; ++c) a[std::size_t(c)] = all_values[13 * k + std::size_t(c)];
-    out[all_ids[k]] = a;
-  }
-  return out;
+  return test::gather_by_id<13>(ids, values);
 }
 
 struct Outcome {
@@ -170,11 +162,7 @@ Outcome run(const core::Scene& scene, int steps) {
 
 /// The serial reference: built with the serial communicator on every process.
 Outcome serial_run(const core::Scene& scene, int steps) {
-  auto mpi = parallel::make_world_communicator();
-  parallel::set_world(std::make_unique<parallel::SerialCommunicator>());
-  Outcome r = run(scene, steps);
-  parallel::set_world(std::move(mpi));
-  return r;
+  return test::on_one_process([&] { return run(scene, steps); });
 }
 
 /// Largest difference of position (over d), velocity and force/torque (over their largest
@@ -294,18 +282,4 @@ INSTANTIATE_TEST_SUITE_P(BoundaryPairs, MpiDemPairs, ::testing::Values("both", "
 }  // namespace
 }  // namespace shoal::dem
 
-int main(int argc, char** argv) {
-  shoal::parallel::MpiSession mpi(argc, argv);
-  shoal::parallel::set_world(shoal::parallel::make_world_communicator());
-  ::testing::InitGoogleTest(&argc, argv);
-  shoal::initialize_kokkos(0);
-  if (!shoal::parallel::world().root()) {
-    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
-    delete listeners.Release(listeners.default_result_printer());
-  }
-  int failed = RUN_ALL_TESTS();
-  failed = shoal::parallel::world().max(double(failed)) > 0 ? 1 : 0;
-  Kokkos::finalize();
-  shoal::parallel::set_world(nullptr);
-  return failed;
-}
+int main(int argc, char** argv) { return shoal::test::mpi_test_main(argc, argv); }

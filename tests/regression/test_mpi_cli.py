@@ -72,6 +72,29 @@ class MpiCli(unittest.TestCase):
     def tearDown(self):
         shutil.rmtree(self.tmp, ignore_errors=True)
 
+    def prepare_dense(self, protocol, env=None):
+        """A tiny dense packing (python/shoal_post/tiny_columns.py's PREPARE with `protocol`),
+        prepared on one process; returns its packing.h5."""
+        sys.path.insert(0, os.path.join(SOURCE, "python"))
+        from shoal_post import tiny_columns as tc
+        prep_scene = os.path.join(self.tmp, "prepare.toml")
+        with open(prep_scene, "w") as f:
+            f.write(tc.PREPARE.format(kind="dense", **protocol))
+        prep = os.path.join(self.tmp, "prepare")
+        p = subprocess.run([SHOAL, "run", prep_scene, "-o", prep, "-q"], capture_output=True, text=True, timeout=300,
+                           env=env)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        return os.path.join(prep, "packing.h5")
+
+    def run_2_restarted_on_3(self, scene, out, split_at):
+        """`scene` on 2 processes to t = split_at into `out`, then restarted there on 3 (3 slabs
+        along x) to the scene's end."""
+        p = mpirun(2, "run", scene, "-o", out, "-q", "--set", "time.t_end=%g" % split_at)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        p = mpirun(3, "run", scene, "--restart", os.path.join(out, "checkpoint.bin"), "-q",
+                   "--set", "parallel.ranks=[3, 1, 1]")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+
     def test_info_reports_the_ranks_once(self):
         p = mpirun(2, "info")
         self.assertEqual(p.returncode, 0, p.stderr)
@@ -175,17 +198,11 @@ class MpiCli(unittest.TestCase):
         # front) and 0.833-0.877. Preparation seeds 6 and 7 of the same protocol give
         # 2.5 / 0.801 and 2.2 / 0.877 (+-0.15 L_i, +-0.04 H_i). Bands against one process: the
         # round-off scatter, LF_BAND and H_BAND.
-        sys.path.insert(0, os.path.join(SOURCE, "python"))
         from shoal_post import tiny_columns as tc
-        prep_scene = os.path.join(self.tmp, "prepare.toml")
-        with open(prep_scene, "w") as f:
-            f.write(tc.PREPARE.format(kind="dense", **tc.PROTOCOLS["dense"]))
-        prep = os.path.join(self.tmp, "prepare")
-        p = subprocess.run([SHOAL, "run", prep_scene, "-o", prep, "-q"], capture_output=True, text=True, timeout=300)
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        packing = self.prepare_dense(tc.PROTOCOLS["dense"])
         scene = os.path.join(self.tmp, "collapse.toml")
         with open(scene, "w") as f:
-            f.write(tc.COLLAPSE.format(kind="dense", packing=os.path.join(prep, "packing.h5"), t_end=tc.T_END))
+            f.write(tc.COLLAPSE.format(kind="dense", packing=packing, t_end=tc.T_END))
         ends = {}
         for name, n in (("np1", 1), ("np3", 3)):
             out = os.path.join(self.tmp, name)
@@ -194,11 +211,7 @@ class MpiCli(unittest.TestCase):
             with open(os.path.join(out, "summary.json")) as f:
                 ends[name] = json.load(f)
         first = os.path.join(self.tmp, "np2to3")
-        p = mpirun(2, "run", scene, "-o", first, "-q", "--set", "time.t_end=0.15")
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
-        p = mpirun(3, "run", scene, "--restart", os.path.join(first, "checkpoint.bin"), "-q",
-                   "--set", "parallel.ranks=[3, 1, 1]")
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        self.run_2_restarted_on_3(scene, first, 0.15)
         with open(os.path.join(first, "summary.json")) as f:
             ends["np2to3"] = json.load(f)
         self.assertEqual(ends["np2to3"]["parallel"]["processes"], 3)
@@ -275,29 +288,17 @@ class MpiCli(unittest.TestCase):
         # -9.7471 / -9.7469 Pa, runout 1.8 / 1.8 L_i, height 1.0527 / 1.0530 H_i. Bands: the
         # early means within 0.05 Pa (a hundredth of the suction, a thousand times that
         # scatter), the front within LF_BAND, the height within H_BAND.
-        sys.path.insert(0, os.path.join(SOURCE, "python"))
         sys.path.insert(0, os.path.join(SOURCE, "tests", "regression"))
-        from shoal_post import tiny_columns as tc
         import test_wet_collapse as wc
-        prep_scene = os.path.join(self.tmp, "prepare.toml")
-        with open(prep_scene, "w") as f:
-            f.write(tc.PREPARE.format(kind="dense", **wc.PROTOCOLS["dense"]))
-        prep = os.path.join(self.tmp, "prepare")
-        p = subprocess.run([SHOAL, "run", prep_scene, "-o", prep, "-q"], capture_output=True, text=True, timeout=300,
-                           env=ONE_THREAD)
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        packing = self.prepare_dense(wc.PROTOCOLS["dense"], env=ONE_THREAD)
         scene = os.path.join(self.tmp, "collapse.toml")
         with open(scene, "w") as f:
-            f.write(wc.collapse_scene("dense", os.path.join(prep, "packing.h5"), True, t_end=0.35))
+            f.write(wc.collapse_scene("dense", packing, True, t_end=0.35))
         one = os.path.join(self.tmp, "wet1")
         p = mpirun(1, "run", scene, "-o", one, "-q")
         self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
         many = os.path.join(self.tmp, "wet2to3")
-        p = mpirun(2, "run", scene, "-o", many, "-q", "--set", "time.t_end=0.3")
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
-        p = mpirun(3, "run", scene, "--restart", os.path.join(many, "checkpoint.bin"), "-q",
-                   "--set", "parallel.ranks=[3, 1, 1]")
-        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        self.run_2_restarted_on_3(scene, many, 0.3)
         ends = {}
         for name, out in (("one", one), ("2to3", many)):
             with open(os.path.join(out, "summary.json")) as f:
