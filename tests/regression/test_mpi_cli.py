@@ -198,6 +198,7 @@ class MpiCli(unittest.TestCase):
         # front) and 0.833-0.877. Preparation seeds 6 and 7 of the same protocol give
         # 2.5 / 0.801 and 2.2 / 0.877 (+-0.15 L_i, +-0.04 H_i). Bands against one process: the
         # round-off scatter, LF_BAND and H_BAND.
+        sys.path.insert(0, os.path.join(SOURCE, "python"))
         from shoal_post import tiny_columns as tc
         packing = self.prepare_dense(tc.PROTOCOLS["dense"])
         scene = os.path.join(self.tmp, "collapse.toml")
