@@ -16,7 +16,7 @@ if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 
 # ---- Debian packages -------------------------------------------------------
 pkgs=(cmake g++ make libeigen3-dev libhdf5-dev libgtest-dev libgmock-dev libbenchmark-dev
-      libtomlplusplus-dev libcli11-dev nlohmann-json3-dev python3-numpy python3-matplotlib python3-h5py
+      libtomlplusplus-dev libcli11-dev nlohmann-json3-dev python3-numpy python3-matplotlib python3-h5py python3-scipy
       libopenmpi-dev openmpi-bin xz-utils ca-certificates)
 missing=()
 for p in "${pkgs[@]}"; do

@@ -92,6 +92,12 @@ add_test(NAME regression.wet_collapse
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
 set_tests_properties(regression.wet_collapse PROPERTIES LABELS regression PROCESSORS 1
                      ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
+# A tiny loose column poured without aids stands 0.2 s under mu = 0.5; one poured with them does not.
+add_test(NAME regression.loose_stands
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_loose_stands.py
+                 $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})
+set_tests_properties(regression.loose_stands PROPERTIES LABELS regression PROCESSORS 1
+                     ENVIRONMENT "${SHOAL_TEST_ENV};OMP_NUM_THREADS=1")
 add_test(NAME regression.rheology
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/regression/test_rheology.py
                  $<TARGET_FILE:shoal> ${CMAKE_SOURCE_DIR})

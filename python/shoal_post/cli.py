@@ -29,6 +29,8 @@ COMMANDS = {
     "plot-triaxial": ("plots.triaxial", "add_arguments", "main", "triaxial unloading (E) and drained shear (beta)"),
     "column-packing": ("packing", "column_arguments", "column_main",
                        "bulk packing fraction of a collapsing column's back region per frame"),
+    "packing-stats": ("packing", "stats_arguments", "stats_main",
+                      "contacts, coordination and rattlers of a packing or a frame"),
     "store-packing": ("packing", "store_arguments", "store_main",
                       "a finished preparation's packing, compact, for committing"),
     "check-xdmf": ("xdmf", "add_arguments", "main", "check .xmf files against the HDF5 datasets they name"),

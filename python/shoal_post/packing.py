@@ -12,6 +12,15 @@ before shoal kept the springs in it gets them from the run's final checkpoint.bi
 
     python/shoal-post store-packing results/prepare_dense cases/column_collapse/packings/dense.h5
 
+packing-stats: the contact network of a packing or a frame: grain-grain contacts (pairs that
+overlap, |x_i - x_j| < r_i + r_j), contacts with the wall planes given (`--walls x=0,y=0,z=0,z=W`,
+a grain touching the plane where its centre is nearer than its radius), the coordination
+z = 2 N_c / N (the grain-grain contacts per grain, as log.csv's `coordination`), the rattlers
+(grains with fewer than 2 contacts, walls included: they carry no load) and the mechanical
+coordination z* = 2 N_c* / (N - N_rattlers) over the contacts between non-rattlers.
+
+    python/shoal-post packing-stats cases/column_collapse/packings/loose.h5 --walls x=0,y=0,z=0,z=0.025
+
 column-packing: the region runs from `margin` d off the back wall (x = 0) to `x-max` L_i,
 `margin` d off the floor and the side walls, up to `below-top` d under the region's top surface
 (the 99.5th percentile of the grains' heights there). Far behind the gate this part of the
@@ -149,4 +158,62 @@ def column_main(args):
         fig.tight_layout()
         fig.savefig(args.plot, dpi=130)
         print(f"column-packing: {args.plot}", file=sys.stderr)
+    return 0
+
+
+def contact_stats(position, radius, walls=()):
+    """The contact network of one packing (see the module's doc): a dict of grains, contacts,
+    wall_contacts, coordination, coordination_with_walls, rattler_fraction, mechanical_coordination.
+    walls: (axis 0-2, position) planes."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(position, dtype=np.float64)
+    r = np.asarray(radius, dtype=np.float64)
+    n = len(r)
+    if n == 0:
+        raise DataError("no grains")
+    pairs = cKDTree(x).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    if len(pairs):
+        gap = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
+        pairs = pairs[gap < 0]
+    count = np.bincount(pairs.ravel(), minlength=n) if len(pairs) else np.zeros(n, dtype=np.int64)
+    wall = np.zeros(n, dtype=np.int64)
+    for axis, plane in walls:
+        wall += (np.abs(x[:, axis] - plane) < r).astype(np.int64)
+    rattler = (count + wall) < 2
+    keep = ~rattler
+    inner = pairs[keep[pairs[:, 0]] & keep[pairs[:, 1]]] if len(pairs) else pairs
+    n_keep = int(keep.sum())
+    return dict(grains=n, contacts=int(len(pairs)), wall_contacts=int(wall.sum()),
+                coordination=2.0 * len(pairs) / n, coordination_with_walls=(2.0 * len(pairs) + wall.sum()) / n,
+                rattler_fraction=float(rattler.mean()),
+                mechanical_coordination=(2.0 * len(inner) / n_keep) if n_keep else 0.0)
+
+
+def parse_walls(text):
+    """'x=0,y=0,z=0.025' -> [(0, 0.0), (1, 0.0), (2, 0.025)]."""
+    walls = []
+    for item in filter(None, (t.strip() for t in (text or "").split(","))):
+        axis, _, value = item.partition("=")
+        if axis not in ("x", "y", "z") or not value:
+            raise DataError("--walls: expected AXIS=POSITION items (x=0,y=0,...), got %r" % item)
+        walls.append(("xyz".index(axis), float(value)))
+    return walls
+
+
+def stats_arguments(parser):
+    parser.add_argument("files", nargs="+", metavar="H5", help="packing.h5 or particles_*.h5 files")
+    parser.add_argument("--walls", default="", help="wall planes AXIS=POSITION[,...] in metres, e.g. x=0,y=0,z=0,z=0.006")
+
+
+def stats_main(args):
+    walls = parse_walls(args.walls)
+    print("file,grains,contacts,wall_contacts,coordination,coordination_with_walls,rattler_fraction,"
+          "mechanical_coordination")
+    for path in args.files:
+        g, _ = read_particles(path, "position", "radius")
+        s = contact_stats(g["position"], g["radius"], walls)
+        print("%s,%d,%d,%d,%.3f,%.3f,%.4f,%.3f" % (path, s["grains"], s["contacts"], s["wall_contacts"],
+                                                  s["coordination"], s["coordination_with_walls"],
+                                                  s["rattler_fraction"], s["mechanical_coordination"]))
     return 0

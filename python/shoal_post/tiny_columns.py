@@ -7,6 +7,7 @@ their scenes from these.
     PREPARE.format(kind="dense", **PROTOCOLS["dense"])         a preparation scene
     COLLAPSE.format(kind="dense", packing=PATH, t_end=T_END)   the dry collapse of its packing.h5
     COLLAPSE... + WET.format(viscosity=1e-3)                   the same in a fluid (probes base, mid)
+    COLLAPSE... + WET.format(...) + OPEN_TOP                   the same under an open top (pressure outlet)
 """
 
 T_END = 1.5
@@ -141,4 +142,12 @@ position = ["7.5 d", "2 d", "3 d"]
 [[probe]]
 name = "mid"
 position = ["7.5 d", "5 d", "3 d"]
+"""
+
+# An open top for the wet collapses: the face above the column is a pressure outlet (p' = 0 on
+# it), so the probes read the excess pressure against the free water above rather than against
+# the closed box's zero domain mean; the fluid the grains displace leaves through it.
+OPEN_TOP = """
+[fluid.boundary.y_hi]
+kind = "outlet"
 """

@@ -69,13 +69,21 @@ VISCOSITY = 1.56e-2  # Pa s: water (1e-3) scaled by (H_study / H_i)^{3/2} = (50 
 # settle to rest, then the supporting wall is removed"); dry, the gate opens at t = 0 and the
 # aids come off with it. (Without the aids, once drained -- gate at 0.2 or 0.3 s -- its early
 # mean after the gate was +0.09 and -0.81 Pa.)
-PROTOCOLS = {"dense": dict(tc.PROTOCOLS["dense"], friction=0.0), "loose": dict(tc.PROTOCOLS["loose"])}
+# Measurement knobs (the test's assertions are calibrated on the defaults): SHOAL_WET_SEED, the
+# preparation seed; SHOAL_WET_VISCOSITY [Pa s]; SHOAL_WET_TOP = "closed" | "open" (tc.OPEN_TOP).
+SEED = int(os.environ.get("SHOAL_WET_SEED", tc.PROTOCOLS["dense"]["seed"]))
+VISCOSITY = float(os.environ.get("SHOAL_WET_VISCOSITY", VISCOSITY))
+OPEN = os.environ.get("SHOAL_WET_TOP", "closed") == "open"
+PROTOCOLS = {"dense": dict(tc.PROTOCOLS["dense"], friction=0.0, seed=SEED),
+             "loose": dict(tc.PROTOCOLS["loose"], seed=SEED)}
 AIDS = {"dense": None, "loose": (tc.PROTOCOLS["loose"]["friction"], tc.PROTOCOLS["loose"]["rolling"])}
 
 def collapse_scene(kind, packing, wet, t_end=T_END):
     scene = tc.COLLAPSE.format(kind=kind, packing=packing, t_end=t_end)
     if wet:
         scene = scene.replace("open_time = 0.0", "open_time = %g" % GATE_OPENS) + tc.WET.format(viscosity=VISCOSITY)
+        if OPEN:
+            scene += tc.OPEN_TOP
         if AIDS[kind]:
             contact = "[contact]\nrestitution = 0.2\nfriction = 0.5\n"
             assert contact in scene
