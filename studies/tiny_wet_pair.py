@@ -20,10 +20,11 @@ Prints one row per run: packing fraction, L_f/L_i, H_f/H_i, time at rest, and th
 mean (min, max) excess pressure over the 0.1 s after the gate opens.
 
 --viscosity scales the pore fluid (water: 1e-3 Pa s). The excess pressure a dilating or
-compacting layer of height H builds against its effective stress grows as mu_f H^{3/2} / k
-(docs/validation.md, "Numerical sensitivity"), so this column (H_i = 8 d, the same grains)
-meets the ratio of the study's 50 d column with a fluid (50/8)^{3/2} = 15.6 times as
-viscous (1.56e-2 Pa s): the viscosity scaling of centrifuge modelling, at 1 g.
+compacting layer of height H builds against its effective stress, p/sigma', grows as
+mu_f H^{1/2} / k (docs/validation.md, "Numerical sensitivity"), so this column (H_i = 8 d, the
+same grains) meets the ratio of the study's 50 d column with a fluid (50/8)^{1/2} = 2.5 times
+as viscous (2.5e-3 Pa s): the viscosity scaling of centrifuge modelling, at 1 g. (1.1e-2 and
+1.56e-2 Pa s, the runs quoted in docs/validation.md, are 4.4 and 6.25 times the study's ratio.)
 --seeds repeats the pair with other preparation seeds; --no-dry skips the dry collapses.
 """
 import argparse
