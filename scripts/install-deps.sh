@@ -17,7 +17,7 @@ if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 # ---- Debian packages -------------------------------------------------------
 pkgs=(cmake g++ make libeigen3-dev libhdf5-dev libgtest-dev libgmock-dev libbenchmark-dev
       libtomlplusplus-dev libcli11-dev nlohmann-json3-dev python3-numpy python3-matplotlib python3-h5py python3-scipy
-      libopenmpi-dev openmpi-bin xz-utils ca-certificates)
+      libopenmpi-dev openmpi-bin libhypre-dev xz-utils ca-certificates)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -128,7 +128,8 @@ PoissonSolver<ExecSpace>::PoissonSolver(ExecSpace space, std::array<int, 3> n, s
         any = true;
       }
     const long cells = long(nl[0]) * nl[1] * nl[2];
-    if (!settings_.multigrid || !any || cells <= 8) {
+    const bool hierarchy = settings_.multigrid && settings_.backend == PoissonBackend::multigrid;
+    if (!hierarchy || !any || cells <= 8) {
       levels_.push_back(L);
       break;
     }
@@ -211,6 +212,33 @@ void PoissonSolver<ExecSpace>::update_coefficients() {
     boundary += part;
   }
   singular_ = !(parallel::grid_world().sum(boundary) > 0);  // one decision: remove_mean is a global sum
+  if (settings_.backend != PoissonBackend::multigrid) {
+    if (!hypre_)
+      hypre_ = std::make_unique<HyprePoisson>(
+          L.n, periodic_,
+          settings_.backend == PoissonBackend::hypre_smg ? HyprePoisson::Preconditioner::smg
+                                                         : HyprePoisson::Preconditioner::pfmg,
+          settings_.tolerance, settings_.max_iterations);
+    space_.fence();
+    const auto bx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.bx);
+    const auto by = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.by);
+    const auto bz = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.bz);
+    hypre_->set_coefficients(bx.data(), by.data(), bz.data());
+  }
+}
+
+template <class ExecSpace>
+PoissonResult PoissonSolver<ExecSpace>::solve_hypre(Field x, Field b) {
+  space_.fence();
+  const auto xh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), x);
+  const auto bh = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), b);
+  const HypreResult r = hypre_->solve(xh.data(), bh.data());
+  Kokkos::deep_copy(x, xh);
+  PoissonResult result;
+  result.iterations = r.iterations;
+  result.relative_residual = r.relative_residual;
+  result.converged = r.relative_residual <= settings_.tolerance;
+  return result;
 }
 
 template <class ExecSpace>
@@ -789,6 +817,7 @@ void PoissonSolver<ExecSpace>::remove_mean(const Field& f) const {
 
 template <class ExecSpace>
 PoissonResult PoissonSolver<ExecSpace>::solve(Field x, Field b) {
+  if (hypre_) return solve_hypre(x, b);
   PoissonResult result;
   const std::size_t size = b.size();
   const Flat fb(b.data(), size), fr(r_.data(), size), fz(z_.data(), size), fp(p_.data(), size);

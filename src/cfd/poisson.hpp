@@ -16,13 +16,21 @@
 
 #include <Kokkos_Core.hpp>
 
+#include "cfd/hypre_poisson.hpp"
+
 #include <array>
 #include <memory>
 #include <vector>
 
 namespace shoal::cfd {
 
+/// Which solver: shoal's multigrid-preconditioned CG (every process solves the whole grid), or
+/// hypre's Struct PCG with PFMG or SMG as the preconditioner, distributed over the processes
+/// (cfd/hypre_poisson.hpp; builds with SHOAL_ENABLE_HYPRE).
+enum class PoissonBackend { multigrid, hypre_pfmg, hypre_smg };
+
 struct PoissonSettings {
+  PoissonBackend backend = PoissonBackend::multigrid;
   double tolerance = 1e-10;  // relative residual |b - A x| / |b|
   int max_iterations = 200;
   int pre_smooth = 1, post_smooth = 1;  // red-black sweeps per V-cycle side on the finest level
@@ -135,6 +143,8 @@ class PoissonSolver {
   std::vector<Level> levels_;
   bool singular_ = true;
   Field r_, z_, p_, q_;  // Krylov vectors on the fine level
+  std::unique_ptr<HyprePoisson> hypre_;  // the hypre backends
+  PoissonResult solve_hypre(Field x, Field b);
 };
 
 }  // namespace shoal::cfd

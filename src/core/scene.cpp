@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "cfd/hypre_poisson.hpp"
 #include "core/scene_reader.hpp"
 #include "dem/scene_checks.hpp"
 #include "io/hdf5_io.hpp"
@@ -322,6 +323,12 @@ void parse_fluid(Section& root, Scene& sc) {
   f.max_dt = fl.real("max_dt", 0.0, Range::non_negative());
   f.pressure_tolerance = fl.real("pressure_tolerance", 1e-8, Range::left_open(0, 1e-2));
   f.pressure_max_iterations = static_cast<int>(fl.integer("pressure_max_iterations", 200, Range::closed(1, 100000)));
+  f.pressure_solver = fl.string("pressure_solver", std::string("multigrid"), {"multigrid", "jacobi", "hypre_pfmg", "hypre_smg"});
+  if (f.pressure_solver.rfind("hypre", 0) == 0 && !cfd::hypre_available())
+    fl.fail("pressure_solver", "this build has no hypre (it needs MPI and Debian's libhypre-dev at configure time): "
+                               "use \"multigrid\"");
+  if (f.pressure_solver == "hypre_smg" && (sc.periodic[0] || sc.periodic[1] || sc.periodic[2]))
+    fl.fail("pressure_solver", "hypre_smg does not converge with periodic axes: use \"hypre_pfmg\" or \"multigrid\"");
   f.initial = fl.string("initial", std::string("rest"), {"rest", "taylor_green"});
   f.steady_rate = fl.real("steady_rate", 0.0, Range::non_negative());
   f.field_interval = fl.real("field_interval", 0.0, Range::non_negative());

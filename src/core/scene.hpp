@@ -152,6 +152,7 @@ struct FluidSpec {
   double cfl = 0.5, viscous_number = 0.4, max_dt = 0;
   double pressure_tolerance = 1e-8;
   int pressure_max_iterations = 200;
+  std::string pressure_solver = "multigrid";  // multigrid | jacobi | hypre_pfmg | hypre_smg
   std::string initial = "rest";    // rest | taylor_green
   double steady_rate = 0;          // stop once max |du/dt| falls below this [m/s^2] (0: off)
   double field_interval = 0;       // between fields_*.h5 frames [s] (0: first and last only)

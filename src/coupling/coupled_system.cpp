@@ -50,6 +50,10 @@ cfd::FluidSettings fluid_settings(const core::Scene& scene) {
   if (f.max_dt > 0) s.max_dt = f.max_dt;
   s.poisson.tolerance = f.pressure_tolerance;
   s.poisson.max_iterations = f.pressure_max_iterations;
+  s.poisson.multigrid = f.pressure_solver != "jacobi";
+  s.poisson.backend = f.pressure_solver == "hypre_pfmg"  ? cfd::PoissonBackend::hypre_pfmg
+                      : f.pressure_solver == "hypre_smg" ? cfd::PoissonBackend::hypre_smg
+                                                         : cfd::PoissonBackend::multigrid;
   return s;
 }
 

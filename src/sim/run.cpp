@@ -146,12 +146,12 @@ nlohmann::json run_scene(const core::Scene& scene, const RunOptions& options) {
   const bool root = parallel::world().root();
   if (parallel::world().size() > 1) {
     // The layout first, then what runs over several processes so far: DEM scenes with walls,
-    // gates and the runout, dry or coupled to a fluid (whose grid every process holds whole).
-    // Either exits 2, naming the key or the section, on every process.
-    parallel::choose_grid(scene, parallel::world().size());
+    // gates and the runout, dry or coupled to a fluid, and fluid-only scenes (the fluid grid is
+    // whole on every process; the hypre pressure solve splits it over them). Either exits 2,
+    // naming the key or the section, on every process.
+    if (scene.has_particles) parallel::choose_grid(scene, parallel::world().size());
     std::string missing;
-    if (!scene.has_particles) missing = "a fluid-only scene";
-    else if (scene.shear_cell.enabled) missing = "[shear_cell]";
+    if (scene.shear_cell.enabled) missing = "[shear_cell]";
     else if (scene.triaxial.enabled) missing = "[triaxial]";
     else if (scene.preparation.enabled) missing = "[preparation]";
     else if (scene.permeability.enabled) missing = "[permeability]";

@@ -148,6 +148,7 @@ nlohmann::json run_fluid_scene(const core::Scene& scene, const RunOptions& optio
   j["simulated_time_s"] = solver.time();
   j["cell_steps_per_second"] = double(grid.cells()) * double(solver.steps()) / stepping_s;
   j["pressure_iterations_per_step"] = solver.steps() > 0 ? double(iterations) / double(solver.steps()) : 0.0;
+  j["pressure_solver"] = scene.fluid.pressure_solver;
   j["pressure_converged_every_step"] = all_converged;
   j["pressure_residual_last"] = last_residual;
   j["continuity_residual_max_per_s"] = worst_continuity;

@@ -381,6 +381,7 @@ nlohmann::json Simulation<ExecSpace>::summary(double setup_s, double run_s) {
     j["fluid_steps_limited_by_relaxation"] = cs.relaxation_limited_steps;
     j["dem_substeps_per_fluid_step"] = double(cs.dem_substeps) * per_step;
     j["pressure_iterations_per_fluid_step"] = double(cs.pressure_iterations) * per_step;
+    j["pressure_solver"] = scene_.fluid.pressure_solver;
     j["continuity_residual_max_per_s"] = cs.max_continuity;
     j["fluid_time_s"] = cs.fluid_s;
     j["coupling_time_s"] = cs.coupling_s;
