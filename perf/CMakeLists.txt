@@ -20,6 +20,9 @@ add_executable(perf_poisson poisson.cpp)
 target_link_libraries(perf_poisson PRIVATE shoal_core)
 add_executable(perf_fluid_step fluid_step.cpp)
 target_link_libraries(perf_fluid_step PRIVATE shoal_core)
+# The pressure solve alone over MPI processes, per backend (multigrid, hypre_pfmg, hypre_smg).
+add_executable(perf_pressure_mpi pressure_mpi.cpp)
+target_link_libraries(perf_pressure_mpi PRIVATE shoal_core)
 
 
 # The memory-bandwidth bound of the backend (a STREAM-like triad; CSV on stdout).
