@@ -19,7 +19,9 @@ of hanging it. On 2 processes (the machines' 2 cores):
 * CFD-DEM (every process holds the whole fluid grid): the settling grain released on a cut
   between 2 processes falls as on one; the tiny wet dense column on 2 processes restarted on
   3 gives one process's pore pressures, front and height;
-* scenes with what does not run over several processes yet (a fluid-only scene) exit 2 naming it;
+* fluid-only scenes (the cavity, the Taylor-Green vortex) with the hypre pressure solve on 2 and 4
+  processes give one process's fields and pressure iterations;
+* scenes with what does not run over several processes yet (a shear cell) exit 2 naming it;
 * the same scene on one process (mpiexec -n 1) runs as without mpiexec.
 """
 
@@ -321,11 +323,57 @@ class MpiCli(unittest.TestCase):
         self.assertLessEqual(abs(b["runout_Lf_over_Li"] - a["runout_Lf_over_Li"]), LF_BAND + 1e-9)
         self.assertLessEqual(abs(b["height_Hf_over_Hi"] - a["height_Hf_over_Hi"]), H_BAND)
 
-    def test_fluid_only_scenes_are_refused_with_the_reason(self):
-        scene = os.path.join(SOURCE, "cases", "verification", "cavity_re100.toml")
+    def test_fluid_only_scenes_split_the_pressure_solve(self):
+        # The verification suite's fluid cases with the hypre pressure solve (each process its
+        # slab of x-layers): on 2 and 4 processes the same fields and the same pressure
+        # iterations as on one, to round-off (measured on the cavity: 2e-16 in velocity, 1.4e-14
+        # in pressure, 2026-12-25); the multigrid on 2 processes (the grid whole on each) bit for bit.
+        import h5py
+        import numpy as np
+
+        def last_fields(out):
+            frames = sorted(f for f in os.listdir(out) if f.startswith("fields_") and f.endswith(".h5"))
+            with h5py.File(os.path.join(out, frames[-1]), "r") as h:
+                return h["velocity"][:], h["pressure"][:]
+
+        verification = os.path.join(SOURCE, "cases", "verification")
+        for name, t_end in (("cavity_re100", 0.5), ("taylor_green", 0.5)):
+            scene = os.path.join(verification, name + ".toml")
+            runs = {}
+            for solver, n in (("hypre_pfmg", 1), ("hypre_pfmg", 2), ("hypre_pfmg", 4), ("multigrid", 1),
+                              ("multigrid", 2)):
+                out = os.path.join(self.tmp, "%s_%s_%d" % (name, solver, n))
+                args = ["run", scene, "-o", out, "-q", "--set", "time.t_end=%g" % t_end,
+                        "--set", 'fluid.pressure_solver="%s"' % solver]
+                if n == 1:
+                    p = subprocess.run([SHOAL] + args, capture_output=True, text=True, timeout=TIMEOUT, env=ONE_THREAD)
+                else:
+                    p = mpirun(n, *args)
+                self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+                with open(os.path.join(out, "summary.json")) as f:
+                    summary = json.load(f)
+                self.assertEqual(summary["pressure_solver"], solver)
+                self.assertTrue(summary["pressure_converged_every_step"], (name, solver, n))
+                runs[solver, n] = (summary,) + last_fields(out)
+            one = runs["hypre_pfmg", 1]
+            for n in (2, 4):
+                other = runs["hypre_pfmg", n]
+                self.assertEqual(other[0]["steps"], one[0]["steps"], (name, n))
+                self.assertAlmostEqual(other[0]["pressure_iterations_per_step"], one[0]["pressure_iterations_per_step"],
+                                       places=9, msg=(name, n))
+                for a, b, what in ((one[1], other[1], "velocity"), (one[2], other[2], "pressure")):
+                    scale = np.abs(a).max()
+                    self.assertLess(np.abs(a - b).max(), 1e-11 * scale, (name, n, what))
+            mg1, mg2 = runs["multigrid", 1], runs["multigrid", 2]
+            self.assertEqual(np.abs(mg1[1] - mg2[1]).max(), 0.0, name)
+            # hypre and the multigrid solve the same projection to the tolerance (1e-8)
+            self.assertLess(np.abs(one[1] - mg1[1]).max(), 1e-6 * np.abs(mg1[1]).max(), name)
+
+    def test_what_does_not_run_on_several_processes_is_refused_with_the_reason(self):
+        scene = os.path.join(SOURCE, "cases", "rheology", "shear_cell_dry.toml")
         p = mpirun(2, "run", scene, "-o", os.path.join(self.tmp, "c"), "-q")
         self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
-        self.assertIn("does not run over several processes yet", p.stderr)
+        self.assertIn("[shear_cell] does not run over several processes yet", p.stderr)
 
     def test_one_process_runs_as_without_mpiexec(self):
         out = os.path.join(self.tmp, "d")
