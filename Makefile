@@ -55,6 +55,9 @@ demo: build
 	@$(POST) plot-collapse results/quick_wet_dense
 	@$(POST) plot-pore-pressure results/quick_wet_dense
 	@echo "shoal demo: plots in results/quick_wet_dense/*.png; open results/quick_wet_dense/particles.xmf, fields.xmf, cg.xmf in ParaView"
+	@echo "shoal demo: this 16 d column (phi 0.555, at critical state for mu = 0.5) does not dilate, so its base pressurises rather than"
+	@echo "  sucks (docs/validation.md, 'Closed box and open top'); the study's dense suction and loose overpressure show on the tiny"
+	@echo "  frictionlessly poured pair at the study's pore-pressure ratio (regression.wet_collapse; 'Viscosity-scaled tiny columns')"
 
 # The one-minute demo: 2000 grains settle in a box.
 demo-settling: build
