@@ -12,8 +12,9 @@ quasi-2D geometry of the experiments' wide channels), polydisperse grains (d +- 
 resistance. Each column is poured as the tiny dense one (the lattice rains in at 0.5 m/s, mu =
 0.5), trimmed at H_i, and collapsed with the gate removed at t = 0 until the deposit is at rest
 (the front rule of docs/validation.md, "Dry column collapse"). Prints and writes one row per a:
-grains, phi, L_f/L_i (front rule), x99 / L_i, the furthest grain, H_f/H_i and the laws' values;
-fits Delta L / L_i = c a^alpha over a >= 1.
+grains, phi, L_f/L_i (front rule), x95 and x99 / L_i, the furthest grain, the domain's length and
+the share of grains against its end wall, H_f/H_i and Lube's value; fits Delta L / L_i = c a^alpha
+over a >= 1.
 """
 import argparse
 import concurrent.futures
@@ -162,7 +163,7 @@ def run_one(shoal, root, a):
     out = os.path.join(root, "collapse_a" + tag)
     if not os.path.exists(os.path.join(out, "summary.json")):
         scene = os.path.join(root, "collapse_a%s.toml" % tag)
-        ldom = int(L_I * (4 + 2.0 * a))
+        ldom = int(L_I * (6 + 4.0 * a))  # past Lube's L_f (1 + 2.2 a^(2/3)) by 2-3x: the rolling sheet's room
         with open(scene, "w") as f:
             f.write(COLLAPSE.format(a=tag, L=L_I, W=W, H=H, Hdom=int(H + 6), Ldom=ldom,
                                     packing=os.path.abspath(os.path.join(prep, "packing.h5"))))
@@ -172,8 +173,11 @@ def run_one(shoal, root, a):
     g, _ = read_particles(Results(out).last_frame(), "position", "radius")
     x, r = g["position"], g["radius"]
     li = L_I * D
+    end = Results(out).domain_box()[1][0]
     return dict(a=a, grains=p["n_particles"], phi=p["packing_fraction"], Lf_Li=s["runout_Lf_over_Li"],
+                x95_Li=volume_quantile(x, r, 0.95) / li,
                 x99_Li=volume_quantile(x, r, 0.99) / li, furthest_Li=float((x[:, 0] + r).max()) / li,
+                domain_Li=end / li, at_end_wall=float((x[:, 0] + r > end - D).mean()),
                 Hf_Hi=s["height_Hf_over_Hi"], t_stop_s=s["t_stop_s"], stopped_by=s["stopped_by"],
                 lube_dL=lube(a))
 
@@ -192,13 +196,14 @@ def main():
     with concurrent.futures.ThreadPoolExecutor(a.jobs) as pool:
         rows = list(pool.map(lambda asp: run_one(shoal, a.root, asp), sorted(a.aspects, reverse=True)))
     rows.sort(key=lambda r: r["a"])
-    keys = ["a", "grains", "phi", "Lf_Li", "x99_Li", "furthest_Li", "Hf_Hi", "t_stop_s", "stopped_by", "lube_dL"]
+    keys = ["a", "grains", "phi", "Lf_Li", "x95_Li", "x99_Li", "furthest_Li", "domain_Li", "at_end_wall", "Hf_Hi",
+            "t_stop_s", "stopped_by", "lube_dL"]
     print(",".join(keys))
     for r in rows:
         print(",".join(("%.4g" % r[k]) if isinstance(r[k], float) else str(r[k]) for k in keys))
     big = [r for r in rows if r["a"] >= 1]
     if len(big) >= 2:
-        for name in ("Lf_Li", "x99_Li"):
+        for name in ("Lf_Li", "x95_Li"):
             la = np.log([r["a"] for r in big])
             ld = np.log([r[name] - 1.0 for r in big])
             alpha, logc = np.polyfit(la, ld, 1)
@@ -214,7 +219,7 @@ def main():
         fig, ax = plt.subplots(figsize=(5.2, 3.6))
         aa = np.array([r["a"] for r in rows])
         ax.loglog(aa, [r["Lf_Li"] - 1 for r in rows], "o-", label="shoal, front rule (0.5 d)")
-        ax.loglog(aa, [r["x99_Li"] - 1 for r in rows], "s--", label="shoal, x99 of the volume")
+        ax.loglog(aa, [r["x95_Li"] - 1 for r in rows], "s--", label="shoal, x95 of the volume")
         grid = np.logspace(np.log10(0.4), np.log10(7), 50)
         ax.loglog(grid[grid < 1.8], 1.6 * grid[grid < 1.8], "k-", lw=1, label="Lube et al. 2005")
         ax.loglog(grid[grid > 2.8], 2.2 * grid[grid > 2.8] ** (2 / 3), "k-", lw=1)
