@@ -349,6 +349,8 @@ class MpiCli(unittest.TestCase):
                     p = subprocess.run([SHOAL] + args, capture_output=True, text=True, timeout=TIMEOUT, env=ONE_THREAD)
                 else:
                     p = mpirun(n, *args)
+                if p.returncode == 2 and "this build has no hypre" in p.stderr:
+                    self.skipTest("this build has no hypre")
                 self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
                 with open(os.path.join(out, "summary.json")) as f:
                     summary = json.load(f)
