@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "cfd/poisson.hpp"
+#include "poisson_problem.hpp"
 #include "kernels/kokkos_compat.hpp"
 
 using Space = Kokkos::DefaultExecutionSpace;
@@ -36,24 +37,7 @@ int main(int argc, char** argv) {
     for (int n : sizes) {
       const double h = 1.0 / n;
       Solver solver(Space(), {n, n, n}, {h, h, h}, {false, false, false});
-      for (int axis = 0; axis < 3; ++axis) {
-        auto b = Kokkos::create_mirror_view(solver.coefficient(axis));
-        for (int i = 0; i < int(b.extent(0)); ++i)
-          for (int j = 0; j < int(b.extent(1)); ++j)
-            for (int k = 0; k < int(b.extent(2)); ++k) {
-              const int idx[3] = {i, j, k};
-              if (idx[axis] == 0 || idx[axis] == n) {
-                b(i, j, k) = 0;
-                continue;
-              }
-              const double x = (i + (axis == 0 ? 0 : 0.5)) * h, y = (j + (axis == 1 ? 0 : 0.5)) * h,
-                           z = (k + (axis == 2 ? 0 : 0.5)) * h;
-              const double eps = 0.7 + 0.3 * std::sin(2 * shoal::pi * x) * std::cos(3 * shoal::pi * y) *
-                                           std::sin(shoal::pi * z + 0.3);
-              b(i, j, k) = eps / (h * h);
-            }
-        Kokkos::deep_copy(solver.coefficient(axis), b);
-      }
+      shoal::perf::fill_wall_operator(solver, n);
       solver.update_coefficients();
       solver.settings().tolerance = 1e-8;
       if (const char* e = std::getenv("SHOAL_MG_TOLERANCE")) solver.settings().tolerance = std::atof(e);
@@ -66,14 +50,7 @@ int main(int argc, char** argv) {
       if (const char* e = std::getenv("SHOAL_MG_FUSED")) solver.settings().fused_transfers = std::atoi(e) != 0;
       if (const char* e = std::getenv("SHOAL_MG_JACOBI")) solver.settings().multigrid = std::atoi(e) == 0;
       Solver::Field x("x", n, n, n), rhs("rhs", n, n, n), rhs0("rhs0", n, n, n);
-      auto hr = Kokkos::create_mirror_view(rhs0);
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j)
-          for (int k = 0; k < n; ++k)
-            hr(i, j, k) = std::cos(shoal::pi * (i + 0.5) * h) * std::cos(shoal::pi * (j + 0.5) * h) *
-                              std::cos(shoal::pi * (k + 0.5) * h) +
-                          0.1 * std::sin(12.9898 * i + 78.233 * j + 37.719 * k);
-      Kokkos::deep_copy(rhs0, hr);
+      shoal::perf::fill_right_hand_side(rhs0, n);
       // Solves and sweep batches alternate, and each keeps its minimum over the rounds:
       // on a shared VM whose speed drifts by 2x over seconds, timing them apart would
       // put the drift into their ratio.

@@ -1,12 +1,12 @@
 // perf/pressure_mpi: the pressure solve alone over MPI processes, each backend of
 // cfd::PoissonSettings (multigrid: every process solves the whole grid; hypre_pfmg and
 // hypre_smg: the grid's x-layers split over the processes, the solution gathered back).
-// The operator is perf_poisson's (walls on every face, eps between 0.4 and 1, n^3 cells), to a
-// relative residual of 1e-8. Per size: setup_s, the coefficient update with everything a new
-// operator costs (the multigrid's coarse levels; hypre's matrix assembly and its PCG + PFMG/SMG
-// setup, which runs at the first solve after the update) as the minimum of (update + first
-// solve) less solve_s, the minimum of one more solve on the same operator, over alternating rounds. The fluid step pays one setup and
-// two solves. CSV on stdout (first process).
+// The operator is perf_poisson's (perf/poisson_problem.hpp: walls on every face, eps between
+// 0.4 and 1, n^3 cells), to a relative residual of 1e-8. Per size: setup_s, what a new operator
+// costs (the multigrid's coarse levels; hypre's matrix assembly and its PCG + PFMG/SMG setup,
+// which runs at the first solve after the update), as the minimum of (update + first solve) less
+// solve_s, the minimum of one more solve on the same operator, over alternating rounds. The
+// fluid step pays one setup and two solves. CSV on stdout (first process).
 //   mpirun -np P perf_pressure_mpi BACKEND [n ...]     default sizes: 64 128
 #include <algorithm>
 #include <chrono>
@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "cfd/poisson.hpp"
+#include "poisson_problem.hpp"
 #include "kernels/kokkos_compat.hpp"
 #include "parallel/communicator.hpp"
 
@@ -52,34 +53,13 @@ int main(int argc, char** argv) {
     for (int n : status == 0 ? sizes : std::vector<int>{}) {
       const double h = 1.0 / n;
       Solver solver(Space(), {n, n, n}, {h, h, h}, {false, false, false}, settings);
+      // The coefficients as filled, copied back before each round's update.
+      shoal::perf::fill_wall_operator(solver, n);
       std::vector<Kokkos::View<double***, Kokkos::LayoutRight, Kokkos::HostSpace>> coefficients;
-      for (int axis = 0; axis < 3; ++axis) {
-        auto b = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), solver.coefficient(axis));
-        for (int i = 0; i < int(b.extent(0)); ++i)
-          for (int j = 0; j < int(b.extent(1)); ++j)
-            for (int k = 0; k < int(b.extent(2)); ++k) {
-              const int idx[3] = {i, j, k};
-              if (idx[axis] == 0 || idx[axis] == n) {
-                b(i, j, k) = 0;
-                continue;
-              }
-              const double x = (i + (axis == 0 ? 0 : 0.5)) * h, y = (j + (axis == 1 ? 0 : 0.5)) * h,
-                           z = (k + (axis == 2 ? 0 : 0.5)) * h;
-              const double eps = 0.7 + 0.3 * std::sin(2 * shoal::pi * x) * std::cos(3 * shoal::pi * y) *
-                                           std::sin(shoal::pi * z + 0.3);
-              b(i, j, k) = eps / (h * h);
-            }
-        coefficients.push_back(b);
-      }
+      for (int axis = 0; axis < 3; ++axis)
+        coefficients.push_back(Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), solver.coefficient(axis)));
       Solver::Field x("x", n, n, n), rhs("rhs", n, n, n), rhs0("rhs0", n, n, n);
-      auto hr = Kokkos::create_mirror_view(rhs0);
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j)
-          for (int k = 0; k < n; ++k)
-            hr(i, j, k) = std::cos(shoal::pi * (i + 0.5) * h) * std::cos(shoal::pi * (j + 0.5) * h) *
-                              std::cos(shoal::pi * (k + 0.5) * h) +
-                          0.1 * std::sin(12.9898 * i + 78.233 * j + 37.719 * k);
-      Kokkos::deep_copy(rhs0, hr);
+      shoal::perf::fill_right_hand_side(rhs0, n);
       const int rounds = n <= 64 ? 6 : 3;
       shoal::cfd::PoissonResult res;
       double first_s = 1e300, solve_s = 1e300;
