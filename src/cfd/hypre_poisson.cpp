@@ -125,7 +125,7 @@ HyprePoisson::HyprePoisson(std::array<int, 3> n, std::array<bool, 3> periodic, P
 
 HyprePoisson::~HyprePoisson() = default;
 
-void HyprePoisson::set_coefficients(const double* bx, const double* by, const double* bz) {
+void HyprePoisson::set_coefficients(const double* bx, const double* by, const double* bz, bool singular) {
   State& s = *s_;
   const int n0 = n_[0], n1 = n_[1], n2 = n_[2];
   const long local = long(i1_ - i0_) * n1 * n2;
@@ -135,7 +135,6 @@ void HyprePoisson::set_coefficients(const double* bx, const double* by, const do
   auto fx = [&](int i, int j, int k) { return bx[(long(i) * n1 + j) * n2 + k]; };
   auto fy = [&](int i, int j, int k) { return by[(long(i) * (n1 + 1) + j) * n2 + k]; };
   auto fz = [&](int i, int j, int k) { return bz[(long(i) * n1 + j) * (n2 + 1) + k]; };
-  double boundary = 0;
   long c = 0;
   for (int i = i0_; i < i1_; ++i)
     for (int j = 0; j < n1; ++j)
@@ -149,13 +148,10 @@ void HyprePoisson::set_coefficients(const double* bx, const double* by, const do
         for (int e = 0; e < 6; ++e) {
           diag += w[e];
           v[1 + e] = edge[e] ? 0.0 : -w[e];
-          if (edge[e]) boundary += w[e];
         }
         v[0] = diag;
       }
-  double total = boundary;
-  MPI_Allreduce(&boundary, &total, 1, MPI_DOUBLE, MPI_SUM, s.comm);
-  s.singular = !(total > 0);
+  s.singular = singular;
   // A singular operator (no Dirichlet face: the constants are its null space) gets cell 0
   // pinned: its diagonal grows by one face coefficient, as if that cell had a Dirichlet face.
   // With b mean-free the pinned system's solution is the singular one's with x_0 = 0 exactly
@@ -208,10 +204,10 @@ HypreResult HyprePoisson::solve(double* x, const double* b) {
   HypreResult result;
   // Mean-free right-hand side on a singular operator (the multigrid path's remove_mean),
   // and the norm the relative residual is measured against.
-  double sums[2] = {0, 0};
-  for (long c = 0; c < local; ++c) sums[0] += bl[c];
-  MPI_Allreduce(MPI_IN_PLACE, sums, 1, MPI_DOUBLE, MPI_SUM, s.comm);
-  const double mean = s.singular ? sums[0] / (double(n_[0]) * plane) : 0.0;
+  double sum = 0;
+  for (long c = 0; c < local; ++c) sum += bl[c];
+  MPI_Allreduce(MPI_IN_PLACE, &sum, 1, MPI_DOUBLE, MPI_SUM, s.comm);
+  const double mean = s.singular ? sum / (double(n_[0]) * plane) : 0.0;
   s.values.resize(std::size_t(local));
   double bb = 0;
   for (long c = 0; c < local; ++c) {
@@ -266,7 +262,7 @@ HyprePoisson::HyprePoisson(std::array<int, 3> n, std::array<bool, 3> periodic, P
       "shoal::cfd: this build has no hypre (configure with MPI and Debian's libhypre-dev, SHOAL_ENABLE_HYPRE=ON)");
 }
 HyprePoisson::~HyprePoisson() = default;
-void HyprePoisson::set_coefficients(const double*, const double*, const double*) {}
+void HyprePoisson::set_coefficients(const double*, const double*, const double*, bool) {}
 HypreResult HyprePoisson::solve(double*, const double*) { return {}; }
 
 #endif

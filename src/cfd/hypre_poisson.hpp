@@ -35,8 +35,9 @@ class HyprePoisson {
   HyprePoisson& operator=(const HyprePoisson&) = delete;
 
   /// Face coefficients of the whole grid, host LayoutRight arrays: bx (n0+1, n1, n2),
-  /// by (n0, n1+1, n2), bz (n0, n1, n2+1). Rebuilds the matrix and the preconditioner.
-  void set_coefficients(const double* bx, const double* by, const double* bz);
+  /// by (n0, n1+1, n2), bz (n0, n1, n2+1), and whether the operator is singular (no Dirichlet
+  /// face: PoissonSolver's decision). Rebuilds the matrix and the preconditioner.
+  void set_coefficients(const double* bx, const double* by, const double* bz, bool singular);
   /// Solves A x = b; x (whole grid, host, LayoutRight) holds the initial guess and gets the
   /// solution on every process; b (whole grid) is read on this process's slab only.
   HypreResult solve(double* x, const double* b);

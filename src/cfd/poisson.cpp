@@ -223,7 +223,7 @@ void PoissonSolver<ExecSpace>::update_coefficients() {
     const auto bx = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.bx);
     const auto by = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.by);
     const auto bz = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), L.bz);
-    hypre_->set_coefficients(bx.data(), by.data(), bz.data());
+    hypre_->set_coefficients(bx.data(), by.data(), bz.data(), singular_);
   }
 }
 
